@@ -1,0 +1,100 @@
+//! The standard benchmark workload and its measurement (`hydrosweep bench`).
+//!
+//! Workload: H = linspace(0.2, 9.8, 49) × the 3 built-in oils × hoist/lower × bore {0.25, 0.3,
+//! 0.35} × k_delta {2e3, 2e4, 4e4} × k_l {0.5, 1, 1.5}: 7,938 transients, the same grid as
+//! `sweeps/bench.toml`.
+
+use crate::metrics::{simulate_with, SolverSettings, Status, Workspace};
+use crate::model::{Cylinder, Direction, OilCatalog, Params, BUILTIN_OILS};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// `n` points from `a` to `b` inclusive (numpy's linspace).
+pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => vec![],
+        1 => vec![a],
+        _ => (0..n).map(|i| if i == n - 1 { b } else { a + (b - a) * i as f64 / (n - 1) as f64 }).collect(),
+    }
+}
+
+/// The 7,938 parameter sets of the standard workload, in the order of `sweeps/bench.toml`
+/// (H outermost, then oil, direction, bore, k_delta, k_l).
+pub fn workload() -> Vec<Params> {
+    let mut out = Vec::with_capacity(7938);
+    for h in linspace(0.2, 9.8, 49) {
+        for (oil, ..) in BUILTIN_OILS {
+            for direction in [Direction::Hoist, Direction::Lower] {
+                for bore in [0.25, 0.3, 0.35] {
+                    for k_delta in [2e3, 2e4, 4e4] {
+                        for k_l in [0.5, 1.0, 1.5] {
+                            let mut p = Params::new(h, direction);
+                            p.oil = oil.to_string();
+                            p.bore = bore;
+                            p.k_delta = k_delta;
+                            p.k_l = k_l;
+                            out.push(p);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The workload resolved, repeated or cut to `runs` transients.
+pub fn workload_cases(runs: Option<usize>) -> Vec<Cylinder> {
+    let oils = OilCatalog::default();
+    let base: Vec<Cylinder> = workload().iter().map(|p| p.resolve(&oils).expect("the bench workload is valid")).collect();
+    let n = runs.unwrap_or(base.len());
+    base.iter().cycle().take(n).cloned().collect()
+}
+
+/// One timed pass over the cases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    pub threads: usize,
+    pub transients: usize,
+    pub seconds: f64,
+    pub n_rhs: u64,
+    pub n_steps: u64,
+    pub n_rejected: u64,
+    pub failures: usize,
+}
+
+impl Measurement {
+    pub fn transients_per_s(&self) -> f64 {
+        self.transients as f64 / self.seconds
+    }
+    pub fn rhs_per_s(&self) -> f64 {
+        self.n_rhs as f64 / self.seconds
+    }
+    pub fn steps_per_transient(&self) -> f64 {
+        self.n_steps as f64 / self.transients as f64
+    }
+}
+
+/// Simulate every case on a pool of `threads` workers and time it.
+pub fn measure(cases: &[Cylinder], settings: &SolverSettings, threads: usize) -> Measurement {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+    pool.install(|| {
+        let start = Instant::now();
+        let (n_rhs, n_steps, n_rejected, failures) = cases
+            .par_iter()
+            .with_min_len(16)
+            .map_init(Workspace::default, |ws, cyl| {
+                let out = simulate_with(cyl, settings, ws, None);
+                (out.stats.n_rhs, out.stats.n_steps, out.stats.n_rejected, (out.status == Status::Failed) as usize)
+            })
+            .reduce(|| (0, 0, 0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3));
+        Measurement { threads, transients: cases.len(), seconds: start.elapsed().as_secs_f64(), n_rhs, n_steps, n_rejected, failures }
+    })
+}
+
+/// The median (by wall time) of `repeat` measurements.
+pub fn median_of(repeat: usize, mut f: impl FnMut() -> Measurement) -> Measurement {
+    let mut v: Vec<Measurement> = (0..repeat.max(1)).map(|_| f()).collect();
+    v.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+    v[v.len() / 2]
+}

@@ -1,0 +1,346 @@
+//! Our own adaptive embedded explicit Runge–Kutta integrator on fixed-size state.
+//!
+//! - State is `[f64; N]`: no heap allocation anywhere in a step.
+//! - Methods implement [`Method`]: [`Dopri5`] (Dormand–Prince 5(4), Hairer's `DOPRI5` with its
+//!   4th-order dense output) and [`Dop853`] (Dormand–Prince 8(5,3), Hairer's `DOP853` with its
+//!   7th-order dense output).
+//! - Step-size control is Hairer's PI controller; the first step comes from Hairer's `HINIT`.
+//! - Error norm: the RMS of `err_i / (atol_i + rtol·max(|y_i|, |y_new_i|))`, a tolerance per state.
+//! - The integration interval is cut at breakpoints where the right-hand side is not smooth. The
+//!   integrator lands exactly on each, re-evaluates f there and restarts (PI memory reset, first
+//!   step from `HINIT` capped by the last proposed step). No step ever crosses a breakpoint.
+//! - Every accepted step is shown to an observer, which can evaluate the continuous output
+//!   anywhere in the step ([`StepView::dense`]).
+//! - Statistics: accepted steps, rejected steps, RHS evaluations.
+//!
+//! The design keeps everything a step does in straight-line array arithmetic over `N` lanes, with
+//! the control logic outside: a later batched variant can run several transients through SIMD
+//! lanes by swapping the element type without touching the tableaux.
+
+// mod dop853;
+mod dopri5;
+
+// pub use dop853::Dop853;
+pub use dopri5::Dopri5;
+
+use crate::error::{IntegrateError, SolverOptionError};
+
+/// An ODE system dy/dt = f(t, y) on `N` states, smooth between breakpoints.
+pub trait OdeSystem<const N: usize> {
+    /// Whatever the right-hand side needs to know about the smooth piece it is evaluated on
+    /// (for the cylinder: the valve command's linear law). `()` for a smooth system.
+    type Piece: Copy;
+
+    /// The piece between consecutive breakpoints `t0 < t1`.
+    fn piece(&self, t0: f64, t1: f64) -> Self::Piece;
+
+    /// f(t, y) on `piece`.
+    fn rhs(&self, piece: &Self::Piece, t: f64, y: &[f64; N]) -> [f64; N];
+
+    /// Called on every accepted state; an `Err` ends the integration with
+    /// [`IntegrateError::Model`] (for example a chamber volume reaching zero).
+    #[inline]
+    fn check(&self, _t: f64, _y: &[f64; N]) -> Result<(), &'static str> {
+        Ok(())
+    }
+}
+
+/// Tolerances and limits of one integration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options<const N: usize> {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance, one per state.
+    pub atol: [f64; N],
+    /// The max-steps guard: accepted plus rejected steps.
+    pub max_steps: u64,
+    /// Largest step size (s); `f64::INFINITY` for none.
+    pub h_max: f64,
+}
+
+impl<const N: usize> Options<N> {
+    /// Check that the settings are usable.
+    pub fn validate(&self) -> Result<(), SolverOptionError> {
+        let bad = |key: &str, value: f64, allowed: &str| SolverOptionError {
+            key: key.to_string(),
+            value,
+            allowed: allowed.to_string(),
+        };
+        if !(self.rtol.is_finite() && self.rtol > 1e-15 && self.rtol < 1.0) {
+            return Err(bad("rtol", self.rtol, "(1e-15, 1)"));
+        }
+        for (i, &a) in self.atol.iter().enumerate() {
+            if !(a.is_finite() && a > 0.0) {
+                return Err(bad(&format!("atol[{i}]"), a, "(0, inf)"));
+            }
+        }
+        if self.max_steps == 0 {
+            return Err(bad("max_steps", 0.0, "[1, inf)"));
+        }
+        if !(self.h_max > 0.0) {
+            return Err(bad("h_max", self.h_max, "(0, inf]"));
+        }
+        Ok(())
+    }
+}
+
+/// Solver statistics of one integration.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Accepted steps.
+    pub n_steps: u64,
+    /// Rejected steps.
+    pub n_rejected: u64,
+    /// Right-hand-side evaluations (including those for the first step and the dense output).
+    pub n_rhs: u64,
+}
+
+/// The result of one attempted step.
+#[derive(Debug, Clone, Copy)]
+pub struct Attempt<const N: usize> {
+    /// The propagated solution at t + h.
+    pub y_new: [f64; N],
+    /// The scaled error norm (≤ 1 means accept).
+    pub err: f64,
+}
+
+/// One embedded Runge–Kutta pair. It keeps its stages between [`Method::attempt`] and
+/// [`Method::accept`] / [`Method::dense`], so everything stays on the stack.
+pub trait Method<const N: usize>: Default {
+    /// Name, as used in reports.
+    const NAME: &'static str;
+    /// Order of the propagated solution (used for the first step).
+    const ORDER: i32;
+    /// The exponent 1/(q+1) of the step controller, q the order of the error estimate.
+    const ERR_EXPONENT: f64;
+    /// PI controller's β (Hairer: 0.04 for DOPRI5, 0 for DOP853).
+    const BETA: f64;
+    /// Smallest and largest step-size factor.
+    const FAC_MIN: f64;
+    const FAC_MAX: f64;
+
+    /// Try a step of size `h` from (t, y), with `f0 = f(t, y)`. Adds its RHS evaluations to `n_rhs`.
+    fn attempt<S: OdeSystem<N>>(
+        &mut self,
+        sys: &S,
+        piece: &S::Piece,
+        t: f64,
+        y: &[f64; N],
+        f0: &[f64; N],
+        h: f64,
+        opts: &Options<N>,
+        n_rhs: &mut u64,
+    ) -> Attempt<N>;
+
+    /// The last attempt was accepted: return f(t + h, y_new) (free for FSAL methods).
+    fn accept<S: OdeSystem<N>>(&mut self, sys: &S, piece: &S::Piece, t_new: f64, y_new: &[f64; N], n_rhs: &mut u64) -> [f64; N];
+
+    /// Make the continuous output of the accepted step ready (may cost RHS evaluations).
+    fn prepare_dense<S: OdeSystem<N>>(&mut self, sys: &S, piece: &S::Piece, step: &StepData<N>, n_rhs: &mut u64);
+
+    /// The continuous output at θ ∈ [0, 1] of the accepted step; `prepare_dense` came first.
+    fn dense(&self, step: &StepData<N>, theta: f64) -> [f64; N];
+}
+
+/// The data of one accepted step.
+#[derive(Debug, Clone, Copy)]
+pub struct StepData<const N: usize> {
+    pub t0: f64,
+    pub t1: f64,
+    pub h: f64,
+    pub y0: [f64; N],
+    pub y1: [f64; N],
+    pub f0: [f64; N],
+    pub f1: [f64; N],
+}
+
+/// What an observer sees of one accepted step: its ends and the continuous output between them.
+pub struct StepView<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> {
+    pub data: &'a StepData<N>,
+    pub piece: &'a S::Piece,
+    sys: &'a S,
+    method: &'a mut M,
+    dense_ready: bool,
+    n_rhs: &'a mut u64,
+}
+
+impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
+    /// The continuous output at time t ∈ [t0, t1].
+    #[inline]
+    pub fn dense(&mut self, t: f64) -> [f64; N] {
+        if t == self.data.t0 {
+            return self.data.y0;
+        }
+        if t == self.data.t1 {
+            return self.data.y1;
+        }
+        if !self.dense_ready {
+            self.method.prepare_dense(self.sys, self.piece, self.data, self.n_rhs);
+            self.dense_ready = true;
+        }
+        self.method.dense(self.data, (t - self.data.t0) / self.data.h)
+    }
+
+    /// The system being integrated.
+    pub fn system(&self) -> &S {
+        self.sys
+    }
+}
+
+/// Integrate `sys` from `t_points[0]` to the last entry of `t_points`, starting at `y0`.
+/// `t_points` is the sorted list of breakpoints, the end point included; the integrator lands
+/// exactly on each. `observe` sees every accepted step and may stop the run with a reason.
+/// The statistics are returned whether or not the integration reached the end.
+pub fn integrate<S, M, O, const N: usize>(
+    sys: &S,
+    y0: [f64; N],
+    t_points: &[f64],
+    opts: &Options<N>,
+    observe: &mut O,
+) -> (Result<[f64; N], IntegrateError>, Stats)
+where
+    S: OdeSystem<N>,
+    M: Method<N>,
+    O: FnMut(&mut StepView<'_, S, M, N>) -> Result<(), &'static str>,
+{
+    let mut method = M::default();
+    let mut stats = Stats::default();
+    let mut y = y0;
+    let mut h_prev = f64::INFINITY;
+    let t_first = t_points.first().copied().unwrap_or(0.0);
+    for w in t_points.windows(2) {
+        let (ta, tb) = (w[0], w[1]);
+        if !(tb > ta) {
+            continue;
+        }
+        let piece = sys.piece(ta, tb);
+        let mut t = ta;
+        // Restart: f at the breakpoint, a fresh first step, PI memory cleared.
+        let mut f = sys.rhs(&piece, t, &y);
+        stats.n_rhs += 1;
+        let h_max = opts.h_max.min(tb - ta);
+        let mut h = initial_step::<S, N>(sys, &piece, t, &y, &f, opts, M::ORDER, h_max, &mut stats.n_rhs).min(h_prev);
+        let mut err_old = 1e-4_f64;
+        let mut last_rejected = false;
+        let scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
+        loop {
+            if stats.n_steps + stats.n_rejected >= opts.max_steps {
+                return (Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }), stats);
+            }
+            if 0.1 * h <= scale_t * f64::EPSILON {
+                return (Err(IntegrateError::StepSizeUnderflow { t, h }), stats);
+            }
+            // Land exactly on the breakpoint; never leave a sliver.
+            let landing = t + 1.01 * h >= tb;
+            if landing {
+                h = tb - t;
+            }
+            let a = method.attempt(sys, &piece, t, &y, &f, h, opts, &mut stats.n_rhs);
+            let err = a.err;
+            if !err.is_finite() {
+                // A non-finite trial state: shrink hard and retry; underflow reports it.
+                stats.n_rejected += 1;
+                last_rejected = true;
+                h *= 0.1;
+                if 0.1 * h <= scale_t * f64::EPSILON {
+                    return (Err(IntegrateError::NonFinite { t }), stats);
+                }
+                continue;
+            }
+            let fac11 = err.powf(M::ERR_EXPONENT - 0.75 * M::BETA);
+            if err <= 1.0 {
+                let fac = (fac11 / err_old.powf(M::BETA) / 0.9).clamp(1.0 / M::FAC_MAX, 1.0 / M::FAC_MIN);
+                let mut h_new = h / fac;
+                err_old = err.max(1e-4);
+                let t_new = if landing { tb } else { t + h };
+                let f_new = method.accept(sys, &piece, t_new, &a.y_new, &mut stats.n_rhs);
+                stats.n_steps += 1;
+                if let Err(reason) = sys.check(t_new, &a.y_new) {
+                    return (Err(IntegrateError::Model { t: t_new, reason }), stats);
+                }
+                let data = StepData { t0: t, t1: t_new, h, y0: y, y1: a.y_new, f0: f, f1: f_new };
+                {
+                    let mut view = StepView {
+                        data: &data,
+                        piece: &piece,
+                        sys,
+                        method: &mut method,
+                        dense_ready: false,
+                        n_rhs: &mut stats.n_rhs,
+                    };
+                    if let Err(reason) = observe(&mut view) {
+                        return (Err(IntegrateError::Model { t: t_new, reason }), stats);
+                    }
+                }
+                if last_rejected {
+                    h_new = h_new.min(h);
+                }
+                last_rejected = false;
+                y = a.y_new;
+                f = f_new;
+                t = t_new;
+                h_prev = h_new;
+                if landing {
+                    break;
+                }
+                h = h_new.min(h_max);
+            } else {
+                stats.n_rejected += 1;
+                last_rejected = true;
+                h /= (fac11 / 0.9).min(1.0 / M::FAC_MIN);
+            }
+        }
+    }
+    (Ok(y), stats)
+}
+
+/// Hairer's `HINIT`: a first step from the size of f and a finite-difference estimate of f'.
+#[allow(clippy::too_many_arguments)]
+fn initial_step<S: OdeSystem<N>, const N: usize>(
+    sys: &S,
+    piece: &S::Piece,
+    t: f64,
+    y: &[f64; N],
+    f0: &[f64; N],
+    opts: &Options<N>,
+    order: i32,
+    h_max: f64,
+    n_rhs: &mut u64,
+) -> f64 {
+    let mut dnf = 0.0;
+    let mut dny = 0.0;
+    let mut sk = [0.0; N];
+    for i in 0..N {
+        sk[i] = opts.atol[i] + opts.rtol * y[i].abs();
+        dnf += (f0[i] / sk[i]).powi(2);
+        dny += (y[i] / sk[i]).powi(2);
+    }
+    let mut h = if dnf <= 1e-10 || dny <= 1e-10 { 1e-6 } else { 0.01 * (dny / dnf).sqrt() };
+    h = h.min(h_max);
+    let mut y1 = [0.0; N];
+    for i in 0..N {
+        y1[i] = y[i] + h * f0[i];
+    }
+    let f1 = sys.rhs(piece, t + h, &y1);
+    *n_rhs += 1;
+    let mut der2 = 0.0;
+    for i in 0..N {
+        der2 += ((f1[i] - f0[i]) / sk[i]).powi(2);
+    }
+    let der2 = der2.sqrt() / h;
+    let der12 = der2.max(dnf.sqrt());
+    let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
+    (100.0 * h).min(h1).min(h_max)
+}
+
+/// The scaled RMS norm of an error vector.
+#[inline(always)]
+pub(crate) fn error_norm<const N: usize>(err: &[f64; N], y: &[f64; N], y_new: &[f64; N], opts: &Options<N>) -> f64 {
+    let mut s = 0.0;
+    for i in 0..N {
+        let sc = opts.atol[i] + opts.rtol * y[i].abs().max(y_new[i].abs());
+        let e = err[i] / sc;
+        s += e * e;
+    }
+    (s / N as f64).sqrt()
+}

@@ -1,0 +1,237 @@
+//! The Parquet sink: Arrow schemas with units, record batches from runs and time series, and
+//! atomic part files (write to a temporary name, fsync, rename), so a reader never sees a
+//! partial file.
+
+use crate::columns::{columns, units_json, Cell, ColType, Record};
+use crate::error::Error;
+use arrow::array::{ArrayRef, BooleanBuilder, Float64Builder, StringBuilder, StringDictionaryBuilder, UInt64Builder};
+use arrow::datatypes::{DataType, Field, Int32Type, Schema, SchemaRef};
+use arrow::record_batch::RecordBatch;
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+
+/// The version of the model the data comes from; bump it when results change meaning.
+pub const MODEL_VERSION: &str = "1";
+
+fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
+    Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))
+}
+
+/// The schema of `runs/*.parquet`: every output column, with its unit as field metadata.
+pub fn runs_schema() -> SchemaRef {
+    static SCHEMA: std::sync::OnceLock<SchemaRef> = std::sync::OnceLock::new();
+    SCHEMA
+        .get_or_init(|| {
+            let fields: Vec<Field> = columns()
+                .iter()
+                .map(|c| {
+                    let ty = match c.ty {
+                        ColType::F64 => DataType::Float64,
+                        ColType::Bool => DataType::Boolean,
+                        ColType::U64 => DataType::UInt64,
+                        ColType::Dict => DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8)),
+                        ColType::Str => DataType::Utf8,
+                    };
+                    field(c.name, ty, false, c.unit)
+                })
+                .collect();
+            Arc::new(Schema::new(fields))
+        })
+        .clone()
+}
+
+/// One record batch of runs, in the order given.
+pub fn runs_batch(records: &[Record]) -> RecordBatch {
+    let n = records.len();
+    let arrays: Vec<ArrayRef> = columns()
+        .iter()
+        .map(|c| -> ArrayRef {
+            match c.ty {
+                ColType::F64 => {
+                    let mut b = Float64Builder::with_capacity(n);
+                    for r in records {
+                        match r.cell(c.name) {
+                            Cell::F64(x) => b.append_value(x),
+                            other => unreachable!("column {} holds {other:?}", c.name),
+                        }
+                    }
+                    Arc::new(b.finish())
+                }
+                ColType::U64 => {
+                    let mut b = UInt64Builder::with_capacity(n);
+                    for r in records {
+                        match r.cell(c.name) {
+                            Cell::U64(x) => b.append_value(x),
+                            other => unreachable!("column {} holds {other:?}", c.name),
+                        }
+                    }
+                    Arc::new(b.finish())
+                }
+                ColType::Bool => {
+                    let mut b = BooleanBuilder::with_capacity(n);
+                    for r in records {
+                        match r.cell(c.name) {
+                            Cell::Bool(x) => b.append_value(x),
+                            other => unreachable!("column {} holds {other:?}", c.name),
+                        }
+                    }
+                    Arc::new(b.finish())
+                }
+                ColType::Dict => {
+                    let mut b = StringDictionaryBuilder::<Int32Type>::new();
+                    for r in records {
+                        match r.cell(c.name) {
+                            Cell::Str(s) => {
+                                b.append_value(s);
+                            }
+                            other => unreachable!("column {} holds {other:?}", c.name),
+                        }
+                    }
+                    Arc::new(b.finish())
+                }
+                ColType::Str => {
+                    let mut b = StringBuilder::with_capacity(n, 0);
+                    for r in records {
+                        match r.cell(c.name) {
+                            Cell::Str(s) => b.append_value(s),
+                            other => unreachable!("column {} holds {other:?}", c.name),
+                        }
+                    }
+                    Arc::new(b.finish())
+                }
+            }
+        })
+        .collect();
+    RecordBatch::try_new(runs_schema(), arrays).expect("runs batch matches its schema")
+}
+
+/// Samples of the time series, long format: one row per (run_id, t).
+#[derive(Debug, Default, Clone)]
+pub struct TimeSeries {
+    pub run_id: Vec<u64>,
+    pub t: Vec<f64>,
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub p_lower: Vec<f64>,
+    pub p_upper: Vec<f64>,
+}
+
+impl TimeSeries {
+    pub fn push(&mut self, run_id: u64, t: f64, y: &[f64; 4]) {
+        self.run_id.push(run_id);
+        self.t.push(t);
+        self.x.push(y[0]);
+        self.v.push(y[1]);
+        self.p_lower.push(y[2]);
+        self.p_upper.push(y[3]);
+    }
+
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    pub fn append(&mut self, other: &mut TimeSeries) {
+        self.run_id.append(&mut other.run_id);
+        self.t.append(&mut other.t);
+        self.x.append(&mut other.x);
+        self.v.append(&mut other.v);
+        self.p_lower.append(&mut other.p_lower);
+        self.p_upper.append(&mut other.p_upper);
+    }
+
+    pub const UNITS: [(&'static str, &'static str); 6] =
+        [("run_id", "-"), ("t", "s"), ("x", "m"), ("v", "m/s"), ("p_lower", "Pa"), ("p_upper", "Pa")];
+
+    pub fn schema() -> SchemaRef {
+        let fields: Vec<Field> = Self::UNITS
+            .iter()
+            .map(|(n, u)| field(n, if *n == "run_id" { DataType::UInt64 } else { DataType::Float64 }, false, u))
+            .collect();
+        Arc::new(Schema::new(fields))
+    }
+
+    pub fn units_json() -> String {
+        let map: serde_json::Map<String, serde_json::Value> =
+            Self::UNITS.iter().map(|(n, u)| (n.to_string(), serde_json::Value::String(u.to_string()))).collect();
+        serde_json::Value::Object(map).to_string()
+    }
+
+    pub fn batch(self) -> RecordBatch {
+        use arrow::array::{Float64Array, UInt64Array};
+        let arrays: Vec<ArrayRef> = vec![
+            Arc::new(UInt64Array::from(self.run_id)),
+            Arc::new(Float64Array::from(self.t)),
+            Arc::new(Float64Array::from(self.x)),
+            Arc::new(Float64Array::from(self.v)),
+            Arc::new(Float64Array::from(self.p_lower)),
+            Arc::new(Float64Array::from(self.p_upper)),
+        ];
+        RecordBatch::try_new(Self::schema(), arrays).expect("time series batch matches its schema")
+    }
+}
+
+/// File-level key-value metadata of every part file.
+pub fn file_metadata(spec_toml: Option<&str>, spec_sha256: Option<&str>, units_json: String) -> Vec<KeyValue> {
+    let mut kv = vec![
+        KeyValue::new("hydrosweep.version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        KeyValue::new("hydrosweep.model_version".to_string(), MODEL_VERSION.to_string()),
+        KeyValue::new("hydrosweep.units".to_string(), units_json),
+    ];
+    if let Some(t) = spec_toml {
+        kv.push(KeyValue::new("hydrosweep.spec_toml".to_string(), t.to_string()));
+    }
+    if let Some(s) = spec_sha256 {
+        kv.push(KeyValue::new("hydrosweep.spec_sha256".to_string(), s.to_string()));
+    }
+    kv
+}
+
+/// The default metadata for a runs file.
+pub fn runs_metadata(spec_toml: Option<&str>, spec_sha256: Option<&str>) -> Vec<KeyValue> {
+    file_metadata(spec_toml, spec_sha256, units_json())
+}
+
+/// Write `batches` to `path` atomically: a temporary file beside it, zstd, fsync, rename, fsync
+/// of the directory. On any error the temporary file is removed and `path` is untouched.
+pub fn write_parquet_atomic(path: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<(), Error> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let result = (|| -> Result<(), Error> {
+        let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
+            .set_max_row_group_row_count(Some(1 << 20))
+            .set_key_value_metadata(Some(metadata))
+            .build();
+        let out = |e: parquet::errors::ParquetError| Error::Output { path: tmp.clone(), message: e.to_string() };
+        let mut writer = ArrowWriter::try_new(file, schema, Some(props)).map_err(out)?;
+        for b in batches {
+            writer.write(b).map_err(out)?;
+        }
+        let mut file = writer.into_inner().map_err(out)?;
+        file.flush().map_err(|e| Error::io(&tmp, e))?;
+        file.sync_all().map_err(|e| Error::io(&tmp, e))?;
+        drop(file);
+        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}

@@ -98,3 +98,69 @@ pub fn median_of(repeat: usize, mut f: impl FnMut() -> Measurement) -> Measureme
     v.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
     v[v.len() / 2]
 }
+
+/// Largest relative deviation of each metric from a reference solution, over a set of cases.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Accuracy {
+    pub f_sim: f64,
+    pub zeta_sim: f64,
+    pub x_amplitude: f64,
+    pub x_center: f64,
+    pub p_extremes: f64,
+    pub v_max: f64,
+}
+
+impl Accuracy {
+    /// The bounds of issue #2: f_sim 1e-6; amplitude, centre, pressure extremes, v_max 1e-4;
+    /// zeta_sim 1e-2 (all relative).
+    pub fn within_bounds(&self) -> bool {
+        self.f_sim <= 1e-6
+            && self.x_amplitude <= 1e-4
+            && self.x_center <= 1e-4
+            && self.p_extremes <= 1e-4
+            && self.v_max <= 1e-4
+            && self.zeta_sim <= 1e-2
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / b.abs()
+    }
+}
+
+/// Compare `settings` against `reference` on `cases`, in parallel. A NaN in either (or a
+/// failed run) counts as an infinite error.
+pub fn accuracy(cases: &[Cylinder], settings: &SolverSettings, reference: &SolverSettings) -> Accuracy {
+    cases
+        .par_iter()
+        .map_init(Workspace::default, |ws, cyl| {
+            let a = simulate_with(cyl, settings, ws, None);
+            let b = simulate_with(cyl, reference, ws, None);
+            let e = |x: f64, y: f64| {
+                let r = rel(x, y);
+                if r.is_nan() { f64::INFINITY } else { r }
+            };
+            Accuracy {
+                f_sim: e(a.f_sim, b.f_sim),
+                zeta_sim: e(a.zeta_sim, b.zeta_sim),
+                x_amplitude: e(a.x_amplitude, b.x_amplitude),
+                x_center: e(a.x_center, b.x_center),
+                p_extremes: e(a.p_lower_max, b.p_lower_max)
+                    .max(e(a.p_lower_min, b.p_lower_min))
+                    .max(e(a.p_upper_max, b.p_upper_max))
+                    .max(e(a.p_upper_min, b.p_upper_min)),
+                v_max: e(a.v_max, b.v_max),
+            }
+        })
+        .reduce(Accuracy::default, |a, b| Accuracy {
+            f_sim: a.f_sim.max(b.f_sim),
+            zeta_sim: a.zeta_sim.max(b.zeta_sim),
+            x_amplitude: a.x_amplitude.max(b.x_amplitude),
+            x_center: a.x_center.max(b.x_center),
+            p_extremes: a.p_extremes.max(b.p_extremes),
+            v_max: a.v_max.max(b.v_max),
+        })
+}

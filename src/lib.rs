@@ -34,3 +34,4 @@ pub mod cli;
 pub mod columns;
 pub mod commands;
 pub mod sink;
+pub mod runner;

@@ -70,6 +70,10 @@ pub struct Derived {
     pub sign: f64,
     /// ν in m²/s.
     pub viscosity: f64,
+    /// m g, N.
+    pub weight: f64,
+    /// 1/m, 1/kg.
+    pub inv_mass: f64,
 }
 
 /// One validated case: inputs plus derived quantities. This is the ODE system of Eq. (1)-(3).
@@ -98,6 +102,8 @@ impl Cylinder {
             x_nominal: p.h + sign * p.speed * (p.t_move - p.t_ramp),
             sign,
             viscosity,
+            weight: p.mass * p.g,
+            inv_mass: 1.0 / p.mass,
         };
         Cylinder { inputs, derived }
     }
@@ -160,11 +166,14 @@ impl Cylinder {
         let (p, d) = (&self.inputs, &self.derived);
         let [x, v, pl, pu] = *y;
         let q = d.sign * u * p.speed; // commanded piston speed
+        let ll = x + p.dead_length; // V_L / A_L
+        let lu = p.stroke - x + p.dead_length; // V_U / A_U
+        let e_over = p.bulk_modulus / (ll * lu); // one division for both chambers
         [
-            v,                                                                                     // dx/dt = v
-            (pl * d.area_lower - pu * d.area_upper - p.mass * p.g - d.damping_c * v) / p.mass,     // Eq. (1)
-            p.bulk_modulus / (x + p.dead_length) * (q - v),                                        // Eq. (2)
-            p.bulk_modulus / (p.stroke - x + p.dead_length) * (v - q),                             // Eq. (3)
+            v,                                                                             // dx/dt = v
+            (pl * d.area_lower - pu * d.area_upper - d.weight - d.damping_c * v) * d.inv_mass, // Eq. (1)
+            e_over * lu * (q - v),                                                          // Eq. (2): E/V_L·(Q1 − A_L v)
+            e_over * ll * (v - q),                                                          // Eq. (3): E/V_U·(A_U v − Q2)
         ]
     }
 

@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""Redraw the paper's Figs. 5-10 from a hydrosweep dataset with time series.
+
+    python analysis/paper_figures.py DATASET_DIR --out FIGDIR
+
+One PNG per paper case (hoist from H = 0, 5, 8 m; lower from H = 10, 5, 2 m):
+fig05_hoist_H0.png ... fig10_lower_H2.png. Each shows x(t), the oscillation after the stop
+(x - x_nominal, in mm), and both chamber pressures p_lower(t), p_upper(t) in MPa, with every oil
+of the dataset overlaid and the stop t = t_move (from the runs table) marked.
+
+The runs table and the time series are joined on run_id with Polars. Exit code 2 (with a message)
+when the dataset has no time series or lacks one of the six cases.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import polars as pl  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from hsdata import DatasetError, axis_label, file_metadata, load_runs, part_files, run_main, scan_timeseries  # noqa: E402
+
+# (figure number, case number, direction, H) in the paper's order.
+CASES = (
+    (5, 1, "hoist", 0.0),
+    (6, 2, "hoist", 5.0),
+    (7, 3, "hoist", 8.0),
+    (8, 4, "lower", 10.0),
+    (9, 5, "lower", 5.0),
+    (10, 6, "lower", 2.0),
+)
+BUILTIN_OILS = ("ISO VG32", "Skydrol LD-4", "Skydrol 500B-4")
+OIL_STYLE = {
+    "ISO VG32": dict(color="#1f77b4", linestyle="-"),
+    "Skydrol LD-4": dict(color="#d62728", linestyle="--"),
+    "Skydrol 500B-4": dict(color="#2ca02c", linestyle=(0, (1.5, 1.2))),
+}
+RUN_COLUMNS = ("run_id", "direction", "H", "oil", "t_move", "t_end", "x_nominal", "f_d_lin", "f_sim",
+               "x_amplitude", "cavitation", "p_cav", "status")
+
+
+def figure_name(fig: int, direction: str, h: float) -> str:
+    return f"fig{fig:02d}_{direction}_H{h:g}.png"
+
+
+def select_cases(runs: pl.DataFrame, ts_ids: pl.Series) -> tuple[dict[tuple[str, float], pl.DataFrame], list[str]]:
+    """For each case, one run per oil that has a time series; the cases not found."""
+    with_ts = runs.filter(pl.col("run_id").is_in(ts_ids.implode()))
+    found, missing, notes = {}, [], []
+    for fig, case, direction, h in CASES:
+        sel = with_ts.filter(
+            (pl.col("direction").cast(pl.String) == direction) & ((pl.col("H") - h).abs() <= 1e-9 * max(1.0, h))
+        ).sort("run_id")
+        if sel.is_empty():
+            missing.append(f"case {case} (Fig. {fig}): {direction} from H = {h:g} m")
+            continue
+        first = sel.group_by("oil", maintain_order=True).first()
+        dropped = sel.height - first.height
+        if dropped:
+            notes.append(f"{direction} H = {h:g}: {sel.height} runs for {first.height} oil(s); "
+                         f"plotting the lowest run_id per oil, {dropped} ignored")
+        found[(direction, h)] = first
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    return found, missing
+
+
+def oil_order(oils: list[str]) -> list[str]:
+    return [o for o in BUILTIN_OILS if o in oils] + sorted(o for o in oils if o not in BUILTIN_OILS)
+
+
+def plot_case(fig_no: int, case_no: int, direction: str, h: float, sel: pl.DataFrame, ts: pl.DataFrame,
+              ts_units: dict[str, str], version: str, out: Path) -> None:
+    for col in ("p_lower", "p_upper"):
+        if ts_units.get(col, "Pa") != "Pa":
+            raise DatasetError(f"timeseries column {col} is in {ts_units[col]!r}, expected Pa")
+    mpa = 1e-6
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), constrained_layout=True)
+    ax_x, ax_pl = axes[0]
+    ax_dx, ax_pu = axes[1]
+    t_moves = sorted(set(sel["t_move"].to_list()))
+    t_end = max(sel["t_end"].to_list())
+    cav = bool(sel["cavitation"].any())
+
+    for oil in oil_order(sel["oil"].cast(pl.String).to_list()):
+        run = sel.filter(pl.col("oil").cast(pl.String) == oil).row(0, named=True)
+        d = ts.filter(pl.col("run_id") == run["run_id"]).sort("t")
+        style = OIL_STYLE.get(oil, {})
+        label = f"{oil}: f_sim = {run['f_sim']:.3f} Hz, amplitude {run['x_amplitude'] * 1e3:.2f} mm"
+        if run["status"] != "ok":
+            label += " (FAILED)"
+        t = d["t"].to_numpy()
+        ax_x.plot(t, d["x"].to_numpy(), lw=1.2, label=oil, **style)
+        after = d.filter(pl.col("t") >= run["t_move"] - 0.25)
+        ax_dx.plot(after["t"].to_numpy(), (after["x"].to_numpy() - run["x_nominal"]) * 1e3, lw=0.9,
+                   label=label, **style)
+        ax_pl.plot(t, d["p_lower"].to_numpy() * mpa, lw=0.9, label=oil, **style)
+        ax_pu.plot(t, d["p_upper"].to_numpy() * mpa, lw=0.9, label=oil, **style)
+
+    for ax in (ax_x, ax_dx, ax_pl, ax_pu):
+        for i, tm in enumerate(t_moves):
+            ax.axvline(tm, color="0.3", lw=1.0, ls=":", label=f"stop, t_move = {tm:g} s" if i == 0 else None)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel(axis_label("t", ts_units))
+    if cav:
+        p_cav = sel["p_cav"].min()
+        for ax in (ax_pl, ax_pu):
+            ax.axhline(p_cav * mpa, color="k", lw=0.8, ls="-.", label=f"p_cav = {p_cav * mpa:g} MPa")
+    ax_x.set_xlim(0, t_end)
+    ax_pl.set_xlim(0, t_end)
+    ax_pu.set_xlim(0, t_end)
+    ax_dx.set_xlim(min(t_moves) - 0.25, t_end)
+
+    ax_x.set_ylabel(axis_label("x", ts_units))
+    ax_x.set_title("piston position x(t)")
+    ax_dx.set_ylabel("x - x_nominal [mm]")
+    ax_dx.set_title("oscillation after the stop")
+    ax_pl.set_ylabel("p_lower [MPa]")
+    ax_pl.set_title("lower (cap-side) chamber pressure p_lower(t)")
+    ax_pu.set_ylabel("p_upper [MPa]")
+    ax_pu.set_title("upper (rod-side) chamber pressure p_upper(t)")
+    ax_x.legend(loc="best", fontsize=8)
+    ax_dx.legend(loc="upper right", fontsize=7.5)
+    ax_pl.legend(loc="best", fontsize=8)
+    ax_pu.legend(loc="best", fontsize=8)
+
+    verb = "hoisting" if direction == "hoist" else "lowering"
+    stop = ", ".join(f"{tm:g}" for tm in t_moves)
+    fig.suptitle(f"Fig. {fig_no}. Case {case_no}: start {verb} at H = {h:g} m, stop after {stop} s"
+                 f"{'  (cavitation flagged)' if cav else ''}\n"
+                 f"hydrosweep {version}", fontsize=12)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dataset", type=Path, help="dataset directory written by `hydrosweep run`")
+    ap.add_argument("--out", type=Path, default=Path("out/figures"), help="figure directory (default out/figures)")
+    args = ap.parse_args()
+
+    runs, _ = load_runs(args.dataset, required=RUN_COLUMNS)
+    ts_lazy, ts_units = scan_timeseries(args.dataset)
+    ts_ids = ts_lazy.select(pl.col("run_id").unique()).collect()["run_id"]
+    found, missing = select_cases(runs.select(RUN_COLUMNS), ts_ids)
+    if missing:
+        raise DatasetError(f"{args.dataset} lacks {len(missing)} of the paper's six cases (with a time series):\n  "
+                           + "\n  ".join(missing))
+
+    chosen = pl.concat(list(found.values()))
+    # Join runs <-> timeseries on run_id (only the chosen runs are read from the time series).
+    joined = (
+        ts_lazy.filter(pl.col("run_id").is_in(chosen["run_id"].implode()))
+        .join(chosen.lazy().select("run_id", "direction", "H", "oil"), on="run_id", how="inner")
+        .collect()
+    )
+    meta = file_metadata(part_files(args.dataset, "runs")[0])
+    version = f"{meta.get('hydrosweep.version', '?')}, model {meta.get('hydrosweep.model_version', '?')}"
+    args.out.mkdir(parents=True, exist_ok=True)
+    for fig_no, case_no, direction, h in CASES:
+        sel = found[(direction, h)]
+        ts = joined.filter(pl.col("run_id").is_in(sel["run_id"].implode()))
+        out = args.out / figure_name(fig_no, direction, h)
+        plot_case(fig_no, case_no, direction, h, sel, ts, ts_units, version, out)
+        print(out)
+
+
+if __name__ == "__main__":
+    run_main(main)

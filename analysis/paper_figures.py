@@ -5,7 +5,7 @@
 
 One PNG per paper case (hoist from H = 0, 5, 8 m; lower from H = 10, 5, 2 m):
 fig05_hoist_H0.png ... fig10_lower_H2.png. Each shows x(t), the oscillation after the stop
-(x - x_nominal, in mm), and both chamber pressures p_lower(t), p_upper(t) in MPa, with every oil
+(x - x_nominal in mm, first --zoom seconds), and both chamber pressures p_lower(t), p_upper(t) in MPa, with every oil
 of the dataset overlaid and the stop t = t_move (from the runs table) marked.
 
 The runs table and the time series are joined on run_id with Polars. Exit code 2 (with a message)
@@ -38,9 +38,9 @@ CASES = (
 )
 BUILTIN_OILS = ("ISO VG32", "Skydrol LD-4", "Skydrol 500B-4")
 OIL_STYLE = {
-    "ISO VG32": dict(color="#1f77b4", linestyle="-"),
-    "Skydrol LD-4": dict(color="#d62728", linestyle="--"),
-    "Skydrol 500B-4": dict(color="#2ca02c", linestyle=(0, (1.5, 1.2))),
+    "ISO VG32": dict(color="#1f77b4"),
+    "Skydrol LD-4": dict(color="#d62728"),
+    "Skydrol 500B-4": dict(color="#2ca02c"),
 }
 RUN_COLUMNS = ("run_id", "direction", "H", "oil", "t_move", "t_end", "x_nominal", "f_d_lin", "f_sim",
                "x_amplitude", "cavitation", "p_cav", "status")
@@ -77,66 +77,70 @@ def oil_order(oils: list[str]) -> list[str]:
 
 
 def plot_case(fig_no: int, case_no: int, direction: str, h: float, sel: pl.DataFrame, ts: pl.DataFrame,
-              ts_units: dict[str, str], version: str, out: Path) -> None:
+              ts_units: dict[str, str], version: str, out: Path, zoom: float) -> None:
     for col in ("p_lower", "p_upper"):
         if ts_units.get(col, "Pa") != "Pa":
             raise DatasetError(f"timeseries column {col} is in {ts_units[col]!r}, expected Pa")
     mpa = 1e-6
-    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), constrained_layout=True)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8), layout="constrained")
     ax_x, ax_pl = axes[0]
     ax_dx, ax_pu = axes[1]
     t_moves = sorted(set(sel["t_move"].to_list()))
     t_end = max(sel["t_end"].to_list())
     cav = bool(sel["cavitation"].any())
+    dx_lim = 0.0  # largest |x - x_nominal| after the stop, mm
 
     for oil in oil_order(sel["oil"].cast(pl.String).to_list()):
         run = sel.filter(pl.col("oil").cast(pl.String) == oil).row(0, named=True)
         d = ts.filter(pl.col("run_id") == run["run_id"]).sort("t")
-        style = OIL_STYLE.get(oil, {})
-        label = f"{oil}: f_sim = {run['f_sim']:.3f} Hz, amplitude {run['x_amplitude'] * 1e3:.2f} mm"
-        if run["status"] != "ok":
-            label += " (FAILED)"
+        style = dict(color=OIL_STYLE.get(oil, {}).get("color"), lw=0.9)
+        label = (f"{oil}  (run {run['run_id']}: f_sim = {run['f_sim']:.3f} Hz, f_d_lin = {run['f_d_lin']:.3f} Hz, "
+                 f"amplitude {run['x_amplitude'] * 1e3:.2f} mm{', cavitation' if run['cavitation'] else ''}"
+                 f"{', FAILED' if run['status'] != 'ok' else ''})")
         t = d["t"].to_numpy()
-        ax_x.plot(t, d["x"].to_numpy(), lw=1.2, label=oil, **style)
-        after = d.filter(pl.col("t") >= run["t_move"] - 0.25)
-        ax_dx.plot(after["t"].to_numpy(), (after["x"].to_numpy() - run["x_nominal"]) * 1e3, lw=0.9,
-                   label=label, **style)
-        ax_pl.plot(t, d["p_lower"].to_numpy() * mpa, lw=0.9, label=oil, **style)
-        ax_pu.plot(t, d["p_upper"].to_numpy() * mpa, lw=0.9, label=oil, **style)
+        ax_x.plot(t, d["x"].to_numpy(), label=label, **style)
+        win = d.filter((pl.col("t") >= run["t_move"] - 0.5) & (pl.col("t") <= run["t_move"] + zoom))
+        ax_dx.plot(win["t"].to_numpy(), (win["x"].to_numpy() - run["x_nominal"]) * 1e3, **style)
+        post = win.filter(pl.col("t") >= run["t_move"])
+        if post.height:
+            dx_post = (post["x"].to_numpy() - run["x_nominal"]) * 1e3
+            dx_lim = max(dx_lim, float(abs(dx_post).max()))
+        ax_pl.plot(t, d["p_lower"].to_numpy() * mpa, **style)
+        ax_pu.plot(t, d["p_upper"].to_numpy() * mpa, **style)
 
     for ax in (ax_x, ax_dx, ax_pl, ax_pu):
         for i, tm in enumerate(t_moves):
-            ax.axvline(tm, color="0.3", lw=1.0, ls=":", label=f"stop, t_move = {tm:g} s" if i == 0 else None)
+            ax.axvline(tm, color="k", lw=1.1, ls="--", label=f"stop: t = t_move = {tm:g} s" if (i == 0 and ax is ax_x) else None)
         ax.grid(True, alpha=0.3)
         ax.set_xlabel(axis_label("t", ts_units))
-    if cav:
-        p_cav = sel["p_cav"].min()
-        for ax in (ax_pl, ax_pu):
-            ax.axhline(p_cav * mpa, color="k", lw=0.8, ls="-.", label=f"p_cav = {p_cav * mpa:g} MPa")
-    ax_x.set_xlim(0, t_end)
-    ax_pl.set_xlim(0, t_end)
-    ax_pu.set_xlim(0, t_end)
-    ax_dx.set_xlim(min(t_moves) - 0.25, t_end)
+    # The cavitation threshold, on the chamber panels whose pressure goes below zero (gauge).
+    p_cav = sel["p_cav"].min()
+    for ax, col in ((ax_pl, "p_lower"), (ax_pu, "p_upper")):
+        if ts[col].min() < 0.0:
+            ax.axhline(p_cav * mpa, color="k", lw=0.9, ls="-.")
+            ax.annotate(f"p_cav = {p_cav * mpa:g} MPa", xy=(0.99, p_cav * mpa), xycoords=("axes fraction", "data"),
+                        ha="right", va="top", fontsize=8, bbox=dict(fc="white", ec="none", alpha=0.8, pad=1))
+    for ax in (ax_x, ax_pl, ax_pu):
+        ax.set_xlim(0, t_end)
+    ax_dx.set_xlim(min(t_moves) - 0.5, min(max(t_moves) + zoom, t_end))
+    if dx_lim > 0:
+        ax_dx.set_ylim(-1.3 * dx_lim, 1.3 * dx_lim)  # the approach before the stop runs off the top/bottom
 
     ax_x.set_ylabel(axis_label("x", ts_units))
     ax_x.set_title("piston position x(t)")
     ax_dx.set_ylabel("x - x_nominal [mm]")
-    ax_dx.set_title("oscillation after the stop")
+    ax_dx.set_title(f"position around x_nominal, first {zoom:g} s after the stop")
     ax_pl.set_ylabel("p_lower [MPa]")
     ax_pl.set_title("lower (cap-side) chamber pressure p_lower(t)")
     ax_pu.set_ylabel("p_upper [MPa]")
     ax_pu.set_title("upper (rod-side) chamber pressure p_upper(t)")
-    ax_x.legend(loc="best", fontsize=8)
-    ax_dx.legend(loc="upper right", fontsize=7.5)
-    ax_pl.legend(loc="best", fontsize=8)
-    ax_pu.legend(loc="best", fontsize=8)
+    fig.legend(*ax_x.get_legend_handles_labels(), loc="outside lower center", ncol=1, fontsize=9, frameon=False)
 
     verb = "hoisting" if direction == "hoist" else "lowering"
     stop = ", ".join(f"{tm:g}" for tm in t_moves)
     fig.suptitle(f"Fig. {fig_no}. Case {case_no}: start {verb} at H = {h:g} m, stop after {stop} s"
-                 f"{'  (cavitation flagged)' if cav else ''}\n"
-                 f"hydrosweep {version}", fontsize=12)
-    fig.savefig(out, dpi=120)
+                 f"    [hydrosweep {version}]", fontsize=12)
+    fig.savefig(out, dpi=110)
     plt.close(fig)
 
 
@@ -144,6 +148,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dataset", type=Path, help="dataset directory written by `hydrosweep run`")
     ap.add_argument("--out", type=Path, default=Path("out/figures"), help="figure directory (default out/figures)")
+    ap.add_argument("--zoom", type=float, default=3.0, help="length (s) of the after-stop window panel (default 3)")
     args = ap.parse_args()
 
     runs, _ = load_runs(args.dataset, required=RUN_COLUMNS)
@@ -168,7 +173,7 @@ def main() -> None:
         sel = found[(direction, h)]
         ts = joined.filter(pl.col("run_id").is_in(sel["run_id"].implode()))
         out = args.out / figure_name(fig_no, direction, h)
-        plot_case(fig_no, case_no, direction, h, sel, ts, ts_units, version, out)
+        plot_case(fig_no, case_no, direction, h, sel, ts, ts_units, version, out, args.zoom)
         print(out)
 
 

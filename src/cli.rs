@@ -41,7 +41,7 @@ pub struct SolverArgs {
 #[derive(Debug, Args)]
 pub struct CaseArgs {
     /// Start position H (m): piston distance from the lower bottom.
-    #[arg(long = "H", value_name = "METRES")]
+    #[arg(long = "H", value_name = "METRES", allow_negative_numbers = true)]
     pub h: f64,
     /// hoist or lower.
     #[arg(long)]
@@ -50,7 +50,7 @@ pub struct CaseArgs {
     #[arg(long)]
     pub oil: Option<String>,
     /// Override any model parameter: --set key=value (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
     /// Print JSON instead of a table.
     #[arg(long)]

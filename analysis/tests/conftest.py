@@ -204,7 +204,8 @@ def build_synthetic_dataset(exe: Path, spec_path: Path, out: Path, runs_per_part
             rows.append(rec)
             t = pq.read_table(ts_file)
             if file_meta is None:
-                file_meta = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()
+                # file-level key-value metadata (arrow-rs leaves the Arrow schema's own empty)
+                file_meta = {k.decode(): v.decode() for k, v in (pq.read_metadata(ts_file).metadata or {}).items()
                              if k.startswith(b"hydrosweep.")}
             if want_ts:
                 ts_tables.append(t.set_column(0, "run_id", pa.array(np.full(t.num_rows, run_id, np.uint64))))

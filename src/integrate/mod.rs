@@ -43,6 +43,13 @@ pub trait OdeSystem<const N: usize> {
     fn check(&self, _t: f64, _y: &[f64; N]) -> Result<(), &'static str> {
         Ok(())
     }
+
+    /// When the step size underflows at state `y`, the model's reading of why (for the
+    /// cylinder: a chamber volume collapsing, which drives its pressure to infinity).
+    #[inline]
+    fn diagnose(&self, _y: &[f64; N]) -> Option<&'static str> {
+        None
+    }
 }
 
 /// Tolerances and limits of one integration.
@@ -228,7 +235,10 @@ where
                 return (Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }), stats);
             }
             if 0.1 * h <= scale_t * f64::EPSILON {
-                return (Err(IntegrateError::StepSizeUnderflow { t, h }), stats);
+                return match sys.diagnose(&y) {
+                    Some(reason) => (Err(IntegrateError::Model { t, reason }), stats),
+                    None => (Err(IntegrateError::StepSizeUnderflow { t, h }), stats),
+                };
             }
             // Land exactly on the breakpoint; never leave a sliver.
             let landing = t + 1.01 * h >= tb;
@@ -237,6 +247,17 @@ where
             }
             let a = method.attempt(sys, &piece, t, &y, &f, h, opts, &mut stats.n_rhs);
             let err = a.err;
+            // A trial state outside the model's domain is a rejection; if the step size then
+            // underflows, the domain is the reason.
+            if let Err(reason) = sys.check(t + h, &a.y_new) {
+                stats.n_rejected += 1;
+                last_rejected = true;
+                h *= 0.5;
+                if 0.1 * h <= scale_t * f64::EPSILON {
+                    return (Err(IntegrateError::Model { t, reason }), stats);
+                }
+                continue;
+            }
             if !err.is_finite() {
                 // A non-finite trial state: shrink hard and retry; underflow reports it.
                 stats.n_rejected += 1;

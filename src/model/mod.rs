@@ -232,6 +232,19 @@ impl crate::integrate::OdeSystem<N_STATE> for Cylinder {
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
         self.rhs_with_valve(piece.at(t), y)
     }
+    /// A step-size underflow with a chamber below 1 % of its dead volume is that chamber
+    /// collapsing: its pressure E·ln(V) runs away as V → 0.
+    fn diagnose(&self, y: &[f64; N_STATE]) -> Option<&'static str> {
+        let (x, l0) = (y[X], self.inputs.dead_length);
+        if x + l0 < 0.01 * l0 {
+            Some("lower chamber volume reached zero")
+        } else if self.inputs.stroke - x + l0 < 0.01 * l0 {
+            Some("upper chamber volume reached zero")
+        } else {
+            None
+        }
+    }
+
     /// A chamber volume that reaches zero ends the run: the model has left its domain.
     #[inline]
     fn check(&self, _t: f64, y: &[f64; N_STATE]) -> Result<(), &'static str> {

@@ -52,7 +52,7 @@ def figure_name(fig: int, direction: str, h: float) -> str:
 
 def select_cases(runs: pl.DataFrame, ts_ids: pl.Series) -> tuple[dict[tuple[str, float], pl.DataFrame], list[str]]:
     """For each case, one run per oil that has a time series; the cases not found."""
-    with_ts = runs.filter(pl.col("run_id").is_in(ts_ids.implode()))
+    with_ts = runs.filter(pl.col("run_id").is_in(ts_ids.to_list()))
     found, missing, notes = {}, [], []
     for fig, case, direction, h in CASES:
         sel = with_ts.filter(
@@ -162,7 +162,7 @@ def main() -> None:
     chosen = pl.concat(list(found.values()))
     # Join runs <-> timeseries on run_id (only the chosen runs are read from the time series).
     joined = (
-        ts_lazy.filter(pl.col("run_id").is_in(chosen["run_id"].implode()))
+        ts_lazy.filter(pl.col("run_id").is_in(chosen["run_id"].to_list()))
         .join(chosen.lazy().select("run_id", "direction", "H", "oil"), on="run_id", how="inner")
         .collect()
     )
@@ -171,7 +171,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     for fig_no, case_no, direction, h in CASES:
         sel = found[(direction, h)]
-        ts = joined.filter(pl.col("run_id").is_in(sel["run_id"].implode()))
+        ts = joined.filter(pl.col("run_id").is_in(sel["run_id"].to_list()))
         out = args.out / figure_name(fig_no, direction, h)
         plot_case(fig_no, case_no, direction, h, sel, ts, ts_units, version, out, args.zoom)
         print(out)

@@ -63,6 +63,7 @@ sample_dt = 0.01
 """
 
 # A small H x bore grid (both directions, so design_maps.py has to average 2 runs per cell).
+# 126 runs with time series: more than one chunk of the runner, so several part files.
 DESIGN_SPEC = f"""\
 # interop test: a small design map, H x bore x direction x oil
 name = "interop-design"
@@ -75,6 +76,24 @@ H = {{ linspace = [0.5, 9.5, 7] }}
 bore = [0.25, 0.3, 0.35]
 direction = ["hoist", "lower"]
 oil = {_oils_toml()}
+
+[output]
+timeseries = true
+sample_dt = 0.01
+"""
+
+# Two runs without time series.
+PLAIN_SPEC = """\
+# interop test: no time series
+name = "interop-plain"
+
+[base]
+t_end = 15.0
+oil = "ISO VG32"
+
+[[grid]]
+direction = ["hoist"]
+H = [1.0, 9.0]
 
 [output]
 timeseries = false
@@ -118,6 +137,11 @@ def design_dataset(tmp_path_factory) -> Dataset:
     return _make_dataset(tmp_path_factory, "design", DESIGN_SPEC)
 
 
+@pytest.fixture(scope="session")
+def plain_dataset(tmp_path_factory) -> Dataset:
+    return _make_dataset(tmp_path_factory, "plain", PLAIN_SPEC)
+
+
 # --- reporting which tests ran on the synthetic fallback -------------------------------------
 
 _SYNTHETIC_TESTS: list[str] = []
@@ -151,8 +175,7 @@ def pytest_terminal_summary(terminalreporter):
 # --json` (the run rows) and `case --timeseries` (the samples), expanding the spec as
 # base + each [[grid]] block's cartesian product (blocks concatenated, last key fastest).
 # =============================================================================================
-def build_synthetic_dataset(exe: Path, spec_path: Path, out: Path, runs_per_part: int = 50,
-                            ts_runs_per_part: int = 7) -> None:
+def build_synthetic_dataset(exe: Path, spec_path: Path, out: Path) -> None:
     import hashlib
     import itertools
     import json
@@ -211,6 +234,7 @@ def build_synthetic_dataset(exe: Path, spec_path: Path, out: Path, runs_per_part
                 ts_tables.append(t.set_column(0, "run_id", pa.array(np.full(t.num_rows, run_id, np.uint64))))
 
     sha = hashlib.sha256(spec_text.encode()).hexdigest()
+    chunk = 32 if want_ts else 4096  # runs per part, as src/runner.rs (CHUNK_RUNS*)
 
     def meta(cols):
         return {
@@ -234,20 +258,22 @@ def build_synthetic_dataset(exe: Path, spec_path: Path, out: Path, runs_per_part
             pq.write_table(t, directory / f"part-{i:06d}.parquet", compression="zstd")
 
     runs_schema = schema(RUN_COLUMNS)
-    arrays = []
-    for name, _, kind in RUN_COLUMNS:
-        col = [r[name] for r in rows]
-        if kind == "f64":
-            arrays.append(pa.array([math.nan if v is None else float(v) for v in col], pa.float64()))
-        elif kind == "dict":
-            arrays.append(pa.array(col, pa.string()).dictionary_encode())
-        else:
-            arrays.append(pa.array(col, arrow_type[kind]))
-    runs = pa.Table.from_arrays(arrays, schema=runs_schema)
-    write_parts(out / "runs", [runs.slice(i, runs_per_part) for i in range(0, runs.num_rows, runs_per_part)])
+
+    def runs_table(chunk_rows):  # each part its own dictionaries, as a per-batch writer makes them
+        arrays = []
+        for name, _, kind in RUN_COLUMNS:
+            col = [r[name] for r in chunk_rows]
+            if kind == "f64":
+                arrays.append(pa.array([math.nan if v is None else float(v) for v in col], pa.float64()))
+            elif kind == "dict":
+                arrays.append(pa.array(col, pa.string()).dictionary_encode())
+            else:
+                arrays.append(pa.array(col, arrow_type[kind]))
+        return pa.Table.from_arrays(arrays, schema=runs_schema)
+
+    write_parts(out / "runs", [runs_table(rows[i:i + chunk]) for i in range(0, len(rows), chunk)])
     if want_ts:
         ts_schema = schema(TIMESERIES_COLUMNS)
-        parts = [pa.concat_tables(ts_tables[i:i + ts_runs_per_part]).cast(ts_schema)
-                 for i in range(0, len(ts_tables), ts_runs_per_part)]
+        parts = [pa.concat_tables(ts_tables[i:i + chunk]).cast(ts_schema) for i in range(0, len(ts_tables), chunk)]
         write_parts(out / "timeseries", [p.replace_schema_metadata(ts_schema.metadata) for p in parts])
 # ============================= end of TEMPORARY FALLBACK =====================================

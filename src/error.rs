@@ -107,7 +107,7 @@ pub enum Error {
 
     /// A bad sweep spec: the file, line and key are in the message.
     #[error("{0}")]
-    Spec(String),
+    Spec(#[from] crate::spec::SpecError),
 
     #[error("{path}: {source}")]
     Io { path: std::path::PathBuf, source: std::io::Error },

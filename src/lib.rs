@@ -26,6 +26,8 @@ pub mod integrate;
 pub mod linear;
 pub mod metrics;
 pub mod model;
+pub mod plan;
+pub mod spec;
 
 pub use error::{EigenError, IntegrateError, ParamError};
 pub use metrics::{simulate, RunOutput, SolverSettings, Status};

@@ -1,0 +1,928 @@
+//! Sweep specs: the TOML file that describes a design-space study, parsed and strictly validated.
+//!
+//! A spec is read with [`Spec::from_file`] (or [`Spec::parse`] for text) and turned into a
+//! lazily decoded run list by [`crate::plan::Plan`]. `sweeps/README.md` is the user reference;
+//! this is the summary.
+//!
+//! ```toml
+//! name = "example"                 # required, non-empty
+//! description = "what and why"     # optional
+//! skip_invalid = false             # optional: drop invalid grid points instead of failing
+//!
+//! [base]                           # fixed values over the model defaults (any parameter key)
+//! t_end = 15
+//! oil = "ISO VG32"
+//!
+//! [[grid]]                         # a Cartesian product; keys in file order, first outermost
+//! H = { linspace = [0.2, 9.8, 49] }
+//! direction = ["hoist", "lower"]
+//! bore = [0.25, 0.3, 0.35]
+//!
+//! [[grid]]                         # another block, appended after the first
+//! H = [5]
+//! direction = ["hoist"]
+//! k_delta = { logspace = [2e3, 4e4, 5] }
+//!
+//! [oils."My oil"]                  # a custom oil, usable by name in [base] and grids
+//! density = 870.0
+//! viscosity_cst = 32.0
+//! bulk_modulus = 1.5e9
+//!
+//! [solver]                         # over SolverSettings::default()
+//! method = "dopri5"
+//! rtol = 1e-8
+//!
+//! [output]
+//! timeseries = false
+//! sample_dt = 0.001
+//! ```
+//!
+//! ## Grid values
+//! A grid value is a non-empty list (numbers, TOML integers included, or strings for `oil` and
+//! `direction`) or one generator:
+//! - `{ linspace = [a, b, n] }`: n points from a to b inclusive, a + (b − a)·i/(n − 1), the last
+//!   exactly b (the formula of [`crate::bench::linspace`]);
+//! - `{ logspace = [a, b, n] }`: a and b are the END VALUES (not exponents), a, b > 0:
+//!   a·(b/a)^(i/(n − 1)), the first exactly a and the last exactly b;
+//! - `{ range = [a, b, step] }`: a + i·step for i = 0, 1, … while it does not pass b; b is
+//!   included when it is hit to within 1e-9·|step| (and is then exactly b). A zero step, or one
+//!   whose sign does not lead from a to b, is an error.
+//!
+//! n must be a TOML integer ≥ 1 (n = 1 gives [a]). An axis may hold at most
+//! [`MAX_AXIS_VALUES`] values.
+//!
+//! ## Run ids
+//! Inside a `[[grid]]` block the product runs over the keys in file order with the FIRST key
+//! OUTERMOST, as nested loops written in that order (the last key varies fastest). The plan is
+//! the concatenation of the blocks in file order, and `run_id` is the 0-based index of a point in
+//! that full product. It depends only on the spec text, so it is stable and identical on every
+//! machine. With `skip_invalid = true` the invalid points are dropped but the remaining points
+//! keep their index in the full product (the ids have gaps), so a point has the same id whether
+//! or not skipping is on.
+//!
+//! ## Choices (where the format could go either way)
+//! - A spec needs at least one `[[grid]]` block. An EMPTY `[[grid]]` block (no keys) is the empty
+//!   product: exactly one run of `[base]`; that is how a single run is written.
+//! - A key may not be both in `[base]` and in a `[[grid]]` block: the grid would silently
+//!   override the base value. Different blocks may sweep the same key.
+//! - Every block must get `H` and `direction` from itself or from `[base]`.
+//! - A custom oil may not reuse a built-in oil's name (that would silently change what
+//!   "ISO VG32" means in the results).
+//! - `[solver] max_steps` accepts an integer or an integral float (`1e6`).
+//!
+//! ## Errors
+//! Every [`SpecError`] names the file, the 1-based line, and the key (dotted, e.g.
+//! `grid[0].rod`, `base.H`, `oils."My oil".density`), plus the allowed values or range where
+//! there is one, and a `did you mean` suggestion for unknown keys. Missing top-level keys are
+//! reported at line 1; a missing field of a table at the line of its header.
+
+use crate::bench::linspace;
+use crate::error::ParamError;
+use crate::metrics::{MethodKind, SolverSettings};
+use crate::model::params::{key_spec, suggest, KeyKind};
+use crate::model::{Oil, OilCatalog, Params, Value, BUILTIN_OILS};
+use sha2::{Digest, Sha256};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use toml::de::{DeTable, DeValue};
+use toml::Spanned;
+
+/// The most values one grid axis may hold (generators included).
+pub const MAX_AXIS_VALUES: usize = 1_000_000;
+
+/// A bad sweep spec: where (file, line), which key, and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct SpecError {
+    /// The file as the caller named it.
+    pub file: String,
+    /// 1-based line; `None` only when the file could not be read.
+    pub line: Option<usize>,
+    /// The dotted key, e.g. `grid[0].rod`.
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.file)?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+        }
+        f.write_str(": ")?;
+        if let Some(key) = &self.key {
+            write!(f, "key `{key}`: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+/// `[output]`: what to write besides the run table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputSettings {
+    /// Write each run's sampled time series.
+    pub timeseries: bool,
+    /// Sampling step of the time series, s.
+    pub sample_dt: f64,
+}
+
+impl Default for OutputSettings {
+    fn default() -> Self {
+        OutputSettings { timeseries: false, sample_dt: 0.001 }
+    }
+}
+
+/// A fixed value from `[base]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    pub key: &'static str,
+    pub value: Value,
+    /// Line of the key.
+    pub line: usize,
+}
+
+/// How an axis's values were written.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Generator {
+    List,
+    Linspace { a: f64, b: f64, n: usize },
+    Logspace { a: f64, b: f64, n: usize },
+    Range { a: f64, b: f64, step: f64 },
+}
+
+/// One key of a `[[grid]]` block and its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub key: &'static str,
+    pub values: Vec<Value>,
+    pub generator: Generator,
+    /// Line of the key.
+    pub line: usize,
+}
+
+/// One `[[grid]]` block.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    /// 0-based position among the blocks.
+    pub index: usize,
+    /// Line of the `[[grid]]` header.
+    pub line: usize,
+    /// In file order: the first is the outermost loop.
+    pub axes: Vec<Axis>,
+}
+
+impl Grid {
+    /// The number of points of this block (1 for an empty block), `None` on u64 overflow.
+    pub fn count(&self) -> Option<u64> {
+        self.axes.iter().try_fold(1u64, |acc, a| acc.checked_mul(a.values.len() as u64))
+    }
+}
+
+/// A parsed, validated sweep spec.
+#[derive(Debug, Clone)]
+pub struct Spec {
+    /// The file as the caller named it (used in every message).
+    pub file: PathBuf,
+    pub name: String,
+    pub description: Option<String>,
+    pub skip_invalid: bool,
+    /// `[base]`, in file order.
+    pub base: Vec<Setting>,
+    /// The `[[grid]]` blocks, in file order.
+    pub grids: Vec<Grid>,
+    /// The `[oils.NAME]` definitions, in file order.
+    pub custom_oils: Vec<Oil>,
+    /// Built-in oils plus the custom ones.
+    pub oils: OilCatalog,
+    pub solver: SolverSettings,
+    pub output: OutputSettings,
+    /// The raw TOML text.
+    pub text: String,
+    /// sha256 of `text`, lowercase hex.
+    pub sha256: String,
+    /// Line of the `[oils.NAME]` headers, parallel to `custom_oils`.
+    pub oil_lines: Vec<usize>,
+}
+
+impl Spec {
+    /// Read and parse a spec file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Spec, SpecError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+            file: path.display().to_string(),
+            line: None,
+            key: None,
+            message: format!("cannot read the spec: {e}"),
+        })?;
+        Spec::parse(&text, path)
+    }
+
+    /// Parse spec text; `file` names it in messages.
+    pub fn parse(text: &str, file: impl AsRef<Path>) -> Result<Spec, SpecError> {
+        Parser::new(text, file.as_ref()).run()
+    }
+
+    /// An error about this spec.
+    pub fn error(&self, line: usize, key: Option<String>, message: impl Into<String>) -> SpecError {
+        SpecError { file: self.file.display().to_string(), line: Some(line), key, message: message.into() }
+    }
+
+    /// The `[base]` setting of `key`, if any.
+    pub fn base_setting(&self, key: &str) -> Option<&Setting> {
+        self.base.iter().find(|s| s.key == key)
+    }
+
+    /// Model defaults with `[base]` applied.
+    pub fn base_params(&self) -> Params {
+        let mut p = Params::default();
+        for s in &self.base {
+            p.set(s.key, s.value.clone()).expect("[base] values are validated at parse time");
+        }
+        p
+    }
+}
+
+/// `n` points from `a` to `b`, geometric: a·(b/a)^(i/(n−1)); first exactly a, last exactly b.
+pub fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => vec![],
+        1 => vec![a],
+        _ => (0..n)
+            .map(|i| match i {
+                0 => a,
+                _ if i == n - 1 => b,
+                _ => a * (b / a).powf(i as f64 / (n - 1) as f64),
+            })
+            .collect(),
+    }
+}
+
+/// The values a + i·step that do not pass b (b included, exactly, when hit to within
+/// 1e-9·|step|). `Err` explains a zero or wrong-sign step or too many values.
+pub fn range(a: f64, b: f64, step: f64) -> Result<Vec<f64>, String> {
+    if step == 0.0 {
+        return Err("range step must not be zero".into());
+    }
+    if b != a && (b - a).signum() != step.signum() {
+        return Err(format!(
+            "range step = {step} has the wrong sign: from a = {a} to b = {b} it must be {}",
+            if b > a { "positive" } else { "negative" }
+        ));
+    }
+    let tol = 1e-9 * step.abs();
+    let q = (b - a) / step;
+    if q + 1.0 > MAX_AXIS_VALUES as f64 {
+        return Err(format!("range gives {} values, more than the limit of {MAX_AXIS_VALUES} per axis", q.floor() + 1.0));
+    }
+    let within = |i: usize| (a + i as f64 * step - b) * step.signum() <= tol;
+    let mut n = (q + 1e-9).floor().max(0.0) as usize + 1;
+    while n > 1 && !within(n - 1) {
+        n -= 1;
+    }
+    while within(n) {
+        n += 1;
+    }
+    let mut v: Vec<f64> = (0..n).map(|i| a + i as f64 * step).collect();
+    if let Some(last) = v.last_mut() {
+        if (*last - b).abs() <= tol {
+            *last = b;
+        }
+    }
+    Ok(v)
+}
+
+/// 1-based line of each byte offset.
+struct Lines {
+    starts: Vec<usize>,
+}
+
+impl Lines {
+    fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        Lines { starts }
+    }
+    fn line(&self, offset: usize) -> usize {
+        self.starts.partition_point(|&s| s <= offset)
+    }
+}
+
+const TOP_KEYS: &[&str] = &["name", "description", "skip_invalid", "base", "grid", "oils", "solver", "output"];
+const OIL_KEYS: &[&str] = &["density", "viscosity_cst", "bulk_modulus"];
+const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "max_steps"];
+const OUTPUT_KEYS: &[&str] = &["timeseries", "sample_dt"];
+const GENERATORS: &[&str] = &["linspace", "logspace", "range"];
+
+struct Parser<'t> {
+    text: &'t str,
+    file: &'t Path,
+    lines: Lines,
+}
+
+/// A key as written in a dotted path: bare if it can be, quoted otherwise.
+fn path_part(key: &str) -> String {
+    if !key.is_empty() && key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        key.to_string()
+    } else {
+        format!("{key:?}")
+    }
+}
+
+fn unknown_key_message(key: &str, allowed: &[&str]) -> String {
+    let hint = suggest(key, allowed.iter().copied()).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default();
+    format!("unknown key `{key}`{hint}; allowed keys: {}", allowed.join(", "))
+}
+
+fn parse_float(s: &str) -> f64 {
+    let s = s.replace('_', "");
+    let (neg, body) = match s.strip_prefix('-') {
+        Some(rest) => (true, rest),
+        None => (false, s.strip_prefix('+').unwrap_or(&s)),
+    };
+    let x = match body {
+        "nan" => f64::NAN,
+        "inf" => f64::INFINITY,
+        _ => body.parse::<f64>().unwrap_or(f64::NAN),
+    };
+    if neg {
+        -x
+    } else {
+        x
+    }
+}
+
+fn parse_int(v: &toml::de::DeInteger<'_>) -> Option<i128> {
+    i128::from_str_radix(&v.as_str().replace('_', ""), v.radix()).ok()
+}
+
+/// A TOML number (integer or float) as f64, `None` for any other type.
+fn number(v: &DeValue<'_>) -> Option<f64> {
+    match v {
+        DeValue::Integer(i) => parse_int(i).map(|i| i as f64),
+        DeValue::Float(f) => Some(parse_float(f.as_str())),
+        _ => None,
+    }
+}
+
+fn type_name(v: &DeValue<'_>) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a float",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a datetime",
+        DeValue::Array(_) => "a list",
+        DeValue::Table(_) => "a table",
+    }
+}
+
+impl<'t> Parser<'t> {
+    fn new(text: &'t str, file: &'t Path) -> Self {
+        Parser { text, file, lines: Lines::new(text) }
+    }
+
+    fn err_at(&self, offset: usize, key: impl Into<Option<String>>, message: impl Into<String>) -> SpecError {
+        SpecError {
+            file: self.file.display().to_string(),
+            line: Some(self.lines.line(offset)),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+
+    fn line(&self, offset: usize) -> usize {
+        self.lines.line(offset)
+    }
+
+    fn table<'a, 'i>(&self, key: &str, v: &'a Spanned<DeValue<'i>>, hint: &str) -> Result<&'a DeTable<'i>, SpecError> {
+        match v.get_ref() {
+            DeValue::Table(t) => Ok(t),
+            other => Err(self.err_at(v.span().start, key.to_string(), format!("expected a table ({hint}), found {}", type_name(other)))),
+        }
+    }
+
+    fn string(&self, key: &str, v: &Spanned<DeValue<'_>>) -> Result<String, SpecError> {
+        match v.get_ref() {
+            DeValue::String(s) => Ok(s.to_string()),
+            other => Err(self.err_at(v.span().start, key.to_string(), format!("expected a string, found {}", type_name(other)))),
+        }
+    }
+
+    fn boolean(&self, key: &str, v: &Spanned<DeValue<'_>>) -> Result<bool, SpecError> {
+        match v.get_ref() {
+            DeValue::Boolean(b) => Ok(*b),
+            other => Err(self.err_at(v.span().start, key.to_string(), format!("expected true or false, found {}", type_name(other)))),
+        }
+    }
+
+    /// A finite number.
+    fn finite(&self, key: &str, v: &Spanned<DeValue<'_>>) -> Result<f64, SpecError> {
+        let x = number(v.get_ref()).ok_or_else(|| {
+            self.err_at(v.span().start, key.to_string(), format!("expected a number, found {}", type_name(v.get_ref())))
+        })?;
+        if !x.is_finite() {
+            return Err(self.err_at(v.span().start, key.to_string(), format!("{x} is not a finite number")));
+        }
+        Ok(x)
+    }
+
+    fn run(self) -> Result<Spec, SpecError> {
+        let doc = DeTable::parse(self.text).map_err(|e| {
+            let offset = e.span().map(|s| s.start).unwrap_or(0);
+            let key = e
+                .span()
+                .and_then(|s| self.text.get(s))
+                .filter(|k| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+                .map(str::to_string);
+            self.err_at(offset, key, format!("TOML syntax error: {}", e.message()))
+        })?;
+        let root = doc.get_ref();
+
+        let mut name = None;
+        let mut description = None;
+        let mut skip_invalid = false;
+        let mut base = None;
+        let mut grid = None;
+        let mut oils = None;
+        let mut solver = None;
+        let mut output = None;
+        for (k, v) in root.iter() {
+            let key: &str = k.get_ref();
+            match key {
+                "name" => name = Some((self.string(key, v)?, v.span().start)),
+                "description" => description = Some(self.string(key, v)?),
+                "skip_invalid" => skip_invalid = self.boolean(key, v)?,
+                "base" => base = Some(self.table(key, v, "write [base]")?),
+                "grid" => grid = Some(v),
+                "oils" => oils = Some(self.table(key, v, "write [oils.NAME] tables")?),
+                "solver" => solver = Some((self.table(key, v, "write [solver]")?, v.span().start)),
+                "output" => output = Some(self.table(key, v, "write [output]")?),
+                other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
+            }
+        }
+        let name = match name {
+            None => return Err(self.err_at(0, "name".to_string(), "missing: every spec needs a `name = \"...\"` at the top")),
+            Some((n, at)) if n.trim().is_empty() => return Err(self.err_at(at, "name".to_string(), "must not be empty")),
+            Some((n, _)) => n,
+        };
+
+        // Oils first: base and grids may name them wherever they are in the file.
+        let mut catalog = OilCatalog::default();
+        let mut custom_oils = Vec::new();
+        let mut oil_lines = Vec::new();
+        if let Some(oils) = oils {
+            for (k, v) in oils.iter() {
+                let oil_name: &str = k.get_ref();
+                let path = format!("oils.{}", path_part(oil_name));
+                let t = self.table(&path, v, "write [oils.NAME] with density, viscosity_cst, bulk_modulus")?;
+                if BUILTIN_OILS.iter().any(|(b, ..)| *b == oil_name) {
+                    return Err(self.err_at(
+                        k.span().start,
+                        path,
+                        format!("{oil_name:?} is a built-in oil and cannot be redefined; give the custom oil another name"),
+                    ));
+                }
+                let mut fields: [Option<f64>; 3] = [None; 3];
+                for (fk, fv) in t.iter() {
+                    let field: &str = fk.get_ref();
+                    let fpath = format!("{path}.{}", path_part(field));
+                    let Some(i) = OIL_KEYS.iter().position(|&o| o == field) else {
+                        return Err(self.err_at(fk.span().start, fpath, unknown_key_message(field, OIL_KEYS)));
+                    };
+                    let x = self.finite(&fpath, fv)?;
+                    if x <= 0.0 {
+                        return Err(self.err_at(fv.span().start, fpath, format!("{x} is outside the allowed range (0, inf): oil properties must be positive")));
+                    }
+                    fields[i] = Some(x);
+                }
+                for (i, f) in fields.iter().enumerate() {
+                    if f.is_none() {
+                        return Err(self.err_at(
+                            v.span().start,
+                            format!("{path}.{}", OIL_KEYS[i]),
+                            format!("missing: a custom oil needs all of {}", OIL_KEYS.join(", ")),
+                        ));
+                    }
+                }
+                let oil = Oil {
+                    name: oil_name.to_string(),
+                    density: fields[0].unwrap(),
+                    viscosity_cst: fields[1].unwrap(),
+                    bulk_modulus: fields[2].unwrap(),
+                };
+                catalog.define(oil.clone()).map_err(|e| self.err_at(v.span().start, path.clone(), e.to_string()))?;
+                custom_oils.push(oil);
+                oil_lines.push(self.line(v.span().start));
+            }
+        }
+
+        let solver = match solver {
+            Some((t, at)) => self.solver(t, at)?,
+            None => SolverSettings::default(),
+        };
+        let output = match output {
+            Some(t) => self.output(t)?,
+            None => OutputSettings::default(),
+        };
+
+        let mut base_settings: Vec<Setting> = Vec::new();
+        if let Some(base) = base {
+            for (k, v) in base.iter() {
+                let key: &str = k.get_ref();
+                let path = format!("base.{}", path_part(key));
+                let spec = key_spec(key).map_err(|e| self.err_at(k.span().start, path.clone(), unknown_param(e)))?;
+                let value = match v.get_ref() {
+                    DeValue::Array(_) | DeValue::Table(_) => {
+                        return Err(self.err_at(
+                            v.span().start,
+                            path,
+                            format!(
+                                "expected a single {} in [base], found {}; to sweep `{key}`, put the list in a [[grid]] block",
+                                kind_name(spec.kind),
+                                type_name(v.get_ref())
+                            ),
+                        ))
+                    }
+                    _ => self.value(&path, spec.key, v, &catalog)?,
+                };
+                base_settings.push(Setting { key: spec.key, value, line: self.line(k.span().start) });
+            }
+        }
+
+        let grids = match grid {
+            None => {
+                return Err(self.err_at(
+                    0,
+                    "grid".to_string(),
+                    "missing: a spec needs at least one [[grid]] block (an empty [[grid]] block is one run of [base])",
+                ))
+            }
+            Some(g) => self.grids(g, &base_settings, &catalog)?,
+        };
+
+        let sha256 = Sha256::digest(self.text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
+        Ok(Spec {
+            file: self.file.to_path_buf(),
+            name,
+            description,
+            skip_invalid,
+            base: base_settings,
+            grids,
+            custom_oils,
+            oils: catalog,
+            solver,
+            output,
+            text: self.text.to_string(),
+            sha256,
+            oil_lines,
+        })
+    }
+
+    /// One scalar value for `key`, checked by `Params::set` and against the oil catalog.
+    fn value(&self, path: &str, key: &'static str, v: &Spanned<DeValue<'_>>, oils: &OilCatalog) -> Result<Value, SpecError> {
+        let at = v.span().start;
+        let value = match v.get_ref() {
+            DeValue::String(s) => Value::Str(s.to_string()),
+            DeValue::Integer(_) | DeValue::Float(_) => {
+                let x = number(v.get_ref()).unwrap_or(f64::NAN);
+                if !x.is_finite() {
+                    return Err(self.err_at(at, path.to_string(), format!("{x} is not a finite number")));
+                }
+                Value::Num(x)
+            }
+            other => {
+                let kind = key_spec(key).map(|k| k.kind).unwrap_or(KeyKind::Number);
+                return Err(self.err_at(at, path.to_string(), format!("expected {}, found {}", kind_name(kind), type_name(other))));
+            }
+        };
+        let mut scratch = Params::default();
+        scratch.set(key, value.clone()).map_err(|e| self.err_at(at, path.to_string(), e.to_string()))?;
+        if let Value::Str(name) = &value {
+            if key == "oil" {
+                oils.get(name).map_err(|e| self.err_at(at, path.to_string(), e.to_string()))?;
+            }
+        }
+        Ok(value)
+    }
+
+    fn grids(&self, g: &Spanned<DeValue<'_>>, base: &[Setting], oils: &OilCatalog) -> Result<Vec<Grid>, SpecError> {
+        let items = match g.get_ref() {
+            DeValue::Array(a) if a.iter().all(|t| t.get_ref().is_table()) => a,
+            other => {
+                return Err(self.err_at(
+                    g.span().start,
+                    "grid".to_string(),
+                    format!("expected an array of tables, found {}: write each block as [[grid]] (double brackets)", type_name(other)),
+                ))
+            }
+        };
+        if items.is_empty() {
+            return Err(self.err_at(g.span().start, "grid".to_string(), "empty list: a spec needs at least one [[grid]] block"));
+        }
+        let mut grids = Vec::new();
+        for (index, item) in items.iter().enumerate() {
+            let DeValue::Table(t) = item.get_ref() else { unreachable!() };
+            let block = format!("grid[{index}]");
+            let mut axes = Vec::new();
+            for (k, v) in t.iter() {
+                let key: &str = k.get_ref();
+                let path = format!("{block}.{}", path_part(key));
+                let spec = key_spec(key).map_err(|e| self.err_at(k.span().start, path.clone(), unknown_param(e)))?;
+                if let Some(b) = base.iter().find(|s| s.key == spec.key) {
+                    return Err(self.err_at(
+                        k.span().start,
+                        path,
+                        format!(
+                            "`{key}` is also set in [base] (line {}); a key is either fixed in [base] or swept in a grid, not both",
+                            b.line
+                        ),
+                    ));
+                }
+                let (values, generator) = self.axis(&path, spec.key, spec.kind, v, oils)?;
+                if values.len() > MAX_AXIS_VALUES {
+                    return Err(self.err_at(
+                        v.span().start,
+                        path,
+                        format!("{} values, more than the limit of {MAX_AXIS_VALUES} per axis", values.len()),
+                    ));
+                }
+                axes.push(Axis { key: spec.key, values, generator, line: self.line(k.span().start) });
+            }
+            for required in ["H", "direction"] {
+                if !axes.iter().any(|a| a.key == required) && !base.iter().any(|s| s.key == required) {
+                    return Err(self.err_at(
+                        item.span().start,
+                        format!("{block}.{required}"),
+                        format!("missing: `{required}` is required; set it in this [[grid]] block or in [base]"),
+                    ));
+                }
+            }
+            grids.push(Grid { index, line: self.line(item.span().start), axes });
+        }
+        Ok(grids)
+    }
+
+    fn axis(
+        &self,
+        path: &str,
+        key: &'static str,
+        kind: KeyKind,
+        v: &Spanned<DeValue<'_>>,
+        oils: &OilCatalog,
+    ) -> Result<(Vec<Value>, Generator), SpecError> {
+        let at = v.span().start;
+        match v.get_ref() {
+            DeValue::Array(items) => {
+                if items.is_empty() {
+                    return Err(self.err_at(at, path.to_string(), format!("empty list: give at least one {}", kind_name(kind))));
+                }
+                let values = items
+                    .iter()
+                    .map(|item| match item.get_ref() {
+                        DeValue::Array(_) | DeValue::Table(_) => Err(self.err_at(
+                            item.span().start,
+                            path.to_string(),
+                            format!("list items must be {}s, found {}", kind_name(kind), type_name(item.get_ref())),
+                        )),
+                        _ => self.value(path, key, item, oils),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok((values, Generator::List))
+            }
+            DeValue::Table(t) => {
+                if kind != KeyKind::Number {
+                    return Err(self.err_at(at, path.to_string(), format!("generators are for numeric keys; `{key}` takes a list of strings")));
+                }
+                let mut entries = t.iter();
+                let (Some((gk, gv)), None) = (entries.next(), entries.next()) else {
+                    return Err(self.err_at(
+                        at,
+                        path.to_string(),
+                        format!("a generator table has exactly one key, one of: {}", GENERATORS.join(", ")),
+                    ));
+                };
+                let gen: &str = gk.get_ref();
+                let gpath = format!("{path}.{}", path_part(gen));
+                if !GENERATORS.contains(&gen) {
+                    return Err(self.err_at(gk.span().start, gpath, unknown_key_message(gen, GENERATORS)));
+                }
+                let args = match gv.get_ref() {
+                    DeValue::Array(a) if a.len() == 3 => a,
+                    _ => {
+                        let form = if gen == "range" { "[a, b, step]" } else { "[a, b, n]" };
+                        return Err(self.err_at(gv.span().start, gpath, format!("expected a list of three numbers {form}")));
+                    }
+                };
+                let a = self.finite(&gpath, &args[0])?;
+                let b = self.finite(&gpath, &args[1])?;
+                let (values, generator) = if gen == "range" {
+                    let step = self.finite(&gpath, &args[2])?;
+                    let v = range(a, b, step).map_err(|m| self.err_at(args[2].span().start, gpath.clone(), m))?;
+                    (v, Generator::Range { a, b, step })
+                } else {
+                    let n = match args[2].get_ref() {
+                        DeValue::Integer(i) => parse_int(i),
+                        _ => None,
+                    };
+                    let n = match n {
+                        Some(n) if n >= 1 && n <= MAX_AXIS_VALUES as i128 => n as usize,
+                        Some(n) => {
+                            return Err(self.err_at(
+                                args[2].span().start,
+                                gpath,
+                                format!("n = {n} is outside the allowed range [1, {MAX_AXIS_VALUES}]"),
+                            ))
+                        }
+                        None => {
+                            return Err(self.err_at(
+                                args[2].span().start,
+                                gpath,
+                                format!("n must be an integer >= 1 (write 5, not 5.0), found {}", self.text[args[2].span()].trim()),
+                            ))
+                        }
+                    };
+                    if gen == "linspace" {
+                        (linspace(a, b, n), Generator::Linspace { a, b, n })
+                    } else {
+                        if !(a > 0.0 && b > 0.0) {
+                            return Err(self.err_at(
+                                args[0].span().start,
+                                gpath,
+                                format!("a = {a}, b = {b}: logspace end values must be in (0, inf) (they are values, not exponents)"),
+                            ));
+                        }
+                        (logspace(a, b, n), Generator::Logspace { a, b, n })
+                    }
+                };
+                // Each value goes through the same check as a list item.
+                let mut scratch = Params::default();
+                for &x in &values {
+                    scratch.set(key, Value::Num(x)).map_err(|e| self.err_at(at, path.to_string(), e.to_string()))?;
+                }
+                Ok((values.into_iter().map(Value::Num).collect(), generator))
+            }
+            other => Err(self.err_at(
+                at,
+                path.to_string(),
+                format!(
+                    "expected a list or a generator ({{ linspace = [a, b, n] }}, {{ logspace = [a, b, n] }}, {{ range = [a, b, step] }}), found {}; \
+                     write `{key} = [{}]` for one value, or set it in [base]",
+                    type_name(other),
+                    self.text[v.span()].trim()
+                ),
+            )),
+        }
+    }
+
+    fn solver(&self, t: &DeTable<'_>, header: usize) -> Result<SolverSettings, SpecError> {
+        let mut s = SolverSettings::default();
+        let mut lines: Vec<(&'static str, usize)> = Vec::new();
+        for (k, v) in t.iter() {
+            let key: &str = k.get_ref();
+            let path = format!("solver.{}", path_part(key));
+            let Some(&known) = SOLVER_KEYS.iter().find(|&&s| s == key) else {
+                return Err(self.err_at(k.span().start, path, unknown_key_message(key, SOLVER_KEYS)));
+            };
+            lines.push((known, v.span().start));
+            match known {
+                "method" => {
+                    let m = self.string(&path, v)?;
+                    s.method = MethodKind::parse(&m).ok_or_else(|| {
+                        let hint = suggest(&m, MethodKind::ALL.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
+                        self.err_at(v.span().start, path.clone(), format!("unknown method {m:?}{hint}; allowed: {}", MethodKind::ALL.join(", ")))
+                    })?;
+                }
+                "max_steps" => {
+                    let x = self.finite(&path, v)?;
+                    if !(x >= 1.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15) {
+                        return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range: an integer in [1, 2^53]")));
+                    }
+                    s.max_steps = x as u64;
+                }
+                _ => {
+                    let x = self.finite(&path, v)?;
+                    match known {
+                        "rtol" => s.rtol = x,
+                        "atol_x" => s.atol_x = x,
+                        "atol_v" => s.atol_v = x,
+                        _ => s.atol_p = x,
+                    }
+                }
+            }
+        }
+        s.validate().map_err(|e| {
+            let key = match e.key.as_str() {
+                "atol[0]" => "atol_x",
+                "atol[1]" => "atol_v",
+                "atol[2]" | "atol[3]" => "atol_p",
+                "rtol" => "rtol",
+                _ => "max_steps",
+            };
+            let at = lines.iter().find(|(k, _)| *k == key).map(|&(_, at)| at).unwrap_or(header);
+            self.err_at(at, format!("solver.{key}"), format!("{} is outside the allowed range {}", e.value, e.allowed))
+        })?;
+        Ok(s)
+    }
+
+    fn output(&self, t: &DeTable<'_>) -> Result<OutputSettings, SpecError> {
+        let mut o = OutputSettings::default();
+        for (k, v) in t.iter() {
+            let key: &str = k.get_ref();
+            let path = format!("output.{}", path_part(key));
+            match key {
+                "timeseries" => o.timeseries = self.boolean(&path, v)?,
+                "sample_dt" => {
+                    let x = self.finite(&path, v)?;
+                    if x <= 0.0 {
+                        return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range (0, inf) s")));
+                    }
+                    o.sample_dt = x;
+                }
+                other => return Err(self.err_at(k.span().start, path, unknown_key_message(other, OUTPUT_KEYS))),
+            }
+        }
+        Ok(o)
+    }
+}
+
+/// `key_spec`'s error, with the list of parameter keys.
+fn unknown_param(e: ParamError) -> String {
+    let keys: Vec<&str> = crate::model::KEYS.iter().map(|k| k.key).collect();
+    format!("{e}; parameter keys: {}", keys.join(", "))
+}
+
+fn kind_name(kind: KeyKind) -> &'static str {
+    match kind {
+        KeyKind::Number => "number",
+        KeyKind::Direction => "string, \"hoist\" or \"lower\",",
+        KeyKind::Oil => "string naming an oil",
+    }
+}
+
+/// The keys whose values decide whether a `ParamError` about `err.key()` occurs: the key itself
+/// first, then the keys it is checked against.
+pub(crate) fn related_keys(err: &ParamError) -> &'static [&'static str] {
+    match err {
+        ParamError::StopOutsideStroke { .. } => &["H", "direction", "speed", "t_move", "t_ramp", "stroke"],
+        _ => match err.key() {
+            "rod" => &["rod", "bore"],
+            "H" => &["H", "stroke"],
+            "t_ramp" => &["t_ramp", "t_move"],
+            "t_end" => &["t_end", "t_move"],
+            "mass" => &["mass"],
+            "stroke" => &["stroke"],
+            "bore" => &["bore"],
+            "speed" => &["speed"],
+            "k_delta" => &["k_delta"],
+            "k_l" => &["k_l"],
+            "t_move" => &["t_move"],
+            "dead_length" => &["dead_length"],
+            "p_back" => &["p_back"],
+            "bulk_modulus" => &["bulk_modulus", "oil"],
+            "density" => &["density", "oil"],
+            "viscosity_cst" => &["viscosity_cst", "oil"],
+            "p_cav" => &["p_cav"],
+            "g" => &["g"],
+            "oil" => &["oil"],
+            "direction" => &["direction"],
+            _ => &[],
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_are_one_based() {
+        let l = Lines::new("a\nb\n\nc");
+        assert_eq!(l.line(0), 1);
+        assert_eq!(l.line(1), 1);
+        assert_eq!(l.line(2), 2);
+        assert_eq!(l.line(4), 3);
+        assert_eq!(l.line(5), 4);
+    }
+
+    #[test]
+    fn range_endpoints() {
+        assert_eq!(range(0.0, 1.0, 0.25).unwrap(), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+        let v = range(0.2, 9.8, 0.2).unwrap();
+        assert_eq!(v.len(), 49);
+        assert_eq!(*v.last().unwrap(), 9.8);
+        assert_eq!(range(0.0, 1.0, 0.3).unwrap().len(), 4);
+        assert_eq!(range(1.0, 0.0, -0.5).unwrap(), vec![1.0, 0.5, 0.0]);
+        assert_eq!(range(1.0, 1.0, 0.5).unwrap(), vec![1.0]);
+        assert!(range(0.0, 1.0, -0.1).is_err());
+        assert!(range(0.0, 1.0, 0.0).is_err());
+    }
+
+    #[test]
+    fn float_literals() {
+        assert!(parse_float("nan").is_nan());
+        assert!(parse_float("-nan").is_nan());
+        assert_eq!(parse_float("+inf"), f64::INFINITY);
+        assert_eq!(parse_float("-inf"), f64::NEG_INFINITY);
+        assert_eq!(parse_float("1_000.5"), 1000.5);
+        assert_eq!(parse_float("-2e-3"), -2e-3);
+    }
+}

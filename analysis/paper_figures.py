@@ -90,10 +90,12 @@ def plot_case(fig_no: int, case_no: int, direction: str, h: float, sel: pl.DataF
     cav = bool(sel["cavitation"].any())
     dx_lim = 0.0  # largest |x - x_nominal| after the stop, mm
 
+    # The fast oscillation makes each curve a band over 10 s: draw the widest swings first (below).
+    amp_rank = {o: i for i, o in enumerate(sel.sort("x_amplitude", descending=True)["oil"].cast(pl.String).to_list())}
     for oil in oil_order(sel["oil"].cast(pl.String).to_list()):
         run = sel.filter(pl.col("oil").cast(pl.String) == oil).row(0, named=True)
         d = ts.filter(pl.col("run_id") == run["run_id"]).sort("t")
-        style = dict(color=OIL_STYLE.get(oil, {}).get("color"), lw=0.9)
+        style = dict(color=OIL_STYLE.get(oil, {}).get("color"), lw=0.8, alpha=0.85, zorder=2 + amp_rank[oil])
         label = (f"{oil}  (run {run['run_id']}: f_sim = {run['f_sim']:.3f} Hz, f_d_lin = {run['f_d_lin']:.3f} Hz, "
                  f"amplitude {run['x_amplitude'] * 1e3:.2f} mm{', cavitation' if run['cavitation'] else ''}"
                  f"{', FAILED' if run['status'] != 'ok' else ''})")

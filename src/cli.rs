@@ -16,6 +16,61 @@ pub enum Command {
     Case(CaseArgs),
     /// Run the standard benchmark workload on 1 thread and on all threads.
     Bench(BenchArgs),
+    /// Validate a sweep spec and show its plan and an estimated wall time.
+    Plan(PlanArgs),
+    /// Execute a sweep spec into a Parquet dataset.
+    Run(RunArgs),
+    /// Report runs planned, done, failed and missing in a dataset, per shard.
+    Status(StatusArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The sweep spec (TOML).
+    pub spec: PathBuf,
+    /// Accept a plan of more than 100,000,000 runs.
+    #[arg(long)]
+    pub yes: bool,
+    /// Threads assumed for the wall-time estimate (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The sweep spec (TOML).
+    pub spec: PathBuf,
+    /// Output directory of the dataset.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress display.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Continue an interrupted run in --out: completed part files are kept, the rest is run.
+    #[arg(long)]
+    pub resume: bool,
+    /// Discard a dataset of a different spec in --out.
+    #[arg(long)]
+    pub force: bool,
+    /// Run one slice of the plan: I/N (0-based), or `auto` from SLURM_ARRAY_TASK_ID and
+    /// SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards N.
+    #[arg(long, value_name = "I/N|auto")]
+    pub shard: Option<String>,
+    /// Number of shards for `--shard auto` under Kubernetes Indexed Jobs.
+    #[arg(long, value_name = "N")]
+    pub shards: Option<usize>,
+    /// Accept a plan of more than 100,000,000 runs.
+    #[arg(long)]
+    pub yes: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct StatusArgs {
+    /// The dataset directory (the --out of `run`).
+    pub dir: PathBuf,
 }
 
 /// Solver settings shared by every command that simulates.

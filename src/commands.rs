@@ -1,7 +1,9 @@
 //! The subcommands, as library functions: `main.rs` parses arguments and calls these.
 
 use crate::bench;
-use crate::cli::{BenchArgs, CaseArgs, SolverArgs};
+use crate::cli::{BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
+use crate::plan::Plan;
+use crate::runner::{self, Shard};
 use crate::columns::{columns, Cell, Record};
 use crate::error::Error;
 use crate::metrics::{simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
@@ -168,4 +170,158 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
     }
     writeln!(out, "scaling: {:.2}x on {} threads", many.transients_per_s() / one.transients_per_s(), all).map_err(io)?;
     Ok(())
+}
+
+/// `hydrosweep plan`: validate, describe, and estimate the wall time from a short calibration.
+pub fn plan(args: &PlanArgs) -> Result<String, Error> {
+    let plan = Plan::from_file(&args.spec, args.yes)?;
+    let mut text = plan.describe();
+    let threads = match args.threads {
+        Some(0) => return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)")),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+    };
+    // Calibration: up to 64 runs spread evenly over the plan, on one thread.
+    let ids: Vec<u64> = plan.run_ids().collect();
+    let n_cal = ids.len().min(64);
+    if n_cal > 0 {
+        let mut ws = Workspace::default();
+        let start = std::time::Instant::now();
+        let mut failed = 0;
+        for i in 0..n_cal {
+            let id = ids[i * ids.len() / n_cal];
+            let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
+            failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == crate::Status::Failed) as usize;
+        }
+        let per_run = start.elapsed().as_secs_f64() / n_cal as f64;
+        let total = per_run * ids.len() as f64 / threads as f64;
+        let _ = writeln!(
+            text,
+            "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}), {} on {threads} thread{}",
+            per_run * 1e3,
+            if failed > 0 { format!(", {failed} of them failed") } else { String::new() },
+            human_seconds(total),
+            if threads == 1 { "" } else { "s" }
+        );
+        if plan.output().timeseries {
+            let samples: f64 = plan.params(ids[0]).t_end / plan.output().sample_dt;
+            let _ = writeln!(
+                text,
+                "time series: about {:.0} samples per run, {:.1} MB per 1000 runs before compression",
+                samples,
+                samples * 48.0 * 1000.0 / 1e6
+            );
+        }
+    }
+    Ok(text)
+}
+
+fn human_seconds(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// Which shard this process runs, from `--shard` and `--shards` (and the scheduler's variables
+/// for `--shard auto`).
+pub fn shard_from_args(shard: Option<&str>, shards: Option<usize>, env: impl Fn(&str) -> Option<String>) -> Result<Shard, Error> {
+    let bad = |m: String| Error::flag("--shard", m);
+    let parse = |name: &str, v: &str| v.trim().parse::<usize>().map_err(|_| bad(format!("{name} = {v:?} is not a non-negative integer")));
+    match shard {
+        None => {
+            if shards.is_some() {
+                return Err(Error::flag("--shards", "needs --shard auto"));
+            }
+            Ok(Shard::ALL)
+        }
+        Some("auto") => {
+            let (index, count) = if let (Some(id), Some(count)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
+                // Slurm arrays may start at any index (--array=1-8): count from the minimum.
+                let min = match env("SLURM_ARRAY_TASK_MIN") {
+                    Some(m) => parse("SLURM_ARRAY_TASK_MIN", &m)?,
+                    None => 0,
+                };
+                let id = parse("SLURM_ARRAY_TASK_ID", &id)?;
+                (id.checked_sub(min).ok_or_else(|| bad(format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")))?, parse("SLURM_ARRAY_TASK_COUNT", &count)?)
+            } else if let Some(idx) = env("JOB_COMPLETION_INDEX") {
+                let n = shards.ok_or_else(|| Error::flag("--shards", "JOB_COMPLETION_INDEX is set: give the number of shards with --shards N (the Job's completions)"))?;
+                (parse("JOB_COMPLETION_INDEX", &idx)?, n)
+            } else {
+                return Err(bad("auto: neither SLURM_ARRAY_TASK_ID with SLURM_ARRAY_TASK_COUNT nor JOB_COMPLETION_INDEX is set".into()));
+            };
+            if count == 0 || index >= count {
+                return Err(bad(format!("auto: shard index {index} is outside the allowed range [0, {count})")));
+            }
+            Ok(Shard { index, count })
+        }
+        Some(text) => {
+            if shards.is_some() {
+                return Err(Error::flag("--shards", "only goes with --shard auto"));
+            }
+            let (i, n) = text.split_once('/').ok_or_else(|| bad(format!("expected I/N or auto, got {text:?}")))?;
+            let (index, count) = (parse("I", i)?, parse("N", n)?);
+            if count == 0 || index >= count {
+                return Err(bad(format!("{text}: I must be in [0, N) and N ≥ 1")));
+            }
+            Ok(Shard { index, count })
+        }
+    }
+}
+
+/// `hydrosweep run`.
+pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
+    if args.threads == Some(0) {
+        return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)"));
+    }
+    let shard = shard_from_args(args.shard.as_deref(), args.shards, |k| std::env::var(k).ok())?;
+    let plan = Plan::from_file(&args.spec, args.yes)?;
+    let spec = plan.spec();
+    let case = |id: u64| plan.case(id);
+    let job = runner::Job {
+        ids: plan.run_ids().collect(),
+        case: &case,
+        settings: *plan.solver(),
+        sample_dt: plan.output().timeseries.then_some(plan.output().sample_dt),
+        spec_toml: spec.text.clone(),
+        spec_sha256: spec.sha256.clone(),
+        spec_name: spec.name.clone(),
+        spec_file: spec.file.display().to_string(),
+    };
+    let opts = runner::RunOptions {
+        out: args.out.clone(),
+        threads: args.threads,
+        resume: args.resume,
+        force: args.force,
+        shard,
+        progress: if args.quiet { runner::Progress::Quiet } else { runner::Progress::Auto },
+    };
+    runner::run(&job, &opts)
+}
+
+/// What `status` found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusReport {
+    pub text: String,
+    pub planned: u64,
+    pub done: u64,
+    pub failed: u64,
+    pub missing: u64,
+}
+
+/// `hydrosweep status`.
+pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
+    let s = runner::status(&args.dir)?;
+    let mut text = String::new();
+    let _ = writeln!(text, "dataset: {} (spec {}, sha256 {})", args.dir.display(), s.spec_name, s.spec_sha256);
+    let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "shard", "planned", "done", "failed", "missing");
+    for (i, sh) in s.shards.iter().enumerate() {
+        let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", format!("{i}/{}", s.shards.len()), sh.planned, sh.done, sh.failed, sh.planned - sh.done);
+    }
+    let (planned, done, failed) = s.shards.iter().fold((0, 0, 0), |a, sh| (a.0 + sh.planned, a.1 + sh.done, a.2 + sh.failed));
+    let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "all", planned, done, failed, planned - done);
+    Ok(StatusReport { text, planned, done, failed, missing: planned - done })
 }

@@ -114,6 +114,10 @@ pub enum Error {
 
     #[error("{path}: {message}")]
     Output { path: std::path::PathBuf, message: String },
+
+    /// `status`: the dataset still misses runs.
+    #[error("{missing} planned runs are missing")]
+    Incomplete { missing: u64 },
 }
 
 impl Error {
@@ -122,6 +126,7 @@ impl Error {
         match self {
             Error::Param(_) | Error::Solver(_) | Error::Flag { .. } | Error::Spec(_) => 2,
             Error::Io { .. } | Error::Output { .. } => 1,
+            Error::Incomplete { .. } => 3,
         }
     }
 

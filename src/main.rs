@@ -10,6 +10,16 @@ fn main() -> ExitCode {
     let result: Result<(), hydrosweep::error::Error> = match &cli.command {
         Command::Case(args) => commands::case(args).map(|text| print!("{text}")),
         Command::Bench(args) => commands::bench(args, std::io::stdout()),
+        Command::Plan(args) => commands::plan(args).map(|text| print!("{text}")),
+        Command::Run(args) => commands::run(args).map(|summary| eprintln!("{summary}")),
+        Command::Status(args) => commands::status(args).and_then(|report| {
+            print!("{}", report.text);
+            if report.missing > 0 {
+                Err(hydrosweep::error::Error::Incomplete { missing: report.missing })
+            } else {
+                Ok(())
+            }
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

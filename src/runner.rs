@@ -44,6 +44,8 @@ pub struct Job<'a> {
     pub spec_toml: String,
     pub spec_sha256: String,
     pub spec_name: String,
+    /// The spec's file name, for messages.
+    pub spec_file: String,
 }
 
 /// Which part of the plan this process runs.
@@ -117,8 +119,11 @@ pub struct Manifest {
     pub hydrosweep_version: String,
     pub model_version: String,
     pub spec_name: String,
+    pub spec_file: String,
     pub spec_sha256: String,
     pub spec_toml: String,
+    /// The shard count of the last `run` that wrote here (1 without `--shard`).
+    pub shards: usize,
     pub runs: u64,
     pub chunk_runs: usize,
     pub chunks: usize,
@@ -258,6 +263,8 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         hydrosweep_version: env!("CARGO_PKG_VERSION").to_string(),
         model_version: sink::MODEL_VERSION.to_string(),
         spec_name: job.spec_name.clone(),
+        spec_file: job.spec_file.clone(),
+        shards: opts.shard.count,
         spec_sha256: job.spec_sha256.clone(),
         spec_toml: job.spec_toml.clone(),
         runs: job.ids.len() as u64,
@@ -431,4 +438,70 @@ impl ProgressShow {
             bar.finish_with_message(format!("failures: {failures}"));
         }
     }
+}
+
+/// One shard's counts in [`status`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ShardStatus {
+    pub planned: u64,
+    pub done: u64,
+    pub failed: u64,
+}
+
+/// What a dataset directory holds against its plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetStatus {
+    pub spec_name: String,
+    pub spec_sha256: String,
+    pub shards: Vec<ShardStatus>,
+}
+
+/// Rows and failures of one runs part file.
+pub fn count_part(path: &Path) -> Result<(u64, u64), Error> {
+    use arrow::array::{Array, AsArray};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::arrow::ProjectionMask;
+    let out = |message: String| Error::Output { path: path.to_path_buf(), message };
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| out(e.to_string()))?;
+    let idx = builder
+        .schema()
+        .index_of("status")
+        .map_err(|_| out("no `status` column: not a hydrosweep runs file".into()))?;
+    let mask = ProjectionMask::roots(builder.parquet_schema(), [idx]);
+    let reader = builder.with_projection(mask).build().map_err(|e| out(e.to_string()))?;
+    let (mut rows, mut failed) = (0u64, 0u64);
+    for batch in reader {
+        let batch = batch.map_err(|e| out(e.to_string()))?;
+        let col = batch.column(0);
+        rows += col.len() as u64;
+        let strings = arrow::compute::cast(col, &arrow::datatypes::DataType::Utf8).map_err(|e| out(e.to_string()))?;
+        failed += strings.as_string::<i32>().iter().filter(|s| *s == Some("failed")).count() as u64;
+    }
+    Ok((rows, failed))
+}
+
+/// Compare a dataset directory with the plan in its manifest.
+pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
+    let m = read_manifest(out)?.ok_or_else(|| Error::Output {
+        path: out.to_path_buf(),
+        message: format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"),
+    })?;
+    let spec = crate::spec::Spec::parse(&m.spec_toml, &m.spec_file)?;
+    let plan = crate::plan::Plan::new(spec, true)?;
+    let n = plan.len() as usize;
+    let done = done_chunks(out)?;
+    let mut shards = vec![ShardStatus::default(); m.shards.max(1)];
+    let n_chunks = n.div_ceil(m.chunk_runs);
+    for k in 0..n_chunks {
+        let size = (((k + 1) * m.chunk_runs).min(n) - k * m.chunk_runs) as u64;
+        let sh = &mut shards[k % m.shards.max(1)];
+        sh.planned += size;
+        if done.contains(&k) {
+            let (rows, failed) = count_part(&out.join("runs").join(part_name(k)))?;
+            sh.done += rows;
+            sh.failed += failed;
+        }
+    }
+    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards })
 }

@@ -106,8 +106,15 @@ def run_script(script: str, *args) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=180, env={**os.environ, "MPLBACKEND": "Agg"})
 
 
-@pytest.fixture(params=["paper", "design"])
+@pytest.fixture(params=["paper", "design", "plain"])
 def dataset(request) -> Dataset:
+    """Every test dataset: the paper cases and the design grid (with time series), plain (without)."""
+    return request.getfixturevalue(f"{request.param}_dataset")
+
+
+@pytest.fixture(params=["paper", "design"])
+def ts_dataset(request) -> Dataset:
+    """The datasets with time series."""
     return request.getfixturevalue(f"{request.param}_dataset")
 
 
@@ -130,9 +137,9 @@ def test_contract_matches_columns_rs():
     assert [("run_id", "-", "u64"), *params, *out] == RUN_COLUMNS
 
 
-def test_dataset_written_by_hydrosweep_run(paper_dataset, design_dataset):
+def test_dataset_written_by_hydrosweep_run(paper_dataset, design_dataset, plain_dataset):
     """Fails loudly (as xfail) while the datasets come from the synthetic fallback."""
-    if paper_dataset.synthetic or design_dataset.synthetic:
+    if paper_dataset.synthetic or design_dataset.synthetic or plain_dataset.synthetic:
         pytest.xfail(f"{hydrosweep_bin()} has no `run` subcommand yet: datasets built by the synthetic fallback")
 
 
@@ -181,16 +188,16 @@ def test_runs_schema_units_and_metadata(dataset):
     assert meta["hydrosweep.version"] == version
 
 
-def test_timeseries_schema_units_and_metadata(paper_dataset):
-    _check_schema(parts(paper_dataset, "timeseries"), TIMESERIES_COLUMNS, paper_dataset.spec_text)
-    runs_meta = kv_metadata(parts(paper_dataset, "runs")[0])
-    ts_meta = kv_metadata(parts(paper_dataset, "timeseries")[0])
+def test_timeseries_schema_units_and_metadata(ts_dataset):
+    _check_schema(parts(ts_dataset, "timeseries"), TIMESERIES_COLUMNS, ts_dataset.spec_text)
+    runs_meta = kv_metadata(parts(ts_dataset, "runs")[0])
+    ts_meta = kv_metadata(parts(ts_dataset, "timeseries")[0])
     for key in ("hydrosweep.version", "hydrosweep.model_version", "hydrosweep.spec_sha256"):
         assert ts_meta[key] == runs_meta[key]
 
 
-def test_no_timeseries_when_not_asked(design_dataset):
-    assert not list((design_dataset.path / "timeseries").glob("part-*.parquet"))
+def test_no_timeseries_when_not_asked(plain_dataset):
+    assert not list((plain_dataset.path / "timeseries").glob("part-*.parquet"))
 
 
 def test_duckdb_sees_the_file_metadata(paper_dataset):
@@ -252,8 +259,8 @@ def test_readers_agree_on_runs(dataset):
         assert np.array_equal(a, np.array(duck_cols[names.index(name)], dtype=float), equal_nan=True)
 
 
-def test_readers_agree_on_timeseries(paper_dataset):
-    d = paper_dataset.path / "timeseries"
+def test_readers_agree_on_timeseries(ts_dataset):
+    d = ts_dataset.path / "timeseries"
     glob = str(d / "*.parquet")
     df_pl = pl.read_parquet(glob)
     df_pd = pd.read_parquet(d)
@@ -269,10 +276,10 @@ def test_readers_agree_on_timeseries(paper_dataset):
         assert np.array_equal(a, np.asarray(df_dk[name]), equal_nan=True), name
 
 
-def test_timeseries_sampling(paper_dataset):
-    runs = pl.read_parquet(str(paper_dataset.path / "runs/*.parquet"))
-    ts = pl.read_parquet(str(paper_dataset.path / "timeseries/*.parquet"))
-    dt = tomllib.loads(paper_dataset.spec_text)["output"]["sample_dt"]
+def test_timeseries_sampling(ts_dataset):
+    runs = pl.read_parquet(str(ts_dataset.path / "runs/*.parquet"))
+    ts = pl.read_parquet(str(ts_dataset.path / "timeseries/*.parquet"))
+    dt = tomllib.loads(ts_dataset.spec_text)["output"]["sample_dt"]
     assert sorted(ts["run_id"].unique().to_list()) == runs["run_id"].to_list(), "a time series for every run"
     for r in runs.select("run_id", "t_end").iter_rows(named=True):
         t = ts.filter(pl.col("run_id") == r["run_id"])["t"].to_numpy()  # file order
@@ -342,10 +349,10 @@ def test_paper_cases(paper_dataset):
     assert np.all(r["n_steps"].to_numpy() > 0) and np.all(r["n_rhs"].to_numpy() >= r["n_steps"].to_numpy())
 
 
-def test_timeseries_consistent_with_runs(paper_dataset):
+def test_timeseries_consistent_with_runs(ts_dataset):
     """Joined on run_id: the initial state (MODEL.md), x(t_move) = x_stop, and the recorded extremes."""
-    runs = pl.read_parquet(str(paper_dataset.path / "runs/*.parquet"))
-    ts = pl.read_parquet(str(paper_dataset.path / "timeseries/*.parquet"))
+    runs = pl.read_parquet(str(ts_dataset.path / "runs/*.parquet"))
+    ts = pl.read_parquet(str(ts_dataset.path / "timeseries/*.parquet"))
     j = ts.join(runs, on="run_id", how="inner")
     assert j.height == ts.height
     first = j.filter(pl.col("t") == 0.0)
@@ -407,8 +414,8 @@ def test_design_maps(design_dataset, design_figs):
         check_png(out / name)
 
 
-def test_paper_figures_without_timeseries_exits_2(design_dataset, tmp_path):
-    proc = run_script("paper_figures.py", design_dataset.path, "--out", tmp_path / "figs")
+def test_paper_figures_without_timeseries_exits_2(plain_dataset, tmp_path):
+    proc = run_script("paper_figures.py", plain_dataset.path, "--out", tmp_path / "figs")
     assert proc.returncode == 2
     assert "time series" in proc.stderr and "timeseries = true" in proc.stderr
     assert not list(tmp_path.glob("figs/*.png"))

@@ -127,7 +127,7 @@ def plot_oil(oil: str, sub: pl.DataFrame, units: dict[str, str], out: Path) -> N
         handles.append(Patch(facecolor="0.85", edgecolor="0.5"))
         labels.append("no ok run / NaN")
     fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), frameon=False)
-    fig.suptitle(f"Design map, oil {oil}: {len(sub)} runs on {len(hs)} H x {len(bores)} bore cells, {how}{failed}",
+    fig.suptitle(f"Design map, oil {oil}: {len(sub):,} runs on {len(hs)} H x {len(bores)} bore cells, {how}{failed}",
                  fontsize=12)
     fig.savefig(out, dpi=110)
     plt.close(fig)

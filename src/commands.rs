@@ -290,6 +290,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         spec_sha256: spec.sha256.clone(),
         spec_name: spec.name.clone(),
         spec_file: spec.file.display().to_string(),
+        chunk_runs: plan.output().chunk_runs,
     };
     let opts = runner::RunOptions {
         out: args.out.clone(),

@@ -46,6 +46,8 @@ pub struct Job<'a> {
     pub spec_name: String,
     /// The spec's file name, for messages.
     pub spec_file: String,
+    /// Runs per part file, if the spec sets it.
+    pub chunk_runs: Option<usize>,
 }
 
 /// Which part of the plan this process runs.
@@ -172,7 +174,7 @@ fn write_atomic(out: &Path, rel: &str, bytes: &[u8]) -> Result<(), Error> {
     use std::io::Write;
     let tmp_dir = out.join(".tmp");
     std::fs::create_dir_all(&tmp_dir).map_err(|e| Error::io(&tmp_dir, e))?;
-    let tmp = tmp_dir.join(rel.replace('/', "_"));
+    let tmp = tmp_dir.join(format!("{}-{}", std::process::id(), rel.replace('/', "_")));
     let dest = out.join(rel);
     let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
     f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| Error::io(&tmp, e))?;
@@ -186,7 +188,17 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
     if out.exists() && !out.is_dir() {
         return Err(Error::Output { path: out.clone(), message: "--out exists and is not a directory".into() });
     }
-    let non_empty = out.is_dir() && std::fs::read_dir(out).map_err(|e| Error::io(out, e))?.next().is_some();
+    // Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
+    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp");
+    let mut foreign = false;
+    let mut non_empty = false;
+    if out.is_dir() {
+        for e in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
+            let e = e.map_err(|e| Error::io(out, e))?;
+            non_empty = true;
+            foreign |= !ours(&e.file_name().to_string_lossy());
+        }
+    }
     if non_empty {
         let existing = read_manifest(out)?;
         let same_spec = existing.as_ref().map(|m| m.spec_sha256 == job.spec_sha256 && m.chunk_runs == manifest.chunk_runs);
@@ -213,13 +225,13 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
                     }
                 }
             }
-            None if !opts.force => {
+            None if foreign && !opts.force => {
                 return Err(Error::flag(
                     "--out",
                     format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", out.display()),
                 ));
             }
-            _ if !opts.resume && !opts.force => {
+            Some(true) if !opts.resume && !opts.force => {
                 return Err(Error::flag(
                     "--out",
                     format!("{} already holds a dataset of this spec; use --resume to continue it", out.display()),
@@ -241,7 +253,9 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
 
 /// The chunk size of a job.
 pub fn chunk_runs(job: &Job<'_>) -> usize {
-    if job.sample_dt.is_some() {
+    if let Some(n) = job.chunk_runs {
+        n
+    } else if job.sample_dt.is_some() {
         CHUNK_RUNS_TIMESERIES
     } else {
         CHUNK_RUNS
@@ -299,13 +313,14 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         let mut written = 0;
         for c in rx {
             let name = part_name(c.index);
+            let pid = std::process::id();
             if let Some(ts) = c.series {
-                let tmp = out_dir.join(".tmp").join(format!("timeseries-{name}"));
+                let tmp = out_dir.join(".tmp").join(format!("{pid}-timeseries-{name}"));
                 sink::write_parquet_atomic(&tmp, TimeSeries::schema(), &[ts.batch()], meta_ts.clone())?;
                 let dest = out_dir.join("timeseries").join(&name);
                 std::fs::rename(&tmp, &dest).map_err(|e| Error::io(&dest, e))?;
             }
-            let tmp = out_dir.join(".tmp").join(format!("runs-{name}"));
+            let tmp = out_dir.join(".tmp").join(format!("{pid}-runs-{name}"));
             sink::write_parquet_atomic(&tmp, sink::runs_schema(), &[sink::runs_batch(&c.records)], meta_runs.clone())?;
             let dest = out_dir.join("runs").join(&name);
             std::fs::rename(&tmp, &dest).map_err(|e| Error::io(&dest, e))?;

@@ -209,7 +209,15 @@ pub fn write_parquet_atomic(path: &Path, schema: SchemaRef, batches: &[RecordBat
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp"));
     let result = (|| -> Result<(), Error> {
-        let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        // The temporary directory may have been removed by a finishing shard: make it again.
+        let file = match File::create(&tmp) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+                File::create(&tmp)
+            }
+            other => other,
+        }
+        .map_err(|e| Error::io(&tmp, e))?;
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
             .set_max_row_group_row_count(Some(1 << 20))

@@ -123,11 +123,13 @@ pub struct OutputSettings {
     pub timeseries: bool,
     /// Sampling step of the time series, s.
     pub sample_dt: f64,
+    /// Runs per part file (default: 4096, or 32 with time series).
+    pub chunk_runs: Option<usize>,
 }
 
 impl Default for OutputSettings {
     fn default() -> Self {
-        OutputSettings { timeseries: false, sample_dt: 0.001 }
+        OutputSettings { timeseries: false, sample_dt: 0.001, chunk_runs: None }
     }
 }
 
@@ -309,7 +311,7 @@ impl Lines {
 const TOP_KEYS: &[&str] = &["name", "description", "skip_invalid", "base", "grid", "oils", "solver", "output"];
 const OIL_KEYS: &[&str] = &["density", "viscosity_cst", "bulk_modulus"];
 const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "max_steps"];
-const OUTPUT_KEYS: &[&str] = &["timeseries", "sample_dt"];
+const OUTPUT_KEYS: &[&str] = &["timeseries", "sample_dt", "chunk_runs"];
 const GENERATORS: &[&str] = &["linspace", "logspace", "range"];
 
 struct Parser<'t> {
@@ -836,6 +838,13 @@ impl<'t> Parser<'t> {
                         return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range (0, inf) s")));
                     }
                     o.sample_dt = x;
+                }
+                "chunk_runs" => {
+                    let x = self.finite(&path, v)?;
+                    if x.fract() != 0.0 || !(1.0..=1_000_000.0).contains(&x) {
+                        return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range: an integer in [1, 1000000]")));
+                    }
+                    o.chunk_runs = Some(x as usize);
                 }
                 other => return Err(self.err_at(k.span().start, path, unknown_key_message(other, OUTPUT_KEYS))),
             }

@@ -61,7 +61,7 @@ def expected_run_count(spec_text: str) -> int:
     for block in spec.get("grid", []):
         n = 1
         for v in block.values():
-            n *= int(v["linspace"][2]) if isinstance(v, dict) else (len(v) if isinstance(v, list) else 1)
+            n *= int(next(iter(v.values()))[2]) if isinstance(v, dict) else (len(v) if isinstance(v, list) else 1)
         total += n
     return total
 

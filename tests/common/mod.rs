@@ -1,0 +1,69 @@
+//! Shared helpers of the sweep tests: run the binary, read a dataset back.
+#![allow(dead_code)]
+
+use arrow::array::{Array, AsArray};
+use arrow::datatypes::{DataType, Float64Type, UInt64Type};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hydrosweep"))
+}
+
+pub fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("binary runs")
+}
+
+pub fn text(o: &Output) -> String {
+    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+pub fn write_spec(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+/// The part files of `DIR/sub`, sorted by name.
+pub fn parts(dir: &Path, sub: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join(sub))
+        .map(|rd| rd.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Every row of `DIR/sub/*.parquet`, in file order, as exact strings (floats by their bits).
+pub fn rows(dir: &Path, sub: &str) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    for p in parts(dir, sub) {
+        let f = std::fs::File::open(&p).unwrap();
+        let reader = ParquetRecordBatchReaderBuilder::try_new(f).unwrap().build().unwrap();
+        for batch in reader {
+            let batch = batch.unwrap();
+            let cols: Vec<Vec<String>> = batch.columns().iter().map(|c| column_strings(c.as_ref())).collect();
+            for i in 0..batch.num_rows() {
+                out.push(cols.iter().map(|c| c[i].clone()).collect());
+            }
+        }
+    }
+    out
+}
+
+fn column_strings(c: &dyn Array) -> Vec<String> {
+    match c.data_type() {
+        DataType::Float64 => c.as_primitive::<Float64Type>().values().iter().map(|x| format!("{:016x}", x.to_bits())).collect(),
+        DataType::UInt64 => c.as_primitive::<UInt64Type>().values().iter().map(|x| x.to_string()).collect(),
+        DataType::Boolean => c.as_boolean().iter().map(|b| format!("{b:?}")).collect(),
+        _ => {
+            let s = arrow::compute::cast(c, &DataType::Utf8).unwrap();
+            s.as_string::<i32>().iter().map(|x| x.unwrap_or("<null>").to_string()).collect()
+        }
+    }
+}
+
+/// The index of a column in the runs schema.
+pub fn col(name: &str) -> usize {
+    hydrosweep::columns::columns().iter().position(|c| c.name == name).unwrap()
+}

@@ -17,10 +17,10 @@
 //! the control logic outside: a later batched variant can run several transients through SIMD
 //! lanes by swapping the element type without touching the tableaux.
 
-// mod dop853;
+mod dop853;
 mod dopri5;
 
-// pub use dop853::Dop853;
+pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 
 use crate::error::{IntegrateError, SolverOptionError};

@@ -7,11 +7,16 @@ fn main() {
     let stride: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(41);
     let all = workload_cases(None);
     let cases: Vec<_> = all.iter().step_by(stride).cloned().collect();
-    let base = SolverSettings::default();
-    let reference = SolverSettings::reference(base.method);
-    println!("{} cases", cases.len());
-    for rtol in [1e-6, 3e-7, 1e-7, 3e-8, 1e-8] {
-        for (ax, av, ap) in [(1e-9, 1e-9, 1e-1), (1e-10, 1e-10, 1e-2), (1e-8, 1e-8, 1.0)] {
+    let method = std::env::args().nth(2).and_then(|m| hydrosweep::metrics::MethodKind::parse(&m)).unwrap_or(SolverSettings::default().method);
+    let base = SolverSettings { method, ..SolverSettings::default() };
+    let reference = SolverSettings::reference(method);
+    let rtols: Vec<f64> = std::env::args().nth(3).map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![1e-6, 1e-7, 1e-8, 1e-9, 1e-10]);
+    let atol_factors: Vec<f64> = std::env::args().nth(4).map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![1e-1, 1e-2]);
+    println!("{} cases, method {}", cases.len(), method.as_str());
+    for &rtol in &rtols {
+        // atol = rtol × a typical scale × factor: x ~ 1 m, v ~ 0.1 m/s, p ~ 1e7 Pa.
+        for &fa in &atol_factors {
+            let (ax, av, ap) = (rtol * fa, rtol * 0.1 * fa, rtol * 1e7 * fa);
             let s = SolverSettings { rtol, atol_x: ax, atol_v: av, atol_p: ap, ..base };
             let a = accuracy(&cases, &s, &reference);
             let m = measure(&cases, &s, 1);

@@ -112,7 +112,7 @@ pub struct Accuracy {
 
 impl Accuracy {
     /// The bounds of issue #2: f_sim 1e-6; amplitude, centre, pressure extremes, v_max 1e-4;
-    /// zeta_sim 1e-2 (all relative).
+    /// zeta_sim 1e-2 (all relative; pressures relative to the chamber's largest |p|).
     pub fn within_bounds(&self) -> bool {
         self.f_sim <= 1e-6
             && self.x_amplitude <= 1e-4
@@ -148,10 +148,20 @@ pub fn accuracy(cases: &[Cylinder], settings: &SolverSettings, reference: &Solve
                 zeta_sim: e(a.zeta_sim, b.zeta_sim),
                 x_amplitude: e(a.x_amplitude, b.x_amplitude),
                 x_center: e(a.x_center, b.x_center),
-                p_extremes: e(a.p_lower_max, b.p_lower_max)
-                    .max(e(a.p_lower_min, b.p_lower_min))
-                    .max(e(a.p_upper_max, b.p_upper_max))
-                    .max(e(a.p_upper_min, b.p_upper_min)),
+                // Gauge pressures can sit near zero: measure their error against the chamber's
+                // pressure scale (its largest |p|), not against the value itself.
+                p_extremes: {
+                    let sl = b.p_lower_max.abs().max(b.p_lower_min.abs());
+                    let su = b.p_upper_max.abs().max(b.p_upper_min.abs());
+                    let d = |x: f64, y: f64, s: f64| {
+                        let r = (x - y).abs() / s;
+                        if r.is_nan() { f64::INFINITY } else { r }
+                    };
+                    d(a.p_lower_max, b.p_lower_max, sl)
+                        .max(d(a.p_lower_min, b.p_lower_min, sl))
+                        .max(d(a.p_upper_max, b.p_upper_max, su))
+                        .max(d(a.p_upper_min, b.p_upper_min, su))
+                },
                 v_max: e(a.v_max, b.v_max),
             }
         })

@@ -9,7 +9,7 @@
 //! - **|v| extrema** (whole record): sign changes of the acceleration dv/dt, Eq. (1).
 
 use crate::error::{IntegrateError, SolverOptionError};
-use crate::integrate::{self, Dopri5, Method, Options, Stats, StepView};
+use crate::integrate::{self, Dop853, Dopri5, Method, Options, Stats, StepView};
 use crate::linear::{self, Linear};
 use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
 use std::f64::consts::PI;
@@ -20,21 +20,25 @@ use std::f64::consts::PI;
 pub enum MethodKind {
     /// Dormand–Prince 5(4).
     Dopri5,
+    /// Dormand–Prince 8(5,3).
+    Dop853,
 }
 
 impl MethodKind {
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "dopri5" => Some(MethodKind::Dopri5),
+            "dop853" => Some(MethodKind::Dop853),
             _ => None,
         }
     }
     pub fn as_str(self) -> &'static str {
         match self {
             MethodKind::Dopri5 => "dopri5",
+            MethodKind::Dop853 => "dop853",
         }
     }
-    pub const ALL: &'static [&'static str] = &["dopri5"];
+    pub const ALL: &'static [&'static str] = &["dopri5", "dop853"];
 }
 
 /// Solver settings of a run: the method and its tolerances.
@@ -54,10 +58,12 @@ pub struct SolverSettings {
 }
 
 impl Default for SolverSettings {
-    /// The fastest settings found to meet the accuracy bounds of issue #2 on the bench workload
-    /// (see `tests/accuracy.rs` and the README).
+    /// The fastest combination found to meet the accuracy bounds of issue #2 on the bench
+    /// workload (measured with `examples/tune.rs`; checked by `tests/accuracy.rs`): DOP853 at
+    /// rtol 2e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa). DOPRI5 needs rtol ≤ 1e-9 for the
+    /// zeta_sim bound and then takes about 6× the steps.
     fn default() -> Self {
-        SolverSettings { method: MethodKind::Dopri5, rtol: 1e-8, atol_x: 1e-10, atol_v: 1e-10, atol_p: 1e-2, max_steps: 1_000_000 }
+        SolverSettings { method: MethodKind::Dop853, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
     }
 }
 
@@ -151,6 +157,7 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
     };
     let (result, stats) = match settings.method {
         MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
+        MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
     };
     match (result, eigen_error) {
         (Ok(tracker), None) => tracker.finish(cyl, ws, stats, linear),
@@ -228,7 +235,7 @@ impl Tracker {
         let g1 = cyl.commanded_speed(&piece, d.t1) - d.y1[V];
         if g0 * g1 < 0.0 {
             let (speed, sign) = (cyl.inputs.speed, cyl.derived.sign);
-            let t = find_root(d.t0, d.t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense(t)[V]);
+            let t = find_root(d.t0, d.t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense_component(t, V));
             let y = step.dense(t);
             self.include(&y);
         }
@@ -247,7 +254,7 @@ impl Tracker {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
             if is_max || is_min {
-                let t = if v1 == 0.0 { d.t1 } else { find_root(d.t0, d.t1, v0, v1, |t| step.dense(t)[V]) };
+                let t = if v1 == 0.0 { d.t1 } else { find_root(d.t0, d.t1, v0, v1, |t| step.dense_component(t, V)) };
                 let y = step.dense(t);
                 extrema.push(Extremum { t, x: y[X], is_max });
             }
@@ -377,18 +384,20 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
 }
 
 /// Illinois (modified regula falsi) on [a, b] with f(a) = fa, f(b) = fb of opposite signs.
-/// Converges superlinearly; stops when the bracket is below 1e-13 of the step or f hits 0.
+/// Converges superlinearly; stops when the last correction is below 1e-11 of the step (for a
+/// 10 ms step, 1e-13 s: far below what any metric resolves) or f hits 0.
 pub fn find_root(mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
-    let tol = 1e-13 * (b - a).abs().max(f64::MIN_POSITIVE) + 4.0 * f64::EPSILON * a.abs().max(b.abs());
+    let tol = 1e-11 * (b - a).abs().max(f64::MIN_POSITIVE) + 4.0 * f64::EPSILON * a.abs().max(b.abs());
     let mut side = 0i8;
-    let mut c = 0.5 * (a + b);
-    for _ in 0..80 {
+    let mut c = f64::NAN;
+    for _ in 0..100 {
+        let prev = c;
         c = (a * fb - b * fa) / (fb - fa);
         if !(c > a.min(b) && c < a.max(b)) {
             c = 0.5 * (a + b);
         }
         let fc = f(c);
-        if fc == 0.0 || (b - a).abs() < tol {
+        if fc == 0.0 || (c - prev).abs() < tol || (b - a).abs() < tol {
             return c;
         }
         if fc * fb > 0.0 {

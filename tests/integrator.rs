@@ -801,7 +801,9 @@ fn blow_up_is_an_error() {
     one::<Dop853<1>>();
 }
 
-/// `check` returning Err ends the run with `Model` at the first accepted state that fails it.
+/// `check` returning Err on a trial state rejects that step; the integrator closes in on the
+/// domain boundary by halving the step, and when the step underflows it ends the run with
+/// `Model` at the last accepted time, which is then the boundary to within rounding.
 struct DecayWithFloor;
 
 impl OdeSystem<1> for DecayWithFloor {
@@ -822,25 +824,26 @@ impl OdeSystem<1> for DecayWithFloor {
 #[test]
 fn model_check_ends_the_run() {
     fn one<M: Method<1>>() {
-        let mut last_t = 0.0;
+        let mut last = (0.0, 1.0);
         let mut observe = |v: &mut StepView<'_, DecayWithFloor, M, 1>| -> Result<(), &'static str> {
-            last_t = v.data.t1;
+            last = (v.data.t1, v.data.y1[0]);
             Ok(())
         };
         let (res, stats) =
             integrate::<DecayWithFloor, M, _, 1>(&DecayWithFloor, [1.0], &[0.0, 5.0], &opts(1e-8), &mut observe);
-        // e^{−t} = 1/2 at t = ln 2: the failing step ends after it, the last good one before it.
+        // e^{−t} = 1/2 at t = ln 2.
         let ln2 = std::f64::consts::LN_2;
         match res {
             Err(IntegrateError::Model { t, reason }) => {
                 assert_eq!(reason, "below one half");
-                assert!(t > ln2 - 1e-7, "{}: {t}", M::NAME);
-                assert!(last_t < ln2 + 1e-7 && last_t < t, "{}: {last_t}", M::NAME);
+                assert_eq!(t, last.0, "{}: the error is reported at the last accepted state", M::NAME);
+                assert!((t - ln2).abs() < 1e-6, "{}: {t}", M::NAME);
+                // No accepted state ever left the domain.
+                assert!(last.1 >= 0.5, "{}: {}", M::NAME, last.1);
             }
             other => panic!("{}: expected Model, got {other:?}", M::NAME),
         }
-        // The failing step was accepted (and counted) but not shown to the observer.
-        assert!(stats.n_steps >= 2);
+        assert!(stats.n_steps >= 2 && stats.n_rejected > 10);
     }
     one::<Dopri5<1>>();
     one::<Dop853<1>>();

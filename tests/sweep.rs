@@ -168,7 +168,7 @@ t_end = [400.0]
 [[grid]]
 H = [7.0]
 [solver]
-max_steps = 20000
+max_steps = 5000
 "#,
     );
     let out = d.path().join("out");

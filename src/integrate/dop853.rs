@@ -211,6 +211,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
     const ORDER: i32 = 8;
     const ERR_EXPONENT: f64 = 1.0 / 8.0;
     const BETA: f64 = 0.0;
+    const BETA_WEIGHT: f64 = 0.2;
     const FAC_MIN: f64 = 0.333;
     const FAC_MAX: f64 = 6.0;
 
@@ -426,7 +427,22 @@ impl<const N: usize> Method<N> for Dop853<N> {
         self.r = r;
     }
 
+    #[inline(always)]
+    fn error_power(err: f64) -> f64 {
+        // err^(1/8) exactly (β = 0), three square roots instead of a `powf`.
+        err.sqrt().sqrt().sqrt()
+    }
+
     #[inline]
+    fn dense_component(&self, st: &StepData<N>, theta: f64, i: usize) -> f64 {
+        let (s, s1, h) = (theta, 1.0 - theta, st.h);
+        let [r5, r6, r7, r8] = &self.r;
+        let ydiff = st.y1[i] - st.y0[i];
+        let bspl = h * st.f0[i] - ydiff;
+        let r4 = ydiff - h * st.f1[i] - bspl;
+        st.y0[i] + s * (ydiff + s1 * (bspl + s * (r4 + s1 * (r5[i] + s * (r6[i] + s1 * (r7[i] + s * r8[i]))))))
+    }
+
     fn dense(&self, st: &StepData<N>, theta: f64) -> [f64; N] {
         let s = theta;
         let s1 = 1.0 - theta;

@@ -69,6 +69,7 @@ impl<const N: usize> Method<N> for Dopri5<N> {
     const ORDER: i32 = 5;
     const ERR_EXPONENT: f64 = 0.2;
     const BETA: f64 = 0.04;
+    const BETA_WEIGHT: f64 = 0.75;
     const FAC_MIN: f64 = 0.2;
     const FAC_MAX: f64 = 10.0;
 
@@ -134,6 +135,13 @@ impl<const N: usize> Method<N> for Dopri5<N> {
             self.r[2][i] = h
                 * (D1 * st.f0[i] + D3 * self.k3[i] + D4 * self.k4[i] + D5 * self.k5[i] + D6 * self.k6[i] + D7 * st.f1[i]);
         }
+    }
+
+    #[inline]
+    fn dense_component(&self, st: &StepData<N>, theta: f64, i: usize) -> f64 {
+        let th1 = 1.0 - theta;
+        let ydiff = st.y1[i] - st.y0[i];
+        st.y0[i] + theta * (ydiff + th1 * (self.r[0][i] + theta * (self.r[1][i] + th1 * self.r[2][i])))
     }
 
     #[inline]

@@ -122,6 +122,9 @@ pub trait Method<const N: usize>: Default {
     const ERR_EXPONENT: f64;
     /// PI controller's β (Hairer: 0.04 for DOPRI5, 0 for DOP853).
     const BETA: f64;
+    /// The weight of β in the exponent of the current error: err^(ERR_EXPONENT − BETA_WEIGHT·β)
+    /// (Hairer: 0.75 for DOPRI5, 0.2 for DOP853).
+    const BETA_WEIGHT: f64;
     /// Smallest and largest step-size factor.
     const FAC_MIN: f64;
     const FAC_MAX: f64;
@@ -147,6 +150,19 @@ pub trait Method<const N: usize>: Default {
 
     /// The continuous output at θ ∈ [0, 1] of the accepted step; `prepare_dense` came first.
     fn dense(&self, step: &StepData<N>, theta: f64) -> [f64; N];
+
+    /// One component of the continuous output (what root finding on one state needs).
+    #[inline]
+    fn dense_component(&self, step: &StepData<N>, theta: f64, i: usize) -> f64 {
+        self.dense(step, theta)[i]
+    }
+
+    /// err^(ERR_EXPONENT − BETA_WEIGHT·β), the controller's power of the current error.
+    /// A method may override it with something cheaper than `powf` (it runs every step).
+    #[inline(always)]
+    fn error_power(err: f64) -> f64 {
+        err.powf(Self::ERR_EXPONENT - Self::BETA_WEIGHT * Self::BETA)
+    }
 }
 
 /// The data of one accepted step.
@@ -186,6 +202,22 @@ impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
             self.dense_ready = true;
         }
         self.method.dense(self.data, (t - self.data.t0) / self.data.h)
+    }
+
+    /// Component `i` of the continuous output at time t ∈ [t0, t1].
+    #[inline]
+    pub fn dense_component(&mut self, t: f64, i: usize) -> f64 {
+        if t == self.data.t0 {
+            return self.data.y0[i];
+        }
+        if t == self.data.t1 {
+            return self.data.y1[i];
+        }
+        if !self.dense_ready {
+            self.method.prepare_dense(self.sys, self.piece, self.data, self.n_rhs);
+            self.dense_ready = true;
+        }
+        self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
     }
 
     /// The system being integrated.
@@ -268,9 +300,10 @@ where
                 }
                 continue;
             }
-            let fac11 = err.powf(M::ERR_EXPONENT - 0.75 * M::BETA);
+            let fac11 = M::error_power(err);
             if err <= 1.0 {
-                let fac = (fac11 / err_old.powf(M::BETA) / 0.9).clamp(1.0 / M::FAC_MAX, 1.0 / M::FAC_MIN);
+                let memory = if M::BETA == 0.0 { 1.0 } else { err_old.powf(M::BETA) };
+                let fac = (fac11 / memory / 0.9).clamp(1.0 / M::FAC_MAX, 1.0 / M::FAC_MIN);
                 let mut h_new = h / fac;
                 err_old = err.max(1e-4);
                 let t_new = if landing { tb } else { t + h };

@@ -1,0 +1,59 @@
+//! Accuracy of the default solver settings against the same code at rtol 1e-12, on a spread of
+//! the bench workload, and the cost of the defaults (so an efficiency regression fails).
+
+use hydrosweep::bench::{accuracy, workload_cases};
+use hydrosweep::metrics::{simulate, MethodKind, SolverSettings};
+use hydrosweep::model::{Direction, OilCatalog, Params};
+
+#[test]
+fn defaults_meet_the_accuracy_bounds_on_the_bench_workload() {
+    // Every 23rd case: 346 cases spread over H, oils, directions, bores, k_delta and k_l.
+    let cases: Vec<_> = workload_cases(None).into_iter().step_by(23).collect();
+    assert!(cases.len() > 300);
+    let s = SolverSettings::default();
+    let a = accuracy(&cases, &s, &SolverSettings::reference(s.method));
+    println!("{a:?}");
+    assert!(a.f_sim <= 1e-6, "f_sim {a:?}");
+    assert!(a.x_amplitude <= 1e-4 && a.x_center <= 1e-4, "{a:?}");
+    assert!(a.p_extremes <= 1e-4 && a.v_max <= 1e-4, "{a:?}");
+    assert!(a.zeta_sim <= 1e-2, "zeta_sim {a:?}");
+}
+
+#[test]
+fn the_same_tolerance_on_dopri5_misses_the_zeta_bound() {
+    // Why the default method is DOP853: at the default tolerances DOPRI5's numerical damping
+    // per period is of the order of the physical damping (ζ ~ 1e-5..1e-4), so zeta_sim misses
+    // its 1 % bound, while taking several times the steps.
+    let cases: Vec<_> = workload_cases(None).into_iter().step_by(97).collect();
+    let d = SolverSettings::default();
+    let p5 = SolverSettings { method: MethodKind::Dopri5, ..d };
+    let a5 = accuracy(&cases, &p5, &SolverSettings::reference(MethodKind::Dop853));
+    assert!(a5.zeta_sim > 1e-2, "{a5:?}");
+    let c = &cases[cases.len() / 2];
+    let (o8, o5) = (simulate(c, &d), simulate(c, &p5));
+    assert!(o5.stats.n_steps > 3 * o8.stats.n_steps, "{} vs {}", o5.stats.n_steps, o8.stats.n_steps);
+}
+
+#[test]
+fn step_statistics_of_the_reference_case() {
+    // Hoist from H = 5 m, ISO VG32, defaults: ~55 periods of 3.7 Hz in 15 s. Measured 2026-12:
+    // n_steps and rejections below; the bounds sit ~20 % above them so that an efficiency
+    // regression fails here. The accounting identity is exact for DOP853: 11 stages per attempt,
+    // 1 per accepted step, 2 per segment (restart f and the first-step probe), 3 per dense step.
+    let c = Params::new(5.0, Direction::Hoist).resolve(&OilCatalog::default()).unwrap();
+    let o = simulate(&c, &SolverSettings::default());
+    let st = o.stats;
+    println!("{st:?}");
+    assert!(st.n_steps <= STEPS_BOUND, "{st:?}");
+    assert!(st.n_rejected <= REJECT_BOUND, "{st:?}");
+    let attempts = st.n_steps + st.n_rejected;
+    let base = 11 * attempts + st.n_steps + 2 * 2;
+    let dense_steps = (st.n_rhs - base) / 3;
+    assert_eq!((st.n_rhs - base) % 3, 0, "{st:?}");
+    assert!(dense_steps <= st.n_steps);
+    // Events (x, v and pressure extrema) take dense output on a good fraction of the steps.
+    assert!(dense_steps * 5 > st.n_steps, "{st:?}");
+}
+
+const STEPS_BOUND: u64 = 600; // measured 503
+const REJECT_BOUND: u64 = 62; // measured 51

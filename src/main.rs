@@ -11,7 +11,11 @@ fn main() -> ExitCode {
         Command::Case(args) => commands::case(args).map(|text| print!("{text}")),
         Command::Bench(args) => commands::bench(args, std::io::stdout()),
         Command::Plan(args) => commands::plan(args).map(|text| print!("{text}")),
-        Command::Run(args) => commands::run(args).map(|summary| eprintln!("{summary}")),
+        Command::Run(args) => commands::run(args).map(|summary| {
+            if !args.quiet {
+                eprintln!("{summary}");
+            }
+        }),
         Command::Status(args) => commands::status(args).and_then(|report| {
             print!("{}", report.text);
             if report.missing > 0 {

@@ -221,9 +221,14 @@ pub fn write_parquet_atomic(path: &Path, schema: SchemaRef, batches: &[RecordBat
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
             .set_max_row_group_row_count(Some(1 << 20))
-            .set_key_value_metadata(Some(metadata))
+            .set_key_value_metadata(Some(metadata.clone()))
             .build();
         let out = |e: parquet::errors::ParquetError| Error::Output { path: tmp.clone(), message: e.to_string() };
+        // The key-values also go on the Arrow schema, so readers that look there (pyarrow's
+        // `read_schema(...).metadata`) see them too.
+        let schema = Arc::new(schema.as_ref().clone().with_metadata(
+            metadata.iter().map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default())).collect::<HashMap<String, String>>(),
+        ));
         let mut writer = ArrowWriter::try_new(file, schema, Some(props)).map_err(out)?;
         for b in batches {
             writer.write(b).map_err(out)?;

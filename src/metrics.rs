@@ -9,7 +9,7 @@
 //! - **|v| extrema** (whole record): sign changes of the acceleration dv/dt, Eq. (1).
 
 use crate::error::{IntegrateError, SolverOptionError};
-use crate::integrate::{self, Dop853, Dopri5, Method, Options, Stats, StepView};
+use crate::integrate::{self, Dop853, Dopri5, Method, Options, Stats, StepData, StepView};
 use crate::linear::{self, Linear};
 use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
 use std::f64::consts::PI;
@@ -229,18 +229,34 @@ impl Tracker {
         }
         self.x_end = d.y1[X];
 
-        // Pressure extrema: v = s u v_s inside the step.
         let cyl = step.system();
-        let g0 = cyl.commanded_speed(&piece, d.t0) - d.y0[V];
-        let g1 = cyl.commanded_speed(&piece, d.t1) - d.y1[V];
-        if g0 * g1 < 0.0 {
-            let (speed, sign) = (cyl.inputs.speed, cyl.derived.sign);
-            let t = find_root(d.t0, d.t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense_component(t, V));
-            let y = step.dense(t);
-            self.include(&y);
+        let post_stop = d.t0 >= self.t_move;
+        let (v0, v1) = (d.y0[V], d.y1[V]);
+
+        // x extrema in the post-stop window: v changes sign. With the valve closed the pressures
+        // are stationary at the same instant (dp/dt ∝ −v), so this root serves them too.
+        if post_stop {
+            let is_max = v0 > 0.0 && v1 <= 0.0;
+            let is_min = v0 < 0.0 && v1 >= 0.0;
+            if is_max || is_min {
+                let t = if v1 == 0.0 { d.t1 } else { find_root(d.t0, d.t1, v0, v1, |t| step.dense_component(t, V)) };
+                let y = step.dense(t);
+                extrema.push(Extremum { t, x: y[X], is_max });
+                self.include(&y);
+            }
+        } else {
+            // Pressure extrema before the stop: v = s u v_s inside the step (Eq. 2-3).
+            let g0 = cyl.commanded_speed(&piece, d.t0) - v0;
+            let g1 = cyl.commanded_speed(&piece, d.t1) - v1;
+            if g0 * g1 < 0.0 && (self.could_extend(&d, PL, self.pl) || self.could_extend(&d, PU, self.pu)) {
+                let (speed, sign) = (cyl.inputs.speed, cyl.derived.sign);
+                let t = find_root(d.t0, d.t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense_component(t, V));
+                let y = step.dense(t);
+                self.include(&y);
+            }
         }
         // |v| extrema: the acceleration of Eq. (1) changes sign inside the step.
-        if d.f0[V] * d.f1[V] < 0.0 {
+        if d.f0[V] * d.f1[V] < 0.0 && self.could_extend(&d, V, (-self.v_abs_max, self.v_abs_max)) {
             let t = find_root(d.t0, d.t1, d.f0[V], d.f1[V], |t| {
                 let y = step.dense(t);
                 step.system().rhs_with_valve(piece.at(t), &y)[V]
@@ -248,19 +264,21 @@ impl Tracker {
             let y = step.dense(t);
             self.include(&y);
         }
-        // x extrema in the post-stop window: v changes sign.
-        if d.t0 >= self.t_move {
-            let (v0, v1) = (d.y0[V], d.y1[V]);
-            let is_max = v0 > 0.0 && v1 <= 0.0;
-            let is_min = v0 < 0.0 && v1 >= 0.0;
-            if is_max || is_min {
-                let t = if v1 == 0.0 { d.t1 } else { find_root(d.t0, d.t1, v0, v1, |t| step.dense_component(t, V)) };
-                let y = step.dense(t);
-                extrema.push(Extremum { t, x: y[X], is_max });
-            }
-        }
     }
 
+    /// Whether component `i` can leave the running range `(lo, hi)` inside this step. The
+    /// cubic Hermite interpolant through the step's ends and slopes estimates the interior
+    /// extreme; a margin of 5 % of the in-step change (|h f0| + |h f1|) covers its error, which
+    /// is far smaller on any step the error control accepts. Only when the range may grow is
+    /// the exact extremum located on the dense output, so most steps need no dense output.
+    #[inline]
+    fn could_extend(&self, d: &StepData<N_STATE>, i: usize, (lo, hi): (f64, f64)) -> bool {
+        let (y0, y1) = (d.y0[i], d.y1[i]);
+        let (d0, d1) = (d.h * d.f0[i], d.h * d.f1[i]);
+        let (emin, emax) = hermite_range(y0, y1, d0, d1);
+        let margin = 0.05 * (d0.abs() + d1.abs());
+        emax + margin > hi || emin - margin < lo
+    }
     /// Turn the extrema into the MODEL.md metrics.
     fn finish(self, cyl: &Cylinder, ws: &Workspace, stats: Stats, linear: Linear) -> RunOutput {
         let ext = &ws.extrema;
@@ -381,6 +399,39 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
     };
     let (end, stats) = result;
     (end.map(|_| tracker), stats)
+}
+
+/// The range of the cubic Hermite interpolant p(θ) on [0, 1] with p(0) = y0, p(1) = y1,
+/// p'(0) = d0, p'(1) = d1: its end values and its interior stationary values.
+#[inline]
+pub fn hermite_range(y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
+    let dy = y1 - y0;
+    // p(θ) = y0 + d0 θ + b θ² + a θ³
+    let b = 3.0 * dy - 2.0 * d0 - d1;
+    let a = d0 + d1 - 2.0 * dy;
+    let p = |t: f64| y0 + t * (d0 + t * (b + t * a));
+    let (mut lo, mut hi) = (y0.min(y1), y0.max(y1));
+    // p'(θ) = 3a θ² + 2b θ + d0
+    let mut consider = |t: f64| {
+        if t > 0.0 && t < 1.0 {
+            let v = p(t);
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    };
+    if a.abs() < 1e-14 * (b.abs() + d0.abs()) {
+        if b != 0.0 {
+            consider(-d0 / (2.0 * b));
+        }
+    } else {
+        let disc = b * b - 3.0 * a * d0;
+        if disc >= 0.0 {
+            let r = disc.sqrt();
+            consider((-b + r) / (3.0 * a));
+            consider((-b - r) / (3.0 * a));
+        }
+    }
+    (lo, hi)
 }
 
 /// Illinois (modified regula falsi) on [a, b] with f(a) = fa, f(b) = fb of opposite signs.

@@ -414,10 +414,11 @@ impl ProgressShow {
         if std::io::stderr().is_terminal() {
             let bar = indicatif::ProgressBar::new(total);
             bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40.cyan/blue} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
-                )
-                .expect("valid template"),
+                indicatif::ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} runs  {rate}  ETA {eta}  {msg}")
+                    .expect("valid template")
+                    .with_key("rate", |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{:.0} runs/s", state.per_sec());
+                    }),
             );
             bar.set_message("failures: 0");
             ProgressShow { bar: Some(bar), plain: None, total }

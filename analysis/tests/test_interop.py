@@ -137,12 +137,6 @@ def test_contract_matches_columns_rs():
     assert [("run_id", "-", "u64"), *params, *out] == RUN_COLUMNS
 
 
-def test_dataset_written_by_hydrosweep_run(paper_dataset, design_dataset, plain_dataset):
-    """Fails loudly (as xfail) while the datasets come from the synthetic fallback."""
-    if paper_dataset.synthetic or design_dataset.synthetic or plain_dataset.synthetic:
-        pytest.xfail(f"{hydrosweep_bin()} has no `run` subcommand yet: datasets built by the synthetic fallback")
-
-
 # --- layout, schema, metadata ----------------------------------------------------------------
 
 def test_runs_ordered_by_run_id_across_parts(dataset):

@@ -167,6 +167,9 @@ def _check_schema(files: list[Path], contract: list[tuple[str, str, str]], spec_
         for key in FILE_METADATA_KEYS:
             assert meta.get(key), f"{f.name}: file metadata {key} missing or empty"
         assert json.loads(meta["hydrosweep.units"]) == units
+        # The same key-values ride on the embedded Arrow schema (pyarrow's schema route).
+        schema_meta = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()}
+        assert all(schema_meta.get(k) == meta[k] for k in FILE_METADATA_KEYS), f"{f.name}: schema metadata"
         assert hashlib.sha256(meta["hydrosweep.spec_toml"].encode()).hexdigest() == meta["hydrosweep.spec_sha256"]
         assert tomllib.loads(meta["hydrosweep.spec_toml"]) == tomllib.loads(spec_text)
         table = pq.read_table(f)

@@ -59,7 +59,8 @@ pub struct RunArgs {
     /// SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX with --shards N.
     #[arg(long, value_name = "I/N|auto")]
     pub shard: Option<String>,
-    /// Number of shards for `--shard auto` under Kubernetes Indexed Jobs.
+    /// Number of shards for `--shard auto`: required under Kubernetes Indexed Jobs; under Slurm it
+    /// overrides SLURM_ARRAY_TASK_COUNT (for a task resubmitted alone).
     #[arg(long, value_name = "N")]
     pub shards: Option<usize>,
     /// Accept a plan of more than 100,000,000 runs.

@@ -246,7 +246,10 @@ pub fn shard_from_args(shard: Option<&str>, shards: Option<usize>, env: impl Fn(
                     None => 0,
                 };
                 let id = parse("SLURM_ARRAY_TASK_ID", &id)?;
-                (id.checked_sub(min).ok_or_else(|| bad(format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")))?, parse("SLURM_ARRAY_TASK_COUNT", &count)?)
+                let index = id.checked_sub(min).ok_or_else(|| bad(format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")))?;
+                // A resubmitted single task (--array=5) sees a count of 1: --shards N keeps the
+                // original split.
+                (index, shards.unwrap_or(parse("SLURM_ARRAY_TASK_COUNT", &count)?))
             } else if let Some(idx) = env("JOB_COMPLETION_INDEX") {
                 let n = shards.ok_or_else(|| Error::flag("--shards", "JOB_COMPLETION_INDEX is set: give the number of shards with --shards N (the Job's completions)"))?;
                 (parse("JOB_COMPLETION_INDEX", &idx)?, n)
@@ -272,6 +275,43 @@ pub fn shard_from_args(shard: Option<&str>, shards: Option<usize>, env: impl Fn(
     }
 }
 
+/// The most samples one run may have (t_end/sample_dt).
+pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
+
+/// Runs per part with time series: 32, fewer for long records, so that a chunk holds at most
+/// about 2e7 samples (≈ 1 GB in flight). Checks the sampling step against the longest record
+/// of the plan; a step that is too fine is a spec error naming `output.sample_dt`.
+fn timeseries_chunk(plan: &Plan) -> Result<usize, Error> {
+    let spec = plan.spec();
+    let dt = plan.output().sample_dt;
+    let mut t_end = match spec.base_setting("t_end").map(|s| &s.value) {
+        Some(Value::Num(x)) => *x,
+        _ => Params::default().t_end,
+    };
+    for g in &spec.grids {
+        for a in g.axes.iter().filter(|a| a.key == "t_end") {
+            for v in &a.values {
+                if let Value::Num(x) = v {
+                    t_end = t_end.max(*x);
+                }
+            }
+        }
+    }
+    let samples = t_end / dt + 1.0;
+    if samples > MAX_SAMPLES_PER_RUN {
+        let line = spec.text.lines().position(|l| l.trim_start().starts_with("sample_dt")).map(|i| i + 1).unwrap_or(1);
+        return Err(Error::Spec(spec.error(
+            line,
+            Some("output.sample_dt".into()),
+            format!(
+                "{dt} s gives {samples:.0} samples for the longest record (t_end = {t_end} s); allowed: at most {MAX_SAMPLES_PER_RUN:e} per run, so sample_dt ≥ {} s",
+                t_end / MAX_SAMPLES_PER_RUN
+            ),
+        )));
+    }
+    Ok(((2e7 / samples) as usize).clamp(1, runner::CHUNK_RUNS_TIMESERIES))
+}
+
 /// `hydrosweep run`.
 pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
     if args.threads == Some(0) {
@@ -280,6 +320,11 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
     let shard = shard_from_args(args.shard.as_deref(), args.shards, |k| std::env::var(k).ok())?;
     let plan = Plan::from_file(&args.spec, args.yes)?;
     let spec = plan.spec();
+    let chunk_runs = match plan.output().chunk_runs {
+        Some(n) => Some(n),
+        None if plan.output().timeseries => Some(timeseries_chunk(&plan)?),
+        None => None,
+    };
     let case = |id: u64| plan.case(id);
     let job = runner::Job {
         ids: plan.run_ids().collect(),
@@ -290,7 +335,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         spec_sha256: spec.sha256.clone(),
         spec_name: spec.name.clone(),
         spec_file: spec.file.display().to_string(),
-        chunk_runs: plan.output().chunk_runs,
+        chunk_runs,
     };
     let opts = runner::RunOptions {
         out: args.out.clone(),

@@ -106,7 +106,7 @@ pub enum Error {
     Flag { flag: String, message: String },
 
     /// A bad sweep spec: the file, line and key are in the message.
-    #[error("{0}")]
+    #[error(transparent)]
     Spec(#[from] crate::spec::SpecError),
 
     #[error("{path}: {source}")]

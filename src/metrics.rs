@@ -401,6 +401,36 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
     (end.map(|_| tracker), stats)
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn illinois_finds_roots_to_the_tolerance() {
+        // cos has its root at π/2; a cubic with a root at 0.3; a steep tanh.
+        let r = find_root(0.0, 3.0, 1.0, (3.0f64).cos(), f64::cos);
+        assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-10, "{r}");
+        let f = |t: f64| (t - 0.3) * (1.0 + t * t);
+        let r = find_root(0.0, 1.0, f(0.0), f(1.0), f);
+        assert!((r - 0.3).abs() < 1e-12, "{r}");
+        let g = |t: f64| (50.0 * (t - 0.77)).tanh();
+        let r = find_root(0.0, 1.0, g(0.0), g(1.0), g);
+        assert!((r - 0.77).abs() < 1e-10, "{r}");
+    }
+
+    #[test]
+    fn hermite_range_is_exact_on_cubics() {
+        // p(θ) = θ³ − 1.5θ² + 0.5θ has stationary points at θ = (3 ± √3)/6 on (0, 1).
+        let p = |t: f64| t * t * t - 1.5 * t * t + 0.5 * t;
+        let dp = |t: f64| 3.0 * t * t - 3.0 * t + 0.5;
+        let (lo, hi) = hermite_range(p(0.0), p(1.0), dp(0.0), dp(1.0));
+        let (a, b) = ((3.0 - 3f64.sqrt()) / 6.0, (3.0 + 3f64.sqrt()) / 6.0);
+        assert!((hi - p(a)).abs() < 1e-15 && (lo - p(b)).abs() < 1e-15, "{lo} {hi}");
+        // A monotone cubic: the range is its end values.
+        assert_eq!(hermite_range(0.0, 1.0, 1.0, 1.0), (0.0, 1.0));
+    }
+}
+
 /// The range of the cubic Hermite interpolant p(θ) on [0, 1] with p(0) = y0, p(1) = y1,
 /// p'(0) = d0, p'(1) = d1: its end values and its interior stationary values.
 #[inline]

@@ -134,8 +134,9 @@ pub struct Manifest {
 
 pub const MANIFEST: &str = "hydrosweep.json";
 
+/// The part file of chunk K. Nine digits: names sort in chunk order up to 10⁹ parts.
 pub fn part_name(chunk: usize) -> String {
-    format!("part-{chunk:06}.parquet")
+    format!("part-{chunk:09}.parquet")
 }
 
 /// The chunk index of a part file name, if it is one.
@@ -170,23 +171,37 @@ pub fn read_manifest(out: &Path) -> Result<Option<Manifest>, Error> {
     }
 }
 
-fn write_atomic(out: &Path, rel: &str, bytes: &[u8]) -> Result<(), Error> {
+/// Write `bytes` to `out/rel` atomically through this process's private temporary directory.
+fn write_atomic(private_tmp: &Path, out: &Path, rel: &str, bytes: &[u8]) -> Result<(), Error> {
     use std::io::Write;
-    let tmp_dir = out.join(".tmp");
-    std::fs::create_dir_all(&tmp_dir).map_err(|e| Error::io(&tmp_dir, e))?;
-    let tmp = tmp_dir.join(format!("{}-{}", std::process::id(), rel.replace('/', "_")));
+    let tmp = private_tmp.join(rel.replace('/', "_"));
     let dest = out.join(rel);
     let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
     f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, &dest).map_err(|e| Error::io(&dest, e))
 }
 
+/// This process's own temporary directory, `DIR/.tmp/<host>-<pid>-<random>`: unique across
+/// the hosts and pods of a cluster (where every process may be pid 1), removed when the run
+/// ends. The shared `DIR/.tmp` itself is never removed, so shards never race on it. A process
+/// killed with SIGKILL leaves its directory behind; nothing under `runs/` refers to it.
+fn private_tmp(out: &Path) -> Result<tempfile::TempDir, Error> {
+    let shared = out.join(".tmp");
+    std::fs::create_dir_all(&shared).map_err(|e| Error::io(&shared, e))?;
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "host".into());
+    let prefix = format!("{}-{}-", host.trim().replace(['/', ' '], "_"), std::process::id());
+    tempfile::Builder::new().prefix(&prefix).tempdir_in(&shared).map_err(|e| Error::io(&shared, e))
+}
+
 /// Prepare `out` for a run: refuse a non-empty directory without `--resume`, refuse a different
 /// spec without `--force` (which then discards the old parts), write the manifest.
-fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<(), Error> {
+fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<tempfile::TempDir, Error> {
     let out = &opts.out;
     if out.exists() && !out.is_dir() {
-        return Err(Error::Output { path: out.clone(), message: "--out exists and is not a directory".into() });
+        return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
     }
     // Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
     let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp");
@@ -201,19 +216,27 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
     }
     if non_empty {
         let existing = read_manifest(out)?;
-        let same_spec = existing.as_ref().map(|m| m.spec_sha256 == job.spec_sha256 && m.chunk_runs == manifest.chunk_runs);
+        // The same spec, cut the same way, by the same model: only then may parts be mixed.
+        let same_spec = existing.as_ref().map(|m| {
+            m.spec_sha256 == job.spec_sha256 && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version
+        });
         match same_spec {
             Some(false) if !opts.force => {
                 let m = existing.expect("manifest present");
                 return Err(Error::flag(
                     "--out",
                     format!(
-                        "{} holds a dataset of a different spec ({} with sha256 {}); this spec has sha256 {}. \
+                        "{} holds a dataset of a different spec or model ({} with sha256 {}, model version {}, \
+                         {} runs per part); this spec has sha256 {} (model version {}, {} runs per part). \
                          Use another --out, or --force to discard the old dataset",
                         out.display(),
                         m.spec_name,
                         m.spec_sha256,
-                        job.spec_sha256
+                        m.model_version,
+                        m.chunk_runs,
+                        job.spec_sha256,
+                        manifest.model_version,
+                        manifest.chunk_runs
                     ),
                 ));
             }
@@ -240,15 +263,20 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
             _ => {}
         }
     }
-    for sub in ["runs", "timeseries", ".tmp"] {
+    for sub in ["runs", "timeseries"] {
         if sub == "timeseries" && !manifest.timeseries {
             continue;
         }
         let p = out.join(sub);
         std::fs::create_dir_all(&p).map_err(|e| Error::io(&p, e))?;
     }
+    let tmp = private_tmp(out)?;
+    // Every shard of a dataset writes the same manifest; rewrite it only when it changes.
     let text = serde_json::to_string_pretty(manifest).expect("manifest serialises");
-    write_atomic(out, MANIFEST, text.as_bytes())
+    if std::fs::read_to_string(out.join(MANIFEST)).ok().as_deref() != Some(text.as_str()) {
+        write_atomic(tmp.path(), out, MANIFEST, text.as_bytes())?;
+    }
+    Ok(tmp)
 }
 
 /// The chunk size of a job.
@@ -286,7 +314,20 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         chunks: n_chunks,
         timeseries: job.sample_dt.is_some(),
     };
-    prepare_dir(job, opts, &manifest)?;
+    if n_chunks > 999_999_999 {
+        return Err(Error::Spec(crate::spec::SpecError {
+            file: job.spec_file.clone(),
+            line: None,
+            key: Some("output.chunk_runs".into()),
+            message: format!("{n_chunks} part files would be needed; raise chunk_runs (at most 999,999,999 parts)"),
+        }));
+    }
+    let threads = opts.threads.unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::flag("--threads", e.to_string()))?;
+    let tmp_dir = prepare_dir(job, opts, &manifest)?;
     let done = done_chunks(&opts.out)?;
     let mine: Vec<usize> = (0..n_chunks).filter(|&k| opts.shard.owns(k)).collect();
     let todo: Vec<usize> = mine.iter().copied().filter(|k| !done.contains(k)).collect();
@@ -294,11 +335,6 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let planned: u64 = mine.iter().map(|&k| runs_of(k).len() as u64).sum();
     let todo_runs: u64 = todo.iter().map(|&k| runs_of(k).len() as u64).sum();
 
-    let threads = opts.threads.unwrap_or(0);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::flag("--threads", e.to_string()))?;
     let failures = AtomicU64::new(0);
     let done_runs = AtomicU64::new(0);
     let progress = ProgressShow::new(opts.progress, todo_runs);
@@ -309,18 +345,18 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     // The writer thread: parts are written while the next chunk computes (bounded: 2 in flight).
     let (tx, rx) = mpsc::sync_channel::<ChunkOut>(1);
     let out_dir = opts.out.clone();
+    let private = tmp_dir.path().to_path_buf();
     let writer = std::thread::spawn(move || -> Result<usize, Error> {
         let mut written = 0;
         for c in rx {
             let name = part_name(c.index);
-            let pid = std::process::id();
             if let Some(ts) = c.series {
-                let tmp = out_dir.join(".tmp").join(format!("{pid}-timeseries-{name}"));
+                let tmp = private.join(format!("timeseries-{name}"));
                 sink::write_parquet_atomic(&tmp, TimeSeries::schema(), &[ts.batch()], meta_ts.clone())?;
                 let dest = out_dir.join("timeseries").join(&name);
                 std::fs::rename(&tmp, &dest).map_err(|e| Error::io(&dest, e))?;
             }
-            let tmp = out_dir.join(".tmp").join(format!("{pid}-runs-{name}"));
+            let tmp = private.join(format!("runs-{name}"));
             sink::write_parquet_atomic(&tmp, sink::runs_schema(), &[sink::runs_batch(&c.records)], meta_runs.clone())?;
             let dest = out_dir.join("runs").join(&name);
             std::fs::rename(&tmp, &dest).map_err(|e| Error::io(&dest, e))?;
@@ -364,8 +400,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     progress.finish(done_runs.load(Ordering::Relaxed), failures.load(Ordering::Relaxed));
     let written = written?;
     debug_assert!(!send_failed);
-    let tmp = opts.out.join(".tmp");
-    let _ = std::fs::remove_dir(&tmp);
+    drop(tmp_dir);
     Ok(Summary {
         runs_planned: planned,
         runs_done: done_runs.load(Ordering::Relaxed),
@@ -506,6 +541,13 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
     let spec = crate::spec::Spec::parse(&m.spec_toml, &m.spec_file)?;
     let plan = crate::plan::Plan::new(spec, true)?;
     let n = plan.len() as usize;
+    let bad = |message: String| Error::Output { path: out.join(MANIFEST), message };
+    if m.chunk_runs == 0 || m.runs != n as u64 {
+        return Err(bad(format!(
+            "inconsistent manifest: {} runs in {}-run parts, but its spec plans {n} runs",
+            m.runs, m.chunk_runs
+        )));
+    }
     let done = done_chunks(out)?;
     let mut shards = vec![ShardStatus::default(); m.shards.max(1)];
     let n_chunks = n.div_ceil(m.chunk_runs);
@@ -514,7 +556,11 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
         let sh = &mut shards[k % m.shards.max(1)];
         sh.planned += size;
         if done.contains(&k) {
-            let (rows, failed) = count_part(&out.join("runs").join(part_name(k)))?;
+            let path = out.join("runs").join(part_name(k));
+            let (rows, failed) = count_part(&path)?;
+            if rows != size {
+                return Err(Error::Output { path, message: format!("holds {rows} rows; its chunk has {size} runs") });
+            }
             sh.done += rows;
             sh.failed += failed;
         }

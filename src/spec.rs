@@ -29,8 +29,8 @@
 //! bulk_modulus = 1.5e9
 //!
 //! [solver]                         # over SolverSettings::default()
-//! method = "dopri5"
-//! rtol = 1e-8
+//! method = "dop853"
+//! rtol = 2e-8
 //!
 //! [output]
 //! timeseries = false

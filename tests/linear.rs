@@ -1,7 +1,7 @@
 //! The 3-state eigen analysis against the closed form of MODEL.md, and by residual.
 
 use faer::{c64, Mat};
-use hydrosweep::linear::{analyse, closed_form, hold_matrix, hydraulic_stiffness};
+use hydrosweep::linear::{analyse, closed_form, hold_matrix};
 use hydrosweep::model::{Direction, OilCatalog, Params, BUILTIN_OILS};
 
 fn spread() -> Vec<hydrosweep::model::Cylinder> {
@@ -64,7 +64,12 @@ fn eigenvalues_match_the_closed_form() {
         assert!(rel(l.f_n_lin, omega_n / (2.0 * std::f64::consts::PI)) < 1e-9);
         assert!(rel(l.zeta_lin, zeta) < 1e-9, "zeta {} vs {}", l.zeta_lin, zeta);
         assert!(l.eig[2].norm() < 1e-9 * omega_n, "pre-load mode {:?}", l.eig[2]);
-        assert_eq!(l.k_hyd, hydraulic_stiffness(c));
+        // Eq. (7) per chamber, springs in parallel, volumes at x_nom (written out here).
+        let (p, d) = (&c.inputs, &c.derived);
+        let vl = d.area_lower * (d.x_nominal + p.dead_length);
+        let vu = d.area_upper * (p.stroke - d.x_nominal + p.dead_length);
+        let k = p.bulk_modulus * (d.area_lower.powi(2) / vl + d.area_upper.powi(2) / vu);
+        assert!(rel(l.k_hyd, k) < 1e-14, "{} vs {k}", l.k_hyd);
     }
 }
 

@@ -142,9 +142,6 @@ fn validation_names_the_parameter() {
     ];
     for (what, sets, key, fragment) in cases {
         let mut p = Params::new(5.0, Direction::Hoist);
-        if what == "stop outside stroke" {
-            p.direction = Some(Direction::Hoist);
-        }
         for (k, v) in sets {
             p.set_str(k, v).unwrap();
         }

@@ -18,7 +18,6 @@ fn paper_cases() -> Vec<(Direction, f64)> {
 #[test]
 fn paper_cases_for_three_oils() {
     let oils = OilCatalog::default();
-    let mut cavitating = 0;
     for (dir, h) in paper_cases() {
         for (oil, ..) in BUILTIN_OILS {
             let mut p = Params::new(h, dir);
@@ -56,11 +55,9 @@ fn paper_cases_for_three_oils() {
             // Starting the move excites the same spring: |v| overshoots the commanded speed.
             assert!(o.v_max > c.inputs.speed && o.v_max < 3.0 * c.inputs.speed, "{what}: v_max {}", o.v_max);
             assert_eq!(o.cavitation, o.p_lower_min.min(o.p_upper_min) < c.inputs.p_cav);
-            cavitating += o.cavitation as usize;
             assert!(o.stats.n_steps > 0 && o.stats.n_rhs > o.stats.n_steps);
         }
     }
-    let _ = cavitating;
 }
 
 #[test]

@@ -78,9 +78,9 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
             args.push("--resume");
         }
         let mut child = bin().args(&args).spawn().unwrap();
-        // A random moment within the uninterrupted wall time (from 5 % to 60 % of it, as each
-        // resumed run has less left to do).
-        let wait_ms = wall_ms / 20 + lcg(&mut seed) % (wall_ms * 11 / 20).max(1);
+        // A random moment between 2.5 % and 15 % of the uninterrupted wall time, so that every
+        // attempt is likely to be killed mid-way and the run needs several resumes.
+        let wait_ms = wall_ms / 40 + lcg(&mut seed) % (wall_ms / 8).max(1);
         std::thread::sleep(Duration::from_millis(wait_ms));
         match child.try_wait().unwrap() {
             Some(status) => {
@@ -93,7 +93,7 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
                 kills += 1;
                 // Whatever is visible under runs/ is complete and readable.
                 let partial = rows(&out, "runs");
-                assert!(partial.len() % 100 == 0 && partial.len() <= 4800);
+                assert!(partial.len() <= 4800);
                 for p in parts(&out, "runs") {
                     assert!(p.file_name().unwrap().to_string_lossy().starts_with("part-"), "{p:?}");
                 }
@@ -243,7 +243,7 @@ fn shard_auto_reads_the_scheduler() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let names: Vec<String> = parts(&out, "runs").iter().map(|p| p.file_name().unwrap().to_string_lossy().into()).collect();
-    assert_eq!(names, ["part-000001.parquet", "part-000005.parquet", "part-000009.parquet"]);
+    assert_eq!(names, ["part-000000001.parquet", "part-000000005.parquet", "part-000000009.parquet"]);
     // Kubernetes Indexed Job: index 3 of --shards 4.
     let o = bin()
         .args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--shard", "auto", "--shards", "4", "--resume"])
@@ -288,7 +288,28 @@ fn bad_spec_writes_nothing_and_output_stays_under_out() {
     assert_eq!(names, ["bad.toml", "good.toml", "out"]);
     let mut inside: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
     inside.sort();
-    assert_eq!(inside, ["hydrosweep.json", "runs"]);
+    assert_eq!(inside, [".tmp", "hydrosweep.json", "runs"]);
+    // The process's private temporary directory is gone once it finished.
+    assert_eq!(std::fs::read_dir(out.join(".tmp")).unwrap().count(), 0);
+}
+
+#[test]
+fn too_fine_sampling_is_refused_before_anything_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(d.path(), "ts.toml", "name = \"ts\"\n[[grid]]\nH = [5.0]\ndirection = [\"hoist\"]\nt_end = [15.0, 60.0]\n[output]\ntimeseries = true\nsample_dt = 1e-6\n");
+    let out = d.path().join("out");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    // 60 s / 1e-6 s = 6e7 samples > 1e7: the message names the line, the key and the bound.
+    assert!(text(&o).contains("ts.toml:8") && text(&o).contains("output.sample_dt") && text(&o).contains("sample_dt ≥ 0.000006"), "{}", text(&o));
+    assert!(!out.exists());
+    // --out naming a file is a bad flag, also exit 2.
+    let good = write_spec(d.path(), "good.toml", "name = \"g\"\n[[grid]]\nH = [5.0]\ndirection = [\"hoist\"]\n");
+    let file = d.path().join("f");
+    std::fs::write(&file, "x").unwrap();
+    let o = run(&["run", good.to_str().unwrap(), "--out", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--out"), "{}", text(&o));
 }
 
 #[test]

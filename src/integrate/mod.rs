@@ -37,8 +37,10 @@ pub trait OdeSystem<const N: usize> {
     /// f(t, y) on `piece`.
     fn rhs(&self, piece: &Self::Piece, t: f64, y: &[f64; N]) -> [f64; N];
 
-    /// Called on every accepted state; an `Err` ends the integration with
-    /// [`IntegrateError::Model`] (for example a chamber volume reaching zero).
+    /// Called on every trial state: a state outside the model's domain (for example a chamber
+    /// volume at or below zero) rejects the step, and if the step size then underflows the
+    /// integration ends with [`IntegrateError::Model`] carrying this reason. Accepted states
+    /// therefore always pass.
     #[inline]
     fn check(&self, _t: f64, _y: &[f64; N]) -> Result<(), &'static str> {
         Ok(())
@@ -272,10 +274,14 @@ where
                     None => (Err(IntegrateError::StepSizeUnderflow { t, h }), stats),
                 };
             }
-            // Land exactly on the breakpoint; never leave a sliver.
+            // Land exactly on the breakpoint; never leave a sliver: a remainder between one
+            // and two steps is split into two equal steps.
+            let h_unclipped = h;
             let landing = t + 1.01 * h >= tb;
             if landing {
                 h = tb - t;
+            } else if t + 2.0 * h > tb {
+                h = 0.5 * (tb - t);
             }
             let a = method.attempt(sys, &piece, t, &y, &f, h, opts, &mut stats.n_rhs);
             let err = a.err;
@@ -309,9 +315,6 @@ where
                 let t_new = if landing { tb } else { t + h };
                 let f_new = method.accept(sys, &piece, t_new, &a.y_new, &mut stats.n_rhs);
                 stats.n_steps += 1;
-                if let Err(reason) = sys.check(t_new, &a.y_new) {
-                    return (Err(IntegrateError::Model { t: t_new, reason }), stats);
-                }
                 let data = StepData { t0: t, t1: t_new, h, y0: y, y1: a.y_new, f0: f, f1: f_new };
                 {
                     let mut view = StepView {
@@ -333,7 +336,8 @@ where
                 y = a.y_new;
                 f = f_new;
                 t = t_new;
-                h_prev = h_new;
+                // A step shortened to land carries the unshortened proposal to the next piece.
+                h_prev = if landing { h_new.max(h_unclipped) } else { h_new };
                 if landing {
                     break;
                 }

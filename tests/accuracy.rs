@@ -23,7 +23,8 @@ fn defaults_meet_the_accuracy_bounds_on_the_bench_workload() {
 fn the_same_tolerance_on_dopri5_misses_the_zeta_bound() {
     // Why the default method is DOP853: at the default tolerances DOPRI5's numerical damping
     // per period is of the order of the physical damping (ζ ~ 1e-5..1e-4), so zeta_sim misses
-    // its 1 % bound, while taking several times the steps.
+    // its 1 % bound, while taking several times the steps. (A measured claim about the choice,
+    // not a physical law: measured 2026-12, DOPRI5 zeta error ≈ 3e-2 and ≈ 6× the steps.)
     let cases: Vec<_> = workload_cases(None).into_iter().step_by(97).collect();
     let d = SolverSettings::default();
     let p5 = SolverSettings { method: MethodKind::Dopri5, ..d };

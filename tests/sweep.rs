@@ -203,8 +203,7 @@ fn four_shards_make_the_single_process_dataset() {
             bin().args(["run", spec.to_str().unwrap(), "--out", shared.to_str().unwrap(), "--quiet", "--threads", "1", "--shard", &s, "--resume"]).spawn().unwrap()
         })
         .collect();
-    // Status while incomplete exits non-zero (checked before the shards can have finished
-    // only if they are slow; after they finish it must be 0).
+    // (Status on an incomplete dataset is checked below, on the half-run one.)
     for mut c in children {
         assert!(c.wait().unwrap().success());
     }

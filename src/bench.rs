@@ -4,7 +4,8 @@
 //! 0.35} × k_delta {2e3, 2e4, 4e4} × k_l {0.5, 1, 1.5}: 7,938 transients, the same grid as
 //! `sweeps/bench.toml`.
 
-use crate::metrics::{simulate_with, SolverSettings, Status, Workspace};
+use crate::lanes::{simulate_group, LaneWorkspace};
+use crate::metrics::{simulate_with, RunOutput, SolverSettings, Status, Workspace};
 use crate::model::{Cylinder, Direction, OilCatalog, Params, BUILTIN_OILS};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -75,19 +76,37 @@ impl Measurement {
     }
 }
 
-/// Simulate every case on a pool of `threads` workers and time it.
+/// Cases per work item of the batched path: a multiple of `lanes::LANES`, fixed so that the
+/// batches (and so the results) do not depend on the number of threads.
+pub const CHUNK: usize = 64;
+
+/// Simulate every case on a pool of `threads` workers and time it, with the batched (SIMD
+/// lanes) path. The statistics count, for every transient, the steps of the run it was part of.
 pub fn measure(cases: &[Cylinder], settings: &SolverSettings, threads: usize) -> Measurement {
+    measure_with(cases, settings, threads, true)
+}
+
+/// [`measure`] with the batched path (`lanes`) or one transient at a time.
+pub fn measure_with(cases: &[Cylinder], settings: &SolverSettings, threads: usize, batched: bool) -> Measurement {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+    let tally = |out: &RunOutput| (out.stats.n_rhs, out.stats.n_steps, out.stats.n_rejected, (out.status == Status::Failed) as usize);
+    let add = |a: (u64, u64, u64, usize), b: (u64, u64, u64, usize)| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3);
     pool.install(|| {
         let start = Instant::now();
-        let (n_rhs, n_steps, n_rejected, failures) = cases
-            .par_iter()
-            .with_min_len(16)
-            .map_init(Workspace::default, |ws, cyl| {
-                let out = simulate_with(cyl, settings, ws, None);
-                (out.stats.n_rhs, out.stats.n_steps, out.stats.n_rejected, (out.status == Status::Failed) as usize)
-            })
-            .reduce(|| (0, 0, 0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3));
+        let (n_rhs, n_steps, n_rejected, failures) = if batched {
+            let refs: Vec<&Cylinder> = cases.iter().collect();
+            refs.par_chunks(CHUNK)
+                .map_init(LaneWorkspace::default, |ws, chunk| {
+                    simulate_group(chunk, settings, ws).iter().map(tally).fold((0, 0, 0, 0), add)
+                })
+                .reduce(|| (0, 0, 0, 0), add)
+        } else {
+            cases
+                .par_iter()
+                .with_min_len(16)
+                .map_init(Workspace::default, |ws, cyl| tally(&simulate_with(cyl, settings, ws, None)))
+                .reduce(|| (0, 0, 0, 0), add)
+        };
         Measurement { threads, transients: cases.len(), seconds: start.elapsed().as_secs_f64(), n_rhs, n_steps, n_rejected, failures }
     })
 }
@@ -139,38 +158,67 @@ pub fn accuracy(cases: &[Cylinder], settings: &SolverSettings, reference: &Solve
         .map_init(Workspace::default, |ws, cyl| {
             let a = simulate_with(cyl, settings, ws, None);
             let b = simulate_with(cyl, reference, ws, None);
-            let e = |x: f64, y: f64| {
-                let r = rel(x, y);
+            compare(&a, &b)
+        })
+        .reduce(Accuracy::default, Accuracy::max)
+}
+
+/// The batched path (`lanes::simulate_group` over all of `cases`, in order, so each case runs
+/// in its natural batch) against `reference`, on every `stride`-th case.
+pub fn accuracy_batched(cases: &[Cylinder], settings: &SolverSettings, reference: &SolverSettings, stride: usize) -> Accuracy {
+    let refs: Vec<&Cylinder> = cases.iter().collect();
+    let outs: Vec<RunOutput> = refs
+        .par_chunks(CHUNK)
+        .map_init(LaneWorkspace::default, |ws, chunk| simulate_group(chunk, settings, ws))
+        .flatten_iter()
+        .collect();
+    (0..cases.len())
+        .step_by(stride.max(1))
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map_init(Workspace::default, |ws, &k| compare(&outs[k], &simulate_with(&cases[k], reference, ws, None)))
+        .reduce(Accuracy::default, Accuracy::max)
+}
+
+impl Accuracy {
+    /// The larger of each deviation.
+    pub fn max(self, b: Accuracy) -> Accuracy {
+        Accuracy {
+            f_sim: self.f_sim.max(b.f_sim),
+            zeta_sim: self.zeta_sim.max(b.zeta_sim),
+            x_amplitude: self.x_amplitude.max(b.x_amplitude),
+            x_center: self.x_center.max(b.x_center),
+            p_extremes: self.p_extremes.max(b.p_extremes),
+            v_max: self.v_max.max(b.v_max),
+        }
+    }
+}
+
+/// The deviations of run `a` from reference run `b`.
+pub fn compare(a: &RunOutput, b: &RunOutput) -> Accuracy {
+    let e = |x: f64, y: f64| {
+        let r = rel(x, y);
+        if r.is_nan() { f64::INFINITY } else { r }
+    };
+    Accuracy {
+        f_sim: e(a.f_sim, b.f_sim),
+        zeta_sim: e(a.zeta_sim, b.zeta_sim),
+        x_amplitude: e(a.x_amplitude, b.x_amplitude),
+        x_center: e(a.x_center, b.x_center),
+        // Gauge pressures can sit near zero: measure their error against the chamber's
+        // pressure scale (its largest |p|), not against the value itself.
+        p_extremes: {
+            let sl = b.p_lower_max.abs().max(b.p_lower_min.abs());
+            let su = b.p_upper_max.abs().max(b.p_upper_min.abs());
+            let d = |x: f64, y: f64, s: f64| {
+                let r = (x - y).abs() / s;
                 if r.is_nan() { f64::INFINITY } else { r }
             };
-            Accuracy {
-                f_sim: e(a.f_sim, b.f_sim),
-                zeta_sim: e(a.zeta_sim, b.zeta_sim),
-                x_amplitude: e(a.x_amplitude, b.x_amplitude),
-                x_center: e(a.x_center, b.x_center),
-                // Gauge pressures can sit near zero: measure their error against the chamber's
-                // pressure scale (its largest |p|), not against the value itself.
-                p_extremes: {
-                    let sl = b.p_lower_max.abs().max(b.p_lower_min.abs());
-                    let su = b.p_upper_max.abs().max(b.p_upper_min.abs());
-                    let d = |x: f64, y: f64, s: f64| {
-                        let r = (x - y).abs() / s;
-                        if r.is_nan() { f64::INFINITY } else { r }
-                    };
-                    d(a.p_lower_max, b.p_lower_max, sl)
-                        .max(d(a.p_lower_min, b.p_lower_min, sl))
-                        .max(d(a.p_upper_max, b.p_upper_max, su))
-                        .max(d(a.p_upper_min, b.p_upper_min, su))
-                },
-                v_max: e(a.v_max, b.v_max),
-            }
-        })
-        .reduce(Accuracy::default, |a, b| Accuracy {
-            f_sim: a.f_sim.max(b.f_sim),
-            zeta_sim: a.zeta_sim.max(b.zeta_sim),
-            x_amplitude: a.x_amplitude.max(b.x_amplitude),
-            x_center: a.x_center.max(b.x_center),
-            p_extremes: a.p_extremes.max(b.p_extremes),
-            v_max: a.v_max.max(b.v_max),
-        })
+            d(a.p_lower_max, b.p_lower_max, sl)
+                .max(d(a.p_lower_min, b.p_lower_min, sl))
+                .max(d(a.p_upper_max, b.p_upper_max, su))
+                .max(d(a.p_upper_min, b.p_upper_min, su))
+        },
+        v_max: e(a.v_max, b.v_max),
+    }
 }

@@ -23,6 +23,7 @@
 
 pub mod error;
 pub mod integrate;
+pub mod lanes;
 pub mod linear;
 pub mod metrics;
 pub mod model;

@@ -160,18 +160,18 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
     };
     match (result, eigen_error) {
-        (Ok(tracker), None) => tracker.finish(cyl, ws, stats, linear),
+        (Ok(tracker), None) => tracker.finish(cyl, &ws.extrema, stats, linear),
         (Err(err), _) => failed(err.to_string(), stats, linear),
         (Ok(_), Some(msg)) => failed(msg, stats, linear),
     }
 }
 
-fn nan_linear(cyl: &Cylinder) -> Linear {
+pub(crate) fn nan_linear(cyl: &Cylinder) -> Linear {
     let nan = f64::NAN;
     Linear { k_hyd: linear::hydraulic_stiffness(cyl), f_n_lin: nan, f_d_lin: nan, zeta_lin: nan, eig: [faer::c64::new(nan, nan); 3] }
 }
 
-fn failed(message: String, stats: Stats, linear: Linear) -> RunOutput {
+pub(crate) fn failed(message: String, stats: Stats, linear: Linear) -> RunOutput {
     let nan = f64::NAN;
     RunOutput {
         linear,
@@ -194,8 +194,42 @@ fn failed(message: String, stats: Stats, linear: Linear) -> RunOutput {
     }
 }
 
+/// What [`Tracker::observe`] needs of one accepted step of one transient: the step's data and
+/// its continuous output. A single run's [`StepView`] gives it directly; a lane of a batched run
+/// (`crate::lanes`) gives its lane's slice.
+pub(crate) trait LaneStep {
+    fn data(&self) -> &StepData<N_STATE>;
+    fn piece(&self) -> ValvePiece;
+    fn cylinder(&self) -> &Cylinder;
+    fn dense(&mut self, t: f64) -> [f64; N_STATE];
+    fn dense_component(&mut self, t: f64, i: usize) -> f64;
+}
+
+impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
+    #[inline(always)]
+    fn data(&self) -> &StepData<N_STATE> {
+        self.data
+    }
+    #[inline(always)]
+    fn piece(&self) -> ValvePiece {
+        *self.piece
+    }
+    #[inline(always)]
+    fn cylinder(&self) -> &Cylinder {
+        self.system()
+    }
+    #[inline(always)]
+    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
+        StepView::dense(self, t)
+    }
+    #[inline(always)]
+    fn dense_component(&mut self, t: f64, i: usize) -> f64 {
+        StepView::dense_component(self, t, i)
+    }
+}
+
 /// Running extremes over the whole record, and the post-stop x extrema in the workspace.
-struct Tracker {
+pub(crate) struct Tracker {
     t_move: f64,
     x_stop: f64,
     x_end: f64,
@@ -205,7 +239,7 @@ struct Tracker {
 }
 
 impl Tracker {
-    fn new(t_move: f64, y0: &[f64; N_STATE]) -> Self {
+    pub(crate) fn new(t_move: f64, y0: &[f64; N_STATE]) -> Self {
         let mut tr = Tracker { t_move, x_stop: f64::NAN, x_end: y0[X], v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY) };
         tr.include(y0);
         tr
@@ -220,16 +254,16 @@ impl Tracker {
 
     /// Look at one accepted step.
     #[inline]
-    fn observe<M: Method<N_STATE>>(&mut self, step: &mut StepView<'_, Cylinder, M, N_STATE>, extrema: &mut Vec<Extremum>) {
-        let d = *step.data;
-        let piece: ValvePiece = *step.piece;
+    pub(crate) fn observe<L: LaneStep>(&mut self, step: &mut L, extrema: &mut Vec<Extremum>) {
+        let d = *step.data();
+        let piece: ValvePiece = step.piece();
         self.include(&d.y1);
         if d.t1 == self.t_move {
             self.x_stop = d.y1[X];
         }
         self.x_end = d.y1[X];
 
-        let cyl = step.system();
+        let cyl = step.cylinder();
         let post_stop = d.t0 >= self.t_move;
         let (v0, v1) = (d.y0[V], d.y1[V]);
 
@@ -259,7 +293,7 @@ impl Tracker {
         if d.f0[V] * d.f1[V] < 0.0 && self.could_extend(&d, V, (-self.v_abs_max, self.v_abs_max)) {
             let t = find_root(d.t0, d.t1, d.f0[V], d.f1[V], |t| {
                 let y = step.dense(t);
-                step.system().rhs_with_valve(piece.at(t), &y)[V]
+                step.cylinder().rhs_with_valve(piece.at(t), &y)[V]
             });
             let y = step.dense(t);
             self.include(&y);
@@ -280,8 +314,7 @@ impl Tracker {
         emax + margin > hi || emin - margin < lo
     }
     /// Turn the extrema into the MODEL.md metrics.
-    fn finish(self, cyl: &Cylinder, ws: &Workspace, stats: Stats, linear: Linear) -> RunOutput {
-        let ext = &ws.extrema;
+    pub(crate) fn finish(self, cyl: &Cylinder, ext: &[Extremum], stats: Stats, linear: Linear) -> RunOutput {
         let p = &cyl.inputs;
         let maxima = || ext.iter().filter(|e| e.is_max);
         let minima = || ext.iter().filter(|e| !e.is_max);

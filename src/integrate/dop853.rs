@@ -298,10 +298,14 @@ impl<const N: usize> Method<N> for Dop853<N> {
         let k12 = sys.rhs(piece, t + h, &s);
         *n_rhs += 11;
 
-        // The 8th-order solution and the two error estimates, scaled as in `error_norm`.
+        // The 8th-order solution and the two error estimates, scaled as in `error_norm`, summed
+        // per lane (component i is in lane i % S::LANES; one lane for a single system).
+        const MAX_LANES: usize = 8;
+        let lanes = S::LANES;
+        assert!(lanes >= 1 && lanes <= MAX_LANES && N % lanes == 0);
         let mut y_new = [0.0; N];
-        let mut sum5 = 0.0;
-        let mut sum3 = 0.0;
+        let mut sum5 = [0.0; MAX_LANES];
+        let mut sum3 = [0.0; MAX_LANES];
         for i in 0..N {
             let bk = B1 * k1[i]
                 + B6 * k6[i]
@@ -324,25 +328,29 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + ER11 * k11[i]
                     + ER12 * k12[i])
                 / sc;
-            sum5 += e5 * e5;
-            sum3 += e3 * e3;
+            sum5[i % lanes] += e5 * e5;
+            sum3[i % lanes] += e3 * e3;
         }
         // Hairer: err = |h|·Σ5 / sqrt(N·(Σ5 + 0.01·Σ3)) with the sums over the stage combinations
         // without h. With the h-scaled RMS norms e5² = h²Σ5/N, e3² = h²Σ3/N this is exactly
-        // e5² / sqrt(e5² + 0.01·e3²): the factors of h and N cancel.
-        let e5sq = sum5 / N as f64;
-        let e3sq = sum3 / N as f64;
-        let deno = e5sq + 0.01 * e3sq;
+        // e5² / sqrt(e5² + 0.01·e3²): the factors of h and N cancel. Per lane (N / LANES
+        // components each), then the largest over the lanes.
         // Hairer sets deno = 1 when it is 0; then the error is 0 as well.
         // A non-finite trial state is reported as a non-finite error, whatever the sums say.
-        let finite = deno.is_finite() && y_new.iter().all(|v| v.is_finite());
-        let err = if !finite {
-            f64::NAN
-        } else if deno > 0.0 {
-            e5sq / deno.sqrt()
-        } else {
-            0.0
-        };
+        let per_lane = (N / lanes) as f64;
+        let mut err = 0.0_f64;
+        let mut finite = y_new.iter().all(|v| v.is_finite());
+        for l in 0..lanes {
+            let e5sq = sum5[l] / per_lane;
+            let e3sq = sum3[l] / per_lane;
+            let deno = e5sq + 0.01 * e3sq;
+            finite &= deno.is_finite();
+            let e = if deno > 0.0 { e5sq / deno.sqrt() } else { 0.0 };
+            err = err.max(e);
+        }
+        if !finite {
+            err = f64::NAN;
+        }
 
         self.k = [k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12];
         Attempt { y_new, err }

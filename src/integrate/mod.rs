@@ -6,6 +6,8 @@
 //!   7th-order dense output).
 //! - Step-size control is Hairer's PI controller; the first step comes from Hairer's `HINIT`.
 //! - Error norm: the RMS of `err_i / (atol_i + rtol·max(|y_i|, |y_new_i|))`, a tolerance per state.
+//!   For a system of several independent lanes ([`OdeSystem::LANES`] > 1, SoA) DOP853 takes its
+//!   norm per lane and controls the step by the largest; DOPRI5 ignores lanes (RMS over all).
 //! - The integration interval is cut at breakpoints where the right-hand side is not smooth. The
 //!   integrator lands exactly on each, re-evaluates f there and restarts (PI memory reset, first
 //!   step from `HINIT` capped by the last proposed step). No step ever crosses a breakpoint.
@@ -30,6 +32,11 @@ pub trait OdeSystem<const N: usize> {
     /// Whatever the right-hand side needs to know about the smooth piece it is evaluated on
     /// (for the cylinder: the valve command's linear law). `()` for a smooth system.
     type Piece: Copy;
+
+    /// Independent systems integrated together in SIMD lanes, in SoA layout: component `i`
+    /// belongs to lane `i % LANES`. A method's error norm is taken per lane and the step
+    /// controlled by the largest (so each lane sees its own tolerance). 1 for one system.
+    const LANES: usize = 1;
 
     /// The piece between consecutive breakpoints `t0 < t1`.
     fn piece(&self, t0: f64, t1: f64) -> Self::Piece;
@@ -244,6 +251,24 @@ where
     M: Method<N>,
     O: FnMut(&mut StepView<'_, S, M, N>) -> Result<(), &'static str>,
 {
+    integrate_inline::<S, M, O, N>(sys, y0, t_points, opts, observe)
+}
+
+/// [`integrate`], always inlined: for a caller compiled with extra target features (a
+/// `#[target_feature(enable = "avx2")]` entry point), so that the step loop gets them too.
+#[inline(always)]
+pub fn integrate_inline<S, M, O, const N: usize>(
+    sys: &S,
+    y0: [f64; N],
+    t_points: &[f64],
+    opts: &Options<N>,
+    observe: &mut O,
+) -> (Result<[f64; N], IntegrateError>, Stats)
+where
+    S: OdeSystem<N>,
+    M: Method<N>,
+    O: FnMut(&mut StepView<'_, S, M, N>) -> Result<(), &'static str>,
+{
     let mut method = M::default();
     let mut stats = Stats::default();
     let mut y = y0;
@@ -353,6 +378,8 @@ where
 }
 
 /// Hairer's `HINIT`: a first step from the size of f and a finite-difference estimate of f'.
+/// For a system in lanes, the norms are per lane (component i in lane i % LANES) and the
+/// smallest step wins; the probe uses the smallest first guess. With one lane this is HINIT.
 #[allow(clippy::too_many_arguments)]
 fn initial_step<S: OdeSystem<N>, const N: usize>(
     sys: &S,
@@ -365,15 +392,22 @@ fn initial_step<S: OdeSystem<N>, const N: usize>(
     h_max: f64,
     n_rhs: &mut u64,
 ) -> f64 {
-    let mut dnf = 0.0;
-    let mut dny = 0.0;
+    const MAX_LANES: usize = 8;
+    let lanes = S::LANES;
+    assert!(lanes >= 1 && lanes <= MAX_LANES && N % lanes == 0);
+    let mut dnf = [0.0; MAX_LANES];
+    let mut dny = [0.0; MAX_LANES];
     let mut sk = [0.0; N];
     for i in 0..N {
         sk[i] = opts.atol[i] + opts.rtol * y[i].abs();
-        dnf += (f0[i] / sk[i]).powi(2);
-        dny += (y[i] / sk[i]).powi(2);
+        dnf[i % lanes] += (f0[i] / sk[i]).powi(2);
+        dny[i % lanes] += (y[i] / sk[i]).powi(2);
     }
-    let mut h = if dnf <= 1e-10 || dny <= 1e-10 { 1e-6 } else { 0.01 * (dny / dnf).sqrt() };
+    let mut h = f64::INFINITY;
+    for l in 0..lanes {
+        let hl = if dnf[l] <= 1e-10 || dny[l] <= 1e-10 { 1e-6 } else { 0.01 * (dny[l] / dnf[l]).sqrt() };
+        h = h.min(hl);
+    }
     h = h.min(h_max);
     let mut y1 = [0.0; N];
     for i in 0..N {
@@ -381,14 +415,18 @@ fn initial_step<S: OdeSystem<N>, const N: usize>(
     }
     let f1 = sys.rhs(piece, t + h, &y1);
     *n_rhs += 1;
-    let mut der2 = 0.0;
+    let mut der2 = [0.0; MAX_LANES];
     for i in 0..N {
-        der2 += ((f1[i] - f0[i]) / sk[i]).powi(2);
+        der2[i % lanes] += ((f1[i] - f0[i]) / sk[i]).powi(2);
     }
-    let der2 = der2.sqrt() / h;
-    let der12 = der2.max(dnf.sqrt());
-    let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
-    (100.0 * h).min(h1).min(h_max)
+    let mut out = f64::INFINITY;
+    for l in 0..lanes {
+        let der2 = der2[l].sqrt() / h;
+        let der12 = der2.max(dnf[l].sqrt());
+        let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
+        out = out.min((100.0 * h).min(h1).min(h_max));
+    }
+    out
 }
 
 /// The scaled RMS norm of an error vector.

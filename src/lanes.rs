@@ -1,0 +1,250 @@
+//! Several transients integrated together in SIMD lanes.
+//!
+//! `LANES` cylinders with the same breakpoints become one [`OdeSystem`] of `4·LANES` states in
+//! SoA layout (all x, then all v, then all p_L, then all p_U), so the right-hand side is one
+//! loop per quantity over the lanes and vectorises (one vector division for all lanes). The
+//! lanes share the step size; the error norm is DOP853's per lane and the step is controlled by
+//! the largest, so every lane meets its own tolerance (no tolerance halving). Each lane keeps
+//! its own [`Tracker`](crate::metrics) for the events, on its slice of the continuous output.
+//!
+//! The right-hand side of each lane is bit-identical to the single-lane one; the lanes differ
+//! from single runs only through the shared step sequence.
+//!
+//! On x86-64 the batched step loop is compiled a second time with AVX2 and chosen at run time.
+//!
+//! Grouping ([`simulate_group`]): consecutive cases of the slice with the same
+//! (t_ramp, t_move, t_end), `LANES` at a time; the rest run singly, and so do the lanes of a
+//! batch that fails. The result depends only on the slice, never on threads.
+
+use crate::error::IntegrateError;
+use crate::integrate::{self, Dop853, Method, OdeSystem, Options, Stats, StepData, StepView};
+use crate::linear;
+use crate::metrics::{failed, nan_linear, simulate_with, Extremum, LaneStep, MethodKind, RunOutput, SolverSettings, Tracker, Workspace};
+use crate::model::{Cylinder, ValvePiece, N_STATE};
+
+/// Transients per batch.
+pub const LANES: usize = 4;
+/// States of a batch.
+const NB: usize = N_STATE * LANES;
+
+/// `LANES` cylinders as one system, SoA: component `q·LANES + l` is state q of lane l.
+struct Batch<'a> {
+    cyls: [&'a Cylinder; LANES],
+    sign: [f64; LANES],
+    speed: [f64; LANES],
+    dead: [f64; LANES],
+    stroke: [f64; LANES],
+    bulk: [f64; LANES],
+    al: [f64; LANES],
+    au: [f64; LANES],
+    weight: [f64; LANES],
+    damp: [f64; LANES],
+    inv_mass: [f64; LANES],
+}
+
+impl<'a> Batch<'a> {
+    fn new(cyls: [&'a Cylinder; LANES]) -> Self {
+        let f = |g: &dyn Fn(&Cylinder) -> f64| std::array::from_fn(|l| g(cyls[l]));
+        Batch {
+            cyls,
+            sign: f(&|c| c.derived.sign),
+            speed: f(&|c| c.inputs.speed),
+            dead: f(&|c| c.inputs.dead_length),
+            stroke: f(&|c| c.inputs.stroke),
+            bulk: f(&|c| c.inputs.bulk_modulus),
+            al: f(&|c| c.derived.area_lower),
+            au: f(&|c| c.derived.area_upper),
+            weight: f(&|c| c.derived.weight),
+            damp: f(&|c| c.derived.damping_c),
+            inv_mass: f(&|c| c.derived.inv_mass),
+        }
+    }
+}
+
+impl OdeSystem<NB> for Batch<'_> {
+    type Piece = ValvePiece;
+    const LANES: usize = LANES;
+
+    fn piece(&self, t0: f64, t1: f64) -> ValvePiece {
+        // The lanes share (t_ramp, t_move), so they share the valve law.
+        self.cyls[0].valve_piece(t0, t1)
+    }
+
+    /// `Cylinder::rhs_with_valve` per lane, operation for operation (bit-identical per lane).
+    #[inline(always)]
+    fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; NB]) -> [f64; NB] {
+        let u = piece.at(t);
+        let mut out = [0.0; NB];
+        for l in 0..LANES {
+            let (x, v, pl, pu) = (y[l], y[LANES + l], y[2 * LANES + l], y[3 * LANES + l]);
+            let q = self.sign[l] * u * self.speed[l];
+            let ll = x + self.dead[l];
+            let lu = self.stroke[l] - x + self.dead[l];
+            let e_over = self.bulk[l] / (ll * lu);
+            out[l] = v;
+            out[LANES + l] = (pl * self.al[l] - pu * self.au[l] - self.weight[l] - self.damp[l] * v) * self.inv_mass[l];
+            out[2 * LANES + l] = e_over * lu * (q - v);
+            out[3 * LANES + l] = e_over * ll * (v - q);
+        }
+        out
+    }
+
+    #[inline]
+    fn check(&self, t: f64, y: &[f64; NB]) -> Result<(), &'static str> {
+        for l in 0..LANES {
+            self.cyls[l].check(t, &lane_of(y, l))?;
+        }
+        Ok(())
+    }
+
+    fn diagnose(&self, y: &[f64; NB]) -> Option<&'static str> {
+        (0..LANES).find_map(|l| self.cyls[l].diagnose(&lane_of(y, l)))
+    }
+}
+
+#[inline(always)]
+fn lane_of(y: &[f64; NB], l: usize) -> [f64; N_STATE] {
+    std::array::from_fn(|q| y[q * LANES + l])
+}
+
+/// One lane's view of a batched step, for [`Tracker::observe`].
+struct LaneView<'v, 'a, 'b, M: Method<NB>> {
+    view: &'v mut StepView<'a, Batch<'b>, M, NB>,
+    lane: usize,
+    data: StepData<N_STATE>,
+    cyl: &'v Cylinder,
+}
+
+impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
+    #[inline(always)]
+    fn data(&self) -> &StepData<N_STATE> {
+        &self.data
+    }
+    #[inline(always)]
+    fn piece(&self) -> ValvePiece {
+        *self.view.piece
+    }
+    #[inline(always)]
+    fn cylinder(&self) -> &Cylinder {
+        self.cyl
+    }
+    #[inline]
+    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
+        lane_of(&self.view.dense(t), self.lane)
+    }
+    #[inline]
+    fn dense_component(&mut self, t: f64, i: usize) -> f64 {
+        self.view.dense_component(t, i * LANES + self.lane)
+    }
+}
+
+type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);
+
+#[inline(always)]
+fn run_batch_body(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    let sys = Batch::new(cyls);
+    let single = settings.options();
+    let opts = Options::<NB> {
+        rtol: single.rtol,
+        atol: std::array::from_fn(|i| single.atol[i / LANES]),
+        max_steps: single.max_steps,
+        h_max: single.h_max,
+    };
+    let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
+    let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
+    let (bp, nbp) = cyls[0].breakpoints();
+    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l]));
+    for e in ext.iter_mut() {
+        e.clear();
+    }
+    let (end, stats) = integrate::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
+        for l in 0..LANES {
+            let d = step.data;
+            let data = StepData {
+                t0: d.t0,
+                t1: d.t1,
+                h: d.h,
+                y0: lane_of(&d.y0, l),
+                y1: lane_of(&d.y1, l),
+                f0: lane_of(&d.f0, l),
+                f1: lane_of(&d.f1, l),
+            };
+            let mut lv = LaneView { view: &mut *step, lane: l, data, cyl: cyls[l] };
+            trackers[l].observe(&mut lv, &mut ext[l]);
+        }
+        Ok(())
+    });
+    (end.map(|_| trackers), stats)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_batch_avx2(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body(cyls, settings, ext)
+}
+
+#[inline(never)]
+fn run_batch_generic(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body(cyls, settings, ext)
+}
+
+fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::env::var_os("HYDROSWEEP_NO_AVX2").is_none() && is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { run_batch_avx2(cyls, settings, ext) };
+        }
+    }
+    run_batch_generic(cyls, settings, ext)
+}
+
+/// Reusable buffers of a worker that runs batches.
+#[derive(Debug, Default)]
+pub struct LaneWorkspace {
+    pub single: Workspace,
+    pub extrema: [Vec<Extremum>; LANES],
+}
+
+/// Whether two cases can share a batch: the same breakpoints and valve law.
+fn same_schedule(a: &Cylinder, b: &Cylinder) -> bool {
+    let (p, q) = (&a.inputs, &b.inputs);
+    p.t_ramp == q.t_ramp && p.t_move == q.t_move && p.t_end == q.t_end
+}
+
+/// Simulate `cyls` in order, batching runs of `LANES` consecutive cases with the same schedule
+/// (DOP853 only; other methods run singly). A batch with any failure is rerun lane by lane.
+/// Deterministic in the slice: the same cases in the same order give the same outputs.
+pub fn simulate_group(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut LaneWorkspace) -> Vec<RunOutput> {
+    let mut out = Vec::with_capacity(cyls.len());
+    let mut i = 0;
+    while i < cyls.len() {
+        let batchable = settings.method == MethodKind::Dop853
+            && i + LANES <= cyls.len()
+            && cyls[i + 1..i + LANES].iter().all(|c| same_schedule(cyls[i], c));
+        if !batchable {
+            out.push(simulate_with(cyls[i], settings, &mut ws.single, None));
+            i += 1;
+            continue;
+        }
+        let group: [&Cylinder; LANES] = std::array::from_fn(|l| cyls[i + l]);
+        match run_batch(group, settings, &mut ws.extrema) {
+            (Ok(trackers), stats) => {
+                for (l, tracker) in trackers.into_iter().enumerate() {
+                    let cyl = group[l];
+                    out.push(match linear::analyse(cyl) {
+                        Ok(lin) => tracker.finish(cyl, &ws.extrema[l], stats, lin),
+                        Err(e) => failed(e.to_string(), stats, nan_linear(cyl)),
+                    });
+                }
+            }
+            (Err(_), _) => {
+                for cyl in group {
+                    out.push(simulate_with(cyl, settings, &mut ws.single, None));
+                }
+            }
+        }
+        i += LANES;
+    }
+    out
+}

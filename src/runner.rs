@@ -18,6 +18,7 @@
 
 use crate::columns::Record;
 use crate::error::{Error, ParamError};
+use crate::lanes::{simulate_group, LaneWorkspace};
 use crate::metrics::{simulate_with, Sampler, SolverSettings, Status, Workspace};
 use crate::model::Cylinder;
 use crate::sink::{self, TimeSeries};
@@ -26,6 +27,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+/// Runs per parallel work item without time series: 16 batches of [`crate::lanes::LANES`].
+const BATCH_GROUP: usize = 64;
 
 /// Runs per chunk without time series.
 pub const CHUNK_RUNS: usize = 4096;
@@ -365,22 +369,48 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         Ok(written)
     });
 
+    let count = |rec: &Record| {
+        if rec.output.status == Status::Failed {
+            failures.fetch_add(1, Ordering::Relaxed);
+        }
+        let n = done_runs.fetch_add(1, Ordering::Relaxed) + 1;
+        progress.update(n, failures.load(Ordering::Relaxed));
+    };
     let mut send_failed = false;
     for &k in &todo {
         let ids = runs_of(k);
-        let results: Vec<(Record, Option<TimeSeries>)> = pool.install(|| {
-            ids.par_iter()
+        let results: Vec<(Record, Option<TimeSeries>)> = pool.install(|| match job.sample_dt {
+            // Time series: one run at a time (the batched path has no sampler).
+            Some(_) => ids
+                .par_iter()
                 .with_max_len(8)
                 .map_init(Workspace::default, |ws, &id| {
                     let r = run_one(job, id, ws);
-                    if r.0.output.status == Status::Failed {
-                        failures.fetch_add(1, Ordering::Relaxed);
-                    }
-                    let n = done_runs.fetch_add(1, Ordering::Relaxed) + 1;
-                    progress.update(n, failures.load(Ordering::Relaxed));
+                    count(&r.0);
                     r
                 })
-                .collect()
+                .collect(),
+            // Groups of BATCH_GROUP consecutive runs, batched through SIMD lanes. The groups
+            // are fixed slices of the chunk, so results do not depend on the thread count.
+            None => ids
+                .par_chunks(BATCH_GROUP)
+                .map_init(LaneWorkspace::default, |ws, group| {
+                    let cases: Vec<Cylinder> = group.iter().map(|&id| planned_case(job, id)).collect();
+                    let refs: Vec<&Cylinder> = cases.iter().collect();
+                    let outs = simulate_group(&refs, &job.settings, ws);
+                    group
+                        .iter()
+                        .zip(cases)
+                        .zip(outs)
+                        .map(|((&run_id, cylinder), output)| {
+                            let rec = Record { run_id, cylinder, output };
+                            count(&rec);
+                            (rec, None)
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .flatten_iter()
+                .collect(),
         });
         let mut records = Vec::with_capacity(results.len());
         let mut series = job.sample_dt.map(|_| TimeSeries::default());
@@ -414,11 +444,16 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
 
 /// One run of the plan. A case that cannot be built (it was validated by the planner, so this is
 /// not expected) becomes a failed row too.
-fn run_one(job: &Job<'_>, id: u64, ws: &mut Workspace) -> (Record, Option<TimeSeries>) {
-    let cylinder = match (job.case)(id) {
+/// The case of a planned run id. The planner validated every planned point, so this cannot fail.
+fn planned_case(job: &Job<'_>, id: u64) -> Cylinder {
+    match (job.case)(id) {
         Ok(c) => c,
         Err(e) => panic!("run {id}: the planner passed an invalid case: {e}"),
-    };
+    }
+}
+
+fn run_one(job: &Job<'_>, id: u64, ws: &mut Workspace) -> (Record, Option<TimeSeries>) {
+    let cylinder = planned_case(job, id);
     match job.sample_dt {
         None => {
             let output = simulate_with(&cylinder, &job.settings, ws, None);

@@ -3,7 +3,7 @@
 //! `cargo bench --bench transient`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hydrosweep::metrics::{simulate_with, Sampler, SolverSettings, Workspace};
+use hydrosweep::simulate::{simulate_with, Sampler, SolverSettings, Workspace};
 use hydrosweep::model::{Direction, OilCatalog, Params};
 use std::hint::black_box;
 

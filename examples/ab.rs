@@ -1,8 +1,8 @@
 //! A/B of the single-lane path against the batched (SIMD lanes) path, interleaved in one
 //! process on one thread: `cargo run --release --example ab -- [CASES] [ROUNDS]`.
 use hydrosweep::bench::workload_cases;
-use hydrosweep::lanes::{simulate_group, LaneWorkspace};
-use hydrosweep::metrics::{simulate_with, SolverSettings, Workspace};
+use hydrosweep::simulate::{simulate_group, LaneWorkspace};
+use hydrosweep::simulate::{simulate_with, SolverSettings, Workspace};
 use std::time::Instant;
 
 /// CPU time of this thread, s: immune to being descheduled by other load on the machine.
@@ -42,7 +42,7 @@ fn main() {
         let mut lws = LaneWorkspace::default();
         let (t, c0) = (Instant::now(), cpu_now());
         let (mut st, mut rj) = (0, 0);
-        for chunk in refs.chunks(hydrosweep::bench::CHUNK) {
+        for chunk in refs.chunks(hydrosweep::simulate::GROUP) {
             for o in simulate_group(chunk, &s, &mut lws) {
                 st += o.stats.n_steps;
                 rj += o.stats.n_rejected;

@@ -1,13 +1,13 @@
 //! Tolerance tuning: accuracy against the rtol 1e-12 reference and cost, on every k-th case of
 //! the bench workload. `cargo run --release --example tune -- [STRIDE]`.
 use hydrosweep::bench::{accuracy, measure, workload_cases};
-use hydrosweep::metrics::SolverSettings;
+use hydrosweep::simulate::SolverSettings;
 
 fn main() {
     let stride: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(41);
     let all = workload_cases(None);
     let cases: Vec<_> = all.iter().step_by(stride).cloned().collect();
-    let method = std::env::args().nth(2).and_then(|m| hydrosweep::metrics::MethodKind::parse(&m)).unwrap_or(SolverSettings::default().method);
+    let method = std::env::args().nth(2).and_then(|m| hydrosweep::simulate::MethodKind::parse(&m)).unwrap_or(SolverSettings::default().method);
     let base = SolverSettings { method, ..SolverSettings::default() };
     let reference = SolverSettings::reference(method);
     let rtols: Vec<f64> = std::env::args().nth(3).map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![1e-6, 1e-7, 1e-8, 1e-9, 1e-10]);

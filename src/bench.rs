@@ -4,20 +4,11 @@
 //! 0.35} × k_delta {2e3, 2e4, 4e4} × k_l {0.5, 1, 1.5}: 7,938 transients, the same grid as
 //! `sweeps/bench.toml`.
 
-use crate::lanes::{simulate_group, LaneWorkspace};
-use crate::metrics::{simulate_with, RunOutput, SolverSettings, Status, Workspace};
 use crate::model::{Cylinder, Direction, OilCatalog, Params, BUILTIN_OILS};
+use crate::simulate::{simulate_par, simulate_with, RunOutput, SolverSettings, Status, Workspace};
+use crate::study::values::linspace;
 use rayon::prelude::*;
 use std::time::Instant;
-
-/// `n` points from `a` to `b` inclusive (numpy's linspace).
-pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
-    match n {
-        0 => vec![],
-        1 => vec![a],
-        _ => (0..n).map(|i| if i == n - 1 { b } else { a + (b - a) * i as f64 / (n - 1) as f64 }).collect(),
-    }
-}
 
 /// The 7,938 parameter sets of the standard workload, in the order of `sweeps/bench.toml`
 /// (H outermost, then oil, direction, bore, k_delta, k_l).
@@ -76,10 +67,6 @@ impl Measurement {
     }
 }
 
-/// Cases per work item of the batched path: a multiple of `lanes::LANES`, fixed so that the
-/// batches (and so the results) do not depend on the number of threads.
-pub const CHUNK: usize = 64;
-
 /// Simulate every case on a pool of `threads` workers and time it, with the batched (SIMD
 /// lanes) path. The statistics count, for every transient, the steps of the run it was part of.
 pub fn measure(cases: &[Cylinder], settings: &SolverSettings, threads: usize) -> Measurement {
@@ -94,12 +81,7 @@ pub fn measure_with(cases: &[Cylinder], settings: &SolverSettings, threads: usiz
     pool.install(|| {
         let start = Instant::now();
         let (n_rhs, n_steps, n_rejected, failures) = if batched {
-            let refs: Vec<&Cylinder> = cases.iter().collect();
-            refs.par_chunks(CHUNK)
-                .map_init(LaneWorkspace::default, |ws, chunk| {
-                    simulate_group(chunk, settings, ws).iter().map(tally).fold((0, 0, 0, 0), add)
-                })
-                .reduce(|| (0, 0, 0, 0), add)
+            simulate_par(cases, settings, |c| c, |_, _, out| tally(&out)).into_iter().fold((0, 0, 0, 0), add)
         } else {
             cases
                 .par_iter()
@@ -163,15 +145,10 @@ pub fn accuracy(cases: &[Cylinder], settings: &SolverSettings, reference: &Solve
         .reduce(Accuracy::default, Accuracy::max)
 }
 
-/// The batched path (`lanes::simulate_group` over all of `cases`, in order, so each case runs
+/// The batched path ([`simulate_par`] over all of `cases`, in order, so each case runs
 /// in its natural batch) against `reference`, on every `stride`-th case.
 pub fn accuracy_batched(cases: &[Cylinder], settings: &SolverSettings, reference: &SolverSettings, stride: usize) -> Accuracy {
-    let refs: Vec<&Cylinder> = cases.iter().collect();
-    let outs: Vec<RunOutput> = refs
-        .par_chunks(CHUNK)
-        .map_init(LaneWorkspace::default, |ws, chunk| simulate_group(chunk, settings, ws))
-        .flatten_iter()
-        .collect();
+    let outs: Vec<RunOutput> = simulate_par(cases, settings, |c| c, |_, _, out| out);
     (0..cases.len())
         .step_by(stride.max(1))
         .collect::<Vec<_>>()

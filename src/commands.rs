@@ -1,14 +1,14 @@
 //! The subcommands, as library functions: `main.rs` parses arguments and calls these.
 
-use crate::bench;
 use crate::cli::{BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
-use crate::plan::Plan;
-use crate::runner::{self, Shard};
-use crate::columns::{columns, Cell, Record};
-use crate::error::Error;
-use crate::metrics::{simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
-use crate::model::{OilCatalog, Params, Value};
-use crate::sink::{self, TimeSeries};
+use hydrosweep::bench;
+use hydrosweep::dataset::parquet::{self as sink, TimeSeries};
+use hydrosweep::dataset::{columns, Cell, Record};
+use hydrosweep::error::Error;
+use hydrosweep::model::{OilCatalog, Params, Value};
+use hydrosweep::runner::{self, Shard};
+use hydrosweep::simulate::{simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
+use hydrosweep::study::Plan;
 use std::fmt::Write as _;
 
 /// Solver settings from the flags, over the defaults.
@@ -191,7 +191,7 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
         for i in 0..n_cal {
             let id = ids[i * ids.len() / n_cal];
             let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
-            failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == crate::Status::Failed) as usize;
+            failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == hydrosweep::Status::Failed) as usize;
         }
         let per_run = start.elapsed().as_secs_f64() / n_cal as f64;
         let total = per_run * ids.len() as f64 / threads as f64;
@@ -223,55 +223,6 @@ fn human_seconds(s: f64) -> String {
         format!("{:.1} min", s / 60.0)
     } else {
         format!("{:.1} h", s / 3600.0)
-    }
-}
-
-/// Which shard this process runs, from `--shard` and `--shards` (and the scheduler's variables
-/// for `--shard auto`).
-pub fn shard_from_args(shard: Option<&str>, shards: Option<usize>, env: impl Fn(&str) -> Option<String>) -> Result<Shard, Error> {
-    let bad = |m: String| Error::flag("--shard", m);
-    let parse = |name: &str, v: &str| v.trim().parse::<usize>().map_err(|_| bad(format!("{name} = {v:?} is not a non-negative integer")));
-    match shard {
-        None => {
-            if shards.is_some() {
-                return Err(Error::flag("--shards", "needs --shard auto"));
-            }
-            Ok(Shard::ALL)
-        }
-        Some("auto") => {
-            let (index, count) = if let (Some(id), Some(count)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
-                // Slurm arrays may start at any index (--array=1-8): count from the minimum.
-                let min = match env("SLURM_ARRAY_TASK_MIN") {
-                    Some(m) => parse("SLURM_ARRAY_TASK_MIN", &m)?,
-                    None => 0,
-                };
-                let id = parse("SLURM_ARRAY_TASK_ID", &id)?;
-                let index = id.checked_sub(min).ok_or_else(|| bad(format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")))?;
-                // A resubmitted single task (--array=5) sees a count of 1: --shards N keeps the
-                // original split.
-                (index, shards.unwrap_or(parse("SLURM_ARRAY_TASK_COUNT", &count)?))
-            } else if let Some(idx) = env("JOB_COMPLETION_INDEX") {
-                let n = shards.ok_or_else(|| Error::flag("--shards", "JOB_COMPLETION_INDEX is set: give the number of shards with --shards N (the Job's completions)"))?;
-                (parse("JOB_COMPLETION_INDEX", &idx)?, n)
-            } else {
-                return Err(bad("auto: neither SLURM_ARRAY_TASK_ID with SLURM_ARRAY_TASK_COUNT nor JOB_COMPLETION_INDEX is set".into()));
-            };
-            if count == 0 || index >= count {
-                return Err(bad(format!("auto: shard index {index} is outside the allowed range [0, {count})")));
-            }
-            Ok(Shard { index, count })
-        }
-        Some(text) => {
-            if shards.is_some() {
-                return Err(Error::flag("--shards", "only goes with --shard auto"));
-            }
-            let (i, n) = text.split_once('/').ok_or_else(|| bad(format!("expected I/N or auto, got {text:?}")))?;
-            let (index, count) = (parse("I", i)?, parse("N", n)?);
-            if count == 0 || index >= count {
-                return Err(bad(format!("{text}: I must be in [0, N) and N ≥ 1")));
-            }
-            Ok(Shard { index, count })
-        }
     }
 }
 
@@ -317,7 +268,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
     if args.threads == Some(0) {
         return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)"));
     }
-    let shard = shard_from_args(args.shard.as_deref(), args.shards, |k| std::env::var(k).ok())?;
+    let shard = Shard::from_args(args.shard.as_deref(), args.shards, |k| std::env::var(k).ok())?;
     let plan = Plan::from_file(&args.spec, args.yes)?;
     let spec = plan.spec();
     let chunk_runs = match plan.output().chunk_runs {

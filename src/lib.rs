@@ -4,12 +4,15 @@
 //! cylinder stops after hoisting or lowering a heavy load, the compressible oil in its two
 //! chambers acts as a spring and the load oscillates. `hydrosweep` simulates that transient
 //! (Eq. 1-3 of the model), analyses the linearized hold (eigenvalues with faer), measures the
-//! oscillation (amplitude, frequency, decay, pressure extremes), and runs whole sweeps of designs
-//! into a Parquet dataset.
+//! oscillation (amplitude, frequency, decay, pressure extremes), and runs whole studies of
+//! designs into a Parquet dataset.
 //!
-//! The pipeline, one module per stage: [`model`] (parameters, oils, Eq. 1-3) → [`integrate`]
-//! (our adaptive Runge–Kutta) → [`linear`] (3-state eigen analysis) → [`metrics`] (one run's
-//! output columns).
+//! The layers, each depending only on those before it (`docs/ARCHITECTURE.md`):
+//! [`ode`] (our adaptive Runge–Kutta, independent of the rest) → [`model`] (parameters, oils,
+//! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`] (one run or a batch
+//! in SIMD lanes: events and metrics) → [`dataset`] (columns, layout, Parquet) and [`study`]
+//! (spec, designs, plan) → [`runner`] (rayon, chunks, resume, shards) and [`bench`]. The
+//! binary's `cli` and `commands` sit on top.
 //!
 //! ```
 //! use hydrosweep::{model::{Direction, OilCatalog, Params}, simulate, SolverSettings};
@@ -21,20 +24,18 @@
 //! assert!((out.f_sim / out.linear.f_d_lin - 1.0).abs() < 5e-3);
 //! ```
 
-pub mod error;
-pub mod integrate;
-pub mod lanes;
-pub mod linear;
-pub mod metrics;
-pub mod model;
-pub mod plan;
-pub mod spec;
+#![warn(missing_docs)]
 
-pub use error::{EigenError, IntegrateError, ParamError};
-pub use metrics::{simulate, RunOutput, SolverSettings, Status};
 pub mod bench;
-pub mod cli;
-pub mod columns;
-pub mod commands;
-pub mod sink;
+pub mod dataset;
+pub mod error;
+pub mod model;
+pub mod ode;
 pub mod runner;
+pub mod simulate;
+pub mod study;
+
+pub use error::Error;
+pub use model::{EigenError, ParamError};
+pub use ode::IntegrateError;
+pub use simulate::{simulate, RunOutput, SolverSettings, Status};

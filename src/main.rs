@@ -1,8 +1,10 @@
 //! `hydrosweep`: parse arguments, call the library, map errors to exit codes.
 
+mod cli;
+mod commands;
+
 use clap::Parser;
-use hydrosweep::cli::{Cli, Command};
-use hydrosweep::commands;
+use cli::{Cli, Command};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {

@@ -2,7 +2,7 @@
 //! the bench workload, and the cost of the defaults (so an efficiency regression fails).
 
 use hydrosweep::bench::{accuracy, workload_cases};
-use hydrosweep::metrics::{simulate, MethodKind, SolverSettings};
+use hydrosweep::simulate::{simulate, MethodKind, SolverSettings};
 use hydrosweep::model::{Direction, OilCatalog, Params};
 
 #[test]
@@ -13,10 +13,7 @@ fn defaults_meet_the_accuracy_bounds_on_the_bench_workload() {
     let s = SolverSettings::default();
     let a = accuracy(&cases, &s, &SolverSettings::reference(s.method));
     println!("{a:?}");
-    assert!(a.f_sim <= 1e-6, "f_sim {a:?}");
-    assert!(a.x_amplitude <= 1e-4 && a.x_center <= 1e-4, "{a:?}");
-    assert!(a.p_extremes <= 1e-4 && a.v_max <= 1e-4, "{a:?}");
-    assert!(a.zeta_sim <= 1e-2, "zeta_sim {a:?}");
+    assert!(a.within_bounds(), "outside the accuracy bounds (bench::Accuracy::within_bounds): {a:?}");
 }
 
 #[test]

@@ -15,7 +15,7 @@ fn case_prints_the_paper_frequency() {
     let f: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
     assert!((f - 3.72).abs() < 0.005, "{line}");
     assert!(line.trim_end().ends_with("Hz"));
-    for col in hydrosweep::columns::columns() {
+    for col in hydrosweep::dataset::columns() {
         assert!(out.lines().any(|l| l.split_whitespace().next() == Some(col.name)), "missing column {}", col.name);
     }
 }

@@ -7,7 +7,7 @@
 
 use std::cell::Cell;
 
-use hydrosweep::integrate::{integrate, Dop853, Dopri5, Method, OdeSystem, Options, Stats, StepView};
+use hydrosweep::ode::{integrate, Dop853, Dopri5, Method, OdeSystem, Options, Stats, StepView};
 use hydrosweep::IntegrateError;
 
 // ---------------------------------------------------------------------------------------------

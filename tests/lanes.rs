@@ -1,11 +1,10 @@
 //! The batched (SIMD lanes) path: accuracy against the reference, determinism, and agreement
 //! with the single-lane path where it must agree exactly.
 
-use hydrosweep::bench::{accuracy_batched, workload_cases, CHUNK};
-use hydrosweep::lanes::{simulate_group, LaneWorkspace, LANES};
-use hydrosweep::metrics::{simulate, RunOutput, SolverSettings};
+use hydrosweep::bench::{accuracy_batched, workload_cases};
+use hydrosweep::simulate::{simulate_group, simulate_par, LaneWorkspace, GROUP, LANES};
+use hydrosweep::simulate::{simulate, RunOutput, SolverSettings};
 use hydrosweep::model::{Direction, OilCatalog, Params};
-use rayon::prelude::*;
 
 fn bits(o: &[RunOutput]) -> Vec<String> {
     // Debug text: exact for f64 (shortest round-trip) and equal for NaN, unlike PartialEq.
@@ -20,10 +19,7 @@ fn batched_path_meets_the_accuracy_bounds_on_the_bench_workload() {
     let s = SolverSettings::default();
     let a = accuracy_batched(&cases, &s, &SolverSettings::reference(s.method), 23);
     println!("{a:?}");
-    assert!(a.f_sim <= 1e-6, "f_sim {a:?}");
-    assert!(a.x_amplitude <= 1e-4 && a.x_center <= 1e-4, "{a:?}");
-    assert!(a.p_extremes <= 1e-4 && a.v_max <= 1e-4, "{a:?}");
-    assert!(a.zeta_sim <= 1e-2, "zeta_sim {a:?}");
+    assert!(a.within_bounds(), "outside the accuracy bounds (bench::Accuracy::within_bounds): {a:?}");
 }
 
 #[test]
@@ -34,8 +30,7 @@ fn batched_results_depend_only_on_the_case_order() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let v: Vec<RunOutput> =
-                refs.par_chunks(CHUNK).map_init(LaneWorkspace::default, |ws, c| simulate_group(c, &s, ws)).flatten_iter().collect();
+            let v: Vec<RunOutput> = simulate_par(&cases, &s, |c| c, |_, _, o| o);
             bits(&v)
         })
     };
@@ -45,7 +40,7 @@ fn batched_results_depend_only_on_the_case_order() {
     assert_eq!(one, run(3));
     // And serially, in one workspace reused across chunks.
     let mut ws = LaneWorkspace::default();
-    let serial: Vec<RunOutput> = refs.chunks(CHUNK).flat_map(|c| simulate_group(c, &s, &mut ws)).collect();
+    let serial: Vec<RunOutput> = refs.chunks(GROUP).flat_map(|c| simulate_group(c, &s, &mut ws)).collect();
     assert_eq!(one, bits(&serial));
 }
 
@@ -75,7 +70,7 @@ fn cases_that_cannot_share_a_batch_run_singly() {
     assert_eq!(out.len(), LANES + 1);
     assert_eq!(bits(&out[LANES..]), bits(&[simulate(&cases[LANES], &s)]));
     for o in &out[..LANES] {
-        assert_eq!(o.status, hydrosweep::metrics::Status::Ok, "{}", o.message);
+        assert_eq!(o.status, hydrosweep::simulate::Status::Ok, "{}", o.message);
         // One batch: all lanes report its step count.
         assert_eq!(o.stats, out[0].stats);
     }

@@ -1,7 +1,7 @@
 //! The 3-state eigen analysis against the closed form of MODEL.md, and by residual.
 
 use faer::{c64, Mat};
-use hydrosweep::linear::{analyse, closed_form, hold_matrix};
+use hydrosweep::model::linear::{analyse, closed_form, hold_matrix};
 use hydrosweep::model::{Direction, OilCatalog, Params, BUILTIN_OILS};
 
 fn spread() -> Vec<hydrosweep::model::Cylinder> {

@@ -1,7 +1,7 @@
 //! The model: defaults, derived quantities, static equilibrium, validation.
 
 use hydrosweep::error::ParamError;
-use hydrosweep::integrate::{integrate, Dopri5, OdeSystem, Options};
+use hydrosweep::ode::{integrate, Dopri5, OdeSystem, Options};
 use hydrosweep::model::{Cylinder, Direction, Oil, OilCatalog, Params, Value, ValvePiece, N_STATE};
 use std::f64::consts::PI;
 

@@ -3,8 +3,8 @@
 
 use hydrosweep::bench;
 use hydrosweep::model::{Direction, Params, Value};
-use hydrosweep::plan::Plan;
-use hydrosweep::spec::{Spec, SpecError};
+use hydrosweep::study::Plan;
+use hydrosweep::study::{Spec, SpecError};
 use std::path::{Path, PathBuf};
 
 fn repo(path: &str) -> PathBuf {
@@ -28,7 +28,7 @@ fn plan(text: &str) -> Plan {
 }
 
 fn nums(plan: &Plan, block: usize, key: &str) -> Vec<f64> {
-    let axis = plan.blocks()[block].axes.iter().find(|a| a.key == key).unwrap();
+    let axis = plan.grid().unwrap().blocks()[block].axes.iter().find(|a| a.key == key).unwrap();
     axis.values
         .iter()
         .map(|v| match v {
@@ -447,7 +447,7 @@ fn generators_give_exact_endpoints_and_counts() {
         assert!((w[1] / w[0] - 20f64.powf(0.25)).abs() < 1e-12);
     }
     let kl = nums(&p, 0, "k_l");
-    assert_eq!(kl, bench::linspace(0.5, 1.5, 7));
+    assert_eq!(kl, hydrosweep::study::values::linspace(0.5, 1.5, 7));
     assert_eq!((kl.len(), kl[0], kl[6]), (7, 0.5, 1.5));
     let bore = nums(&p, 0, "bore");
     assert_eq!(bore.len(), 4);
@@ -461,9 +461,9 @@ fn generators_give_exact_endpoints_and_counts() {
     assert_eq!(nums(&p, 0, "p_back"), vec![1e6, 2e6], "TOML integers are numbers");
     assert_eq!(p.total(), 5 * 7 * 4 * 4 * 2);
     // A range that does not hit b stops before it.
-    let r = hydrosweep::spec::range(0.0, 1.0, 0.3).unwrap();
+    let r = hydrosweep::study::values::range(0.0, 1.0, 0.3).unwrap();
     assert_eq!(r, vec![0.0, 0.3, 0.6, 0.8999999999999999]);
-    assert_eq!(hydrosweep::spec::logspace(1.0, 1000.0, 1), vec![1.0]);
+    assert_eq!(hydrosweep::study::values::logspace(1.0, 1000.0, 1), vec![1.0]);
 }
 
 #[test]
@@ -474,10 +474,10 @@ fn product_order_and_run_ids_across_blocks() {
          [[grid]]\ndirection = [\"lower\"]\nH = [7, 8]\n\
          [[grid]]\nH = [4]\ndirection = [\"hoist\"]\n",
     );
-    assert_eq!(p.blocks().len(), 3);
+    assert_eq!(p.grid().unwrap().blocks().len(), 3);
     assert_eq!(p.total(), 12 + 2 + 1);
     assert_eq!(p.len(), 15);
-    assert_eq!((p.blocks()[1].first_id, p.blocks()[1].count), (12, 2));
+    assert_eq!((p.grid().unwrap().blocks()[1].first_id, p.grid().unwrap().blocks()[1].count), (12, 2));
     let mut expected = Vec::new();
     for h in [1.0, 2.0, 3.0] {
         for d in [Direction::Hoist, Direction::Lower] {
@@ -503,7 +503,7 @@ fn product_order_and_run_ids_across_blocks() {
         assert_eq!(&p.params(id as u64), e, "run {id}");
         assert_eq!(p.case(id as u64).unwrap(), e.resolve(p.oils()).unwrap());
     }
-    assert_eq!(p.point(5), vec![("H", &Value::Num(2.0)), ("direction", &Value::Str("hoist".into())), ("bore", &Value::Num(0.4))]);
+    assert_eq!(p.point(5), vec![("H", Value::Num(2.0)), ("direction", Value::Str("hoist".into())), ("bore", Value::Num(0.4))]);
     let d = p.describe();
     assert!(d.contains("15 valid of 15 points in 3 blocks"), "{d}");
     assert!(d.contains("grid[1] (line"), "{d}");
@@ -599,7 +599,7 @@ fn design_space_toml_is_large_and_valid() {
     assert_eq!(p.len(), 52_920);
     assert_eq!(p.n_invalid(), 0);
     assert_eq!(p.len(), p.total());
-    let keys: Vec<&str> = p.blocks()[0].axes.iter().map(|a| a.key).collect();
+    let keys: Vec<&str> = p.grid().unwrap().blocks()[0].axes.iter().map(|a| a.key).collect();
     for k in ["H", "oil", "bore", "rod", "k_delta", "k_l", "direction"] {
         assert!(keys.contains(&k), "{k}");
     }

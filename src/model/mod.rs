@@ -7,12 +7,19 @@
 //!
 //! All quantities are SI; pressures are gauge.
 
+pub mod error;
+pub mod linear;
 pub mod oil;
 pub mod params;
+pub mod physics;
 
+pub use error::ParamError;
+pub use linear::{EigenError, Linear};
 pub use oil::{Oil, OilCatalog, BUILTIN_OILS};
-pub use params::{Direction, KeyKind, KeySpec, Params, Value, KEYS};
+pub use params::{Direction, Inputs, KeyKind, KeySpec, KeyValue, Params, Value, KEYS};
+pub use physics::ValvePiece;
 
+use physics::{valve, Coeffs};
 use std::f64::consts::PI;
 
 /// The four states y = (x, v, p_L, p_U).
@@ -25,31 +32,6 @@ pub const V: usize = 1;
 pub const PL: usize = 2;
 /// Index of the upper-chamber pressure p_U (Pa, gauge).
 pub const PU: usize = 3;
-
-/// Validated inputs of one run, every oil property filled in. Built by [`Params::resolve`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Inputs {
-    pub mass: f64,
-    pub stroke: f64,
-    pub bore: f64,
-    pub rod: f64,
-    pub speed: f64,
-    pub h: f64,
-    pub direction: Direction,
-    pub oil: String,
-    pub k_delta: f64,
-    pub k_l: f64,
-    pub t_move: f64,
-    pub t_end: f64,
-    pub t_ramp: f64,
-    pub dead_length: f64,
-    pub p_back: f64,
-    pub bulk_modulus: f64,
-    pub density: f64,
-    pub viscosity_cst: f64,
-    pub p_cav: f64,
-    pub g: f64,
-}
 
 /// Quantities derived from the inputs (MODEL.md, "Derived quantities").
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,8 +61,12 @@ pub struct Derived {
 /// One validated case: inputs plus derived quantities. This is the ODE system of Eq. (1)-(3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cylinder {
+    /// The validated inputs.
     pub inputs: Inputs,
+    /// The derived quantities.
     pub derived: Derived,
+    /// The coefficients of the right-hand side ([`physics::rhs`]).
+    pub coeffs: Coeffs<f64>,
 }
 
 impl Cylinder {
@@ -105,7 +91,19 @@ impl Cylinder {
             weight: p.mass * p.g,
             inv_mass: 1.0 / p.mass,
         };
-        Cylinder { inputs, derived }
+        let coeffs = Coeffs {
+            sign,
+            speed: p.speed,
+            dead: p.dead_length,
+            stroke: p.stroke,
+            bulk: p.bulk_modulus,
+            area_lower,
+            area_upper,
+            weight: derived.weight,
+            damping: damping_c,
+            inv_mass: derived.inv_mass,
+        };
+        Cylinder { inputs, derived, coeffs }
     }
 
     /// Lower-chamber volume V_L(x) = A_L (x + L0), m³.
@@ -120,34 +118,16 @@ impl Cylinder {
         self.derived.area_upper * (self.inputs.stroke - x + self.inputs.dead_length)
     }
 
-    /// Valve command u(t) ∈ [0, 1]: a step (τ = 0) or linear ramps of τ at start and at stop.
+    /// Valve command u(t) ∈ [0, 1] ([`valve::command`]).
     #[inline]
     pub fn valve(&self, t: f64) -> f64 {
-        let (tau, tm) = (self.inputs.t_ramp, self.inputs.t_move);
-        if t < 0.0 || t >= tm {
-            0.0
-        } else if tau > 0.0 && t < tau {
-            t / tau
-        } else if tau > 0.0 && t > tm - tau {
-            (tm - t) / tau
-        } else {
-            1.0
-        }
+        valve::command(self.inputs.t_ramp, self.inputs.t_move, t)
     }
 
     /// The instants where the right-hand side is not smooth: {0, τ, T − τ, T}, sorted, unique,
-    /// followed by t_end. An integrator lands on each and restarts there.
+    /// followed by t_end ([`valve::breakpoints`]).
     pub fn breakpoints(&self) -> ([f64; 5], usize) {
-        let (tau, tm) = (self.inputs.t_ramp, self.inputs.t_move);
-        let mut out = [0.0; 5];
-        let mut n = 1;
-        for t in [tau, tm - tau, tm, self.inputs.t_end] {
-            if t > out[n - 1] {
-                out[n] = t;
-                n += 1;
-            }
-        }
-        (out, n)
+        valve::breakpoints(self.inputs.t_ramp, self.inputs.t_move, self.inputs.t_end)
     }
 
     /// Initial state, at rest in static equilibrium: x = H, v = 0, p_U = p_b,
@@ -157,41 +137,16 @@ impl Cylinder {
         [p.h, 0.0, (p.mass * p.g + p.p_back * d.area_upper) / d.area_lower, p.p_back]
     }
 
-    /// The right-hand side of Eq. (1)-(3) with the valve command `u` given.
-    ///
-    /// Q1 = s·u·A_L·v_s, Q2 = s·u·A_U·v_s, so E/V_L·(Q1 − A_L v) = E/(x + L0)·(s u v_s − v)
-    /// and E/V_U·(A_U v − Q2) = E/(S − x + L0)·(v − s u v_s): the areas cancel.
+    /// The right-hand side of Eq. (1)-(3) with the valve command `u` given ([`physics::rhs`]).
     #[inline(always)]
     pub fn rhs_with_valve(&self, u: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
-        let (p, d) = (&self.inputs, &self.derived);
-        let [x, v, pl, pu] = *y;
-        let q = d.sign * u * p.speed; // commanded piston speed
-        let ll = x + p.dead_length; // V_L / A_L
-        let lu = p.stroke - x + p.dead_length; // V_U / A_U
-        let e_over = p.bulk_modulus / (ll * lu); // one division for both chambers
-        [
-            v,                                                                             // dx/dt = v
-            (pl * d.area_lower - pu * d.area_upper - d.weight - d.damping_c * v) * d.inv_mass, // Eq. (1)
-            e_over * lu * (q - v),                                                          // Eq. (2): E/V_L·(Q1 − A_L v)
-            e_over * ll * (v - q),                                                          // Eq. (3): E/V_U·(A_U v − Q2)
-        ]
+        physics::rhs(&self.coeffs, u, *y)
     }
 
-    /// The valve command on the smooth piece between breakpoints `t0` and `t1`, as u = u0 + slope·t.
-    /// Evaluated at the piece's midpoint, so a step that ends exactly on a breakpoint uses the
-    /// left limit of u there, never the value after the jump.
+    /// The valve command on the smooth piece between breakpoints `t0` and `t1`
+    /// ([`ValvePiece::between`]: the left limit at a breakpoint).
     pub fn valve_piece(&self, t0: f64, t1: f64) -> ValvePiece {
-        let tm = 0.5 * (t0 + t1);
-        let (tau, t_move) = (self.inputs.t_ramp, self.inputs.t_move);
-        if tm >= t_move || tm < 0.0 {
-            ValvePiece { u0: 0.0, slope: 0.0 }
-        } else if tau > 0.0 && tm < tau {
-            ValvePiece { u0: 0.0, slope: 1.0 / tau }
-        } else if tau > 0.0 && tm > t_move - tau {
-            ValvePiece { u0: t_move / tau, slope: -1.0 / tau }
-        } else {
-            ValvePiece { u0: 1.0, slope: 0.0 }
-        }
+        ValvePiece::between(self.inputs.t_ramp, self.inputs.t_move, t0, t1)
     }
 
     /// The right-hand side of Eq. (1)-(3) at time t (u from [`Cylinder::valve`]).
@@ -203,25 +158,11 @@ impl Cylinder {
     /// Commanded piston speed s·u·v_s: the velocity at which both pressures are stationary.
     #[inline]
     pub fn commanded_speed(&self, piece: &ValvePiece, t: f64) -> f64 {
-        self.derived.sign * piece.at(t) * self.inputs.speed
+        valve::commanded_speed(&self.coeffs, piece.at(t))
     }
 }
 
-/// The valve command on one smooth piece: u(t) = u0 + slope·t.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ValvePiece {
-    pub u0: f64,
-    pub slope: f64,
-}
-
-impl ValvePiece {
-    #[inline(always)]
-    pub fn at(&self, t: f64) -> f64 {
-        self.u0 + self.slope * t
-    }
-}
-
-impl crate::integrate::OdeSystem<N_STATE> for Cylinder {
+impl crate::ode::OdeSystem<N_STATE> for Cylinder {
     type Piece = ValvePiece;
 
     fn piece(&self, t0: f64, t1: f64) -> ValvePiece {

@@ -1,10 +1,11 @@
 //! Hydraulic oils: the three of the paper's Table 2, plus any the user defines by name.
 
-use crate::error::ParamError;
+use super::error::ParamError;
 
 /// An oil's properties.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Oil {
+    /// Its name, as specs and the `oil` key use it.
     pub name: String,
     /// ρ, kg/m³.
     pub density: f64,

@@ -1,12 +1,16 @@
-//! User-facing parameters: the MODEL.md key table, overrides by key, and validation.
+//! User-facing parameters: the key table, overrides by key, and validation.
 //!
-//! [`Params`] holds what a user may set (every key of the MODEL.md parameter table).
-//! [`Params::resolve`] validates it against an [`OilCatalog`] and returns a
+//! [`key_table!`] below is the ONE place a parameter is declared: its field, key, unit, default,
+//! allowed range and meaning. It generates [`KEYS`] (read by the spec reader, the output columns
+//! and the docs), the [`Params`] a user sets, the validated [`Inputs`] of a case, setting by key
+//! and reading by key. Adding a key is one row; the physics then reads `inputs.<field>`.
+//!
+//! [`Params::resolve`] validates against an [`OilCatalog`] and returns a
 //! [`Cylinder`](super::Cylinder): the checked, fully numeric case with its derived quantities.
 
+use super::error::ParamError;
 use super::oil::{Oil, OilCatalog};
-use super::{Cylinder, Inputs};
-use crate::error::ParamError;
+use super::Cylinder;
 
 /// Direction of the move before the stop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -26,12 +30,14 @@ impl Direction {
             Direction::Lower => -1.0,
         }
     }
+    /// `"hoist"` or `"lower"`.
     pub fn as_str(self) -> &'static str {
         match self {
             Direction::Hoist => "hoist",
             Direction::Lower => "lower",
         }
     }
+    /// Parse `"hoist"` or `"lower"`.
     pub fn parse(s: &str) -> Result<Self, ParamError> {
         match s.trim() {
             "hoist" => Ok(Direction::Hoist),
@@ -54,47 +60,263 @@ impl std::fmt::Display for Direction {
 /// What kind of value a key takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum KeyKind {
+    /// A finite number.
     Number,
+    /// `"hoist"` or `"lower"`.
     Direction,
+    /// The name of an oil.
     Oil,
 }
 
-/// One row of the MODEL.md parameter table.
+/// The allowed range of a numeric key on its own (checks between keys, such as rod < bore, are
+/// in [`Params::resolve`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Lower bound.
+    pub lo: f64,
+    /// Whether `lo` itself is excluded.
+    pub lo_open: bool,
+    /// Upper bound.
+    pub hi: f64,
+    /// Whether `hi` itself is excluded.
+    pub hi_open: bool,
+    /// Why, in words, for the error message.
+    pub why: &'static str,
+}
+
+impl Range {
+    /// Any finite number.
+    pub const ANY: Range = Range { lo: f64::NEG_INFINITY, lo_open: true, hi: f64::INFINITY, hi_open: true, why: "" };
+    /// (0, ∞).
+    pub const POSITIVE: Range = Range { lo: 0.0, lo_open: true, hi: f64::INFINITY, hi_open: true, why: "must be positive" };
+    /// [lo, ∞).
+    pub const fn at_least(lo: f64, why: &'static str) -> Range {
+        Range { lo, lo_open: false, hi: f64::INFINITY, hi_open: true, why }
+    }
+    /// Whether `x` is inside.
+    pub fn contains(&self, x: f64) -> bool {
+        (if self.lo_open { x > self.lo } else { x >= self.lo }) && (if self.hi_open { x < self.hi } else { x <= self.hi })
+    }
+    /// The interval as text, e.g. `(0, inf)` or `[-101325, inf)`.
+    pub fn allowed(&self) -> String {
+        let b = |x: f64| if x == f64::INFINITY { "inf".to_string() } else if x == f64::NEG_INFINITY { "-inf".to_string() } else { x.to_string() };
+        format!("{}{}, {}{}", if self.lo_open { "(" } else { "[" }, b(self.lo), b(self.hi), if self.hi_open { ")" } else { "]" })
+    }
+}
+
+/// One row of the key table.
 #[derive(Debug, Clone, Copy)]
 pub struct KeySpec {
+    /// The key, as in specs and on the command line.
     pub key: &'static str,
+    /// SI unit (`-` for none).
     pub unit: &'static str,
+    /// What kind of value it takes.
     pub kind: KeyKind,
+    /// The default, as text for docs (`required`, `from the oil`).
+    pub default: &'static str,
+    /// The allowed range of a numeric key on its own.
+    pub range: Range,
+    /// What it means.
     pub meaning: &'static str,
 }
 
-const fn num(key: &'static str, unit: &'static str, meaning: &'static str) -> KeySpec {
-    KeySpec { key, unit, kind: KeyKind::Number, meaning }
+/// A value given to a key: from the CLI (`--set key=value`) or a TOML spec.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    /// A number.
+    Num(f64),
+    /// A string (`direction`, `oil`).
+    Str(String),
 }
 
-/// Every parameter key, in MODEL.md order.
-pub const KEYS: &[KeySpec] = &[
-    num("mass", "kg", "equivalent mass: piston, rod, load"),
-    num("stroke", "m", "cylinder stroke"),
-    num("bore", "m", "cylinder bore diameter"),
-    num("rod", "m", "piston rod diameter"),
-    num("speed", "m/s", "hoisting/lowering speed"),
-    num("H", "m", "start position: piston distance from the lower bottom"),
-    KeySpec { key: "direction", unit: "-", kind: KeyKind::Direction, meaning: "hoist (s=+1) or lower (s=-1)" },
-    KeySpec { key: "oil", unit: "-", kind: KeyKind::Oil, meaning: "a named oil (built in or user-defined)" },
-    num("k_delta", "-", "bore over annular gap, d/delta (Eq. 12)"),
-    num("k_l", "-", "piston length over bore, l/d (Eq. 12)"),
-    num("t_move", "s", "time at which the valve closes"),
-    num("t_end", "s", "end of the simulated record"),
-    num("t_ramp", "s", "valve ramp time at start and at stop (0 = step)"),
-    num("dead_length", "m", "dead volume of each chamber as a length of its own area"),
-    num("p_back", "Pa", "initial (gauge) pressure of the upper, rod-side chamber"),
-    num("bulk_modulus", "Pa", "effective bulk modulus (overrides the oil's)"),
-    num("density", "kg/m^3", "oil density (overrides the oil's)"),
-    num("viscosity_cst", "cSt", "kinematic viscosity (overrides the oil's)"),
-    num("p_cav", "Pa", "a chamber pressure below this flags cavitation"),
-    num("g", "m/s^2", "gravity"),
-];
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Num(x) => write!(f, "{x}"),
+            Value::Str(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
+/// A resolved value, read by key from [`Inputs::get`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KeyValue<'a> {
+    /// A number.
+    Num(f64),
+    /// A string.
+    Str(&'a str),
+}
+
+/// The types a key's value can have, and how a [`Value`] becomes one.
+pub trait KeyType: Sized {
+    /// The kind of key it is.
+    const KIND: KeyKind;
+    /// Convert, or say what was expected.
+    fn from_value(key: &str, value: Value) -> Result<Self, ParamError>;
+    /// Read it back.
+    fn key_value(&self) -> KeyValue<'_>;
+}
+
+fn wrong_type(key: &str, v: Value, expected: &'static str) -> ParamError {
+    ParamError::WrongType { key: key.to_string(), value: v.to_string(), expected }
+}
+
+impl KeyType for f64 {
+    const KIND: KeyKind = KeyKind::Number;
+    fn from_value(key: &str, value: Value) -> Result<Self, ParamError> {
+        match value {
+            Value::Num(x) if x.is_finite() => Ok(x),
+            Value::Num(x) => Err(ParamError::NonFinite { key: key.to_string(), value: x }),
+            v => Err(wrong_type(key, v, "a number")),
+        }
+    }
+    fn key_value(&self) -> KeyValue<'_> {
+        KeyValue::Num(*self)
+    }
+}
+
+impl KeyType for Direction {
+    const KIND: KeyKind = KeyKind::Direction;
+    fn from_value(key: &str, value: Value) -> Result<Self, ParamError> {
+        match value {
+            Value::Str(s) => Direction::parse(&s),
+            v => Err(wrong_type(key, v, "a string, \"hoist\" or \"lower\"")),
+        }
+    }
+    fn key_value(&self) -> KeyValue<'_> {
+        KeyValue::Str(self.as_str())
+    }
+}
+
+/// The name of an oil.
+impl KeyType for String {
+    const KIND: KeyKind = KeyKind::Oil;
+    fn from_value(key: &str, value: Value) -> Result<Self, ParamError> {
+        match value {
+            Value::Str(s) => Ok(s),
+            v => Err(wrong_type(key, v, "a string naming an oil")),
+        }
+    }
+    fn key_value(&self) -> KeyValue<'_> {
+        KeyValue::Str(self)
+    }
+}
+
+/// Where a [`Params`] field keeps its value: plainly, or `Option` (required, or from the oil).
+trait Slot {
+    type Item: KeyType;
+    fn put(&mut self, v: Self::Item);
+}
+impl<T: KeyType> Slot for T {
+    type Item = T;
+    fn put(&mut self, v: T) {
+        *self = v;
+    }
+}
+impl<T: KeyType> Slot for Option<T> {
+    type Item = T;
+    fn put(&mut self, v: T) {
+        *self = Some(v);
+    }
+}
+
+// How an `Inputs` field is resolved from its `Params` field.
+fn given<T: Clone>(v: &T, _: &Oil, _: &'static str) -> Result<T, ParamError> {
+    Ok(v.clone())
+}
+fn required<T: Clone>(v: &Option<T>, _: &Oil, key: &'static str) -> Result<T, ParamError> {
+    v.clone().ok_or(ParamError::Missing { key })
+}
+fn oil_name(_: &String, oil: &Oil, _: &'static str) -> Result<String, ParamError> {
+    Ok(oil.name.clone())
+}
+
+macro_rules! key_table {
+    ($( $field:ident $key:literal : $pty:ty => $ity:ty = $default:expr, $resolve:expr, $dtext:literal, $unit:literal, $range:expr, $doc:literal; )*) => {
+        /// Every parameter key, in MODEL.md order.
+        pub const KEYS: &[KeySpec] = &[$(
+            KeySpec { key: $key, unit: $unit, kind: <$ity as KeyType>::KIND, default: $dtext, range: $range, meaning: $doc },
+        )*];
+
+        /// The parameters of one run, as a user sets them. `None` in `h` or `direction` means
+        /// unset (both are required); in `bulk_modulus`, `density` or `viscosity_cst` it means
+        /// "from the oil".
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct Params { $( #[doc = $doc] pub $field: $pty, )* }
+
+        impl Default for Params {
+            /// The MODEL.md defaults (Table 1 of the paper). `H` and `direction` are unset.
+            fn default() -> Self {
+                Params { $( $field: $default, )* }
+            }
+        }
+
+        /// Validated inputs of one run, every oil property filled in. Built by [`Params::resolve`].
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct Inputs { $( #[doc = $doc] pub $field: $ity, )* }
+
+        impl Params {
+            /// Set one key (already known to exist) from a value of the right type.
+            fn put(&mut self, key: &str, value: Value) -> Result<(), ParamError> {
+                match key {
+                    $( $key => Slot::put(&mut self.$field, <$ity as KeyType>::from_value(key, value)?), )*
+                    other => unreachable!("key {other} is in KEYS"),
+                }
+                Ok(())
+            }
+
+            /// Every field resolved, oil properties filled in (no range checks).
+            fn inputs(&self, oil: &Oil) -> Result<Inputs, ParamError> {
+                Ok(Inputs { $( $field: ($resolve)(&self.$field, oil, $key)?, )* })
+            }
+        }
+
+        impl Inputs {
+            /// The value of key `key`, if it is one.
+            pub fn get(&self, key: &str) -> Option<KeyValue<'_>> {
+                match key {
+                    $( $key => Some(KeyType::key_value(&self.$field)), )*
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+const POS: Range = Range::POSITIVE;
+
+key_table! {
+//  field   key             Params => Inputs       default              resolve   default text        unit      range    meaning
+    mass "mass": f64 => f64 = 50010.0, given, "50010", "kg", POS, "equivalent mass: piston, rod, load";
+    stroke "stroke": f64 => f64 = 10.0, given, "10", "m", POS, "cylinder stroke";
+    bore "bore": f64 => f64 = 0.3, given, "0.3", "m", POS, "cylinder bore diameter";
+    rod "rod": f64 => f64 = 0.2, given, "0.2", "m", POS, "piston rod diameter";
+    speed "speed": f64 => f64 = 2.0 / 60.0, given, "2/60", "m/s", POS, "hoisting/lowering speed";
+    h "H": Option<f64> => f64 = None, required, "required", "m", Range::ANY, "start position: piston distance from the lower bottom";
+    direction "direction": Option<Direction> => Direction = None, required, "required", "-", Range::ANY, "hoist (s=+1) or lower (s=-1)";
+    oil "oil": String => String = "ISO VG32".to_string(), oil_name, "ISO VG32", "-", Range::ANY, "a named oil (built in or user-defined)";
+    k_delta "k_delta": f64 => f64 = 2.0e4, given, "2e4", "-", POS, "bore over annular gap, d/delta (Eq. 12)";
+    k_l "k_l": f64 => f64 = 1.0, given, "1", "-", POS, "piston length over bore, l/d (Eq. 12)";
+    t_move "t_move": f64 => f64 = 5.0, given, "5", "s", POS, "time at which the valve closes";
+    t_end "t_end": f64 => f64 = 15.0, given, "15", "s", Range::ANY, "end of the simulated record";
+    t_ramp "t_ramp": f64 => f64 = 0.0, given, "0", "s", Range::ANY, "valve ramp time at start and at stop (0 = step)";
+    dead_length "dead_length": f64 => f64 = 0.05, given, "0.05", "m", POS, "dead volume of each chamber as a length of its own area";
+    p_back "p_back": f64 => f64 = 1.0e6, given, "1e6", "Pa",
+        Range::at_least(-101_325.0, "a gauge pressure cannot be below vacuum"),
+        "initial (gauge) pressure of the upper, rod-side chamber";
+    bulk_modulus "bulk_modulus": Option<f64> => f64 = None, |v: &Option<f64>, o: &Oil, _| Ok(v.unwrap_or(o.bulk_modulus)),
+        "from the oil", "Pa", POS, "effective bulk modulus (overrides the oil's)";
+    density "density": Option<f64> => f64 = None, |v: &Option<f64>, o: &Oil, _| Ok(v.unwrap_or(o.density)),
+        "from the oil", "kg/m^3", POS, "oil density (overrides the oil's)";
+    viscosity_cst "viscosity_cst": Option<f64> => f64 = None, |v: &Option<f64>, o: &Oil, _| Ok(v.unwrap_or(o.viscosity_cst)),
+        "from the oil", "cSt", POS, "kinematic viscosity (overrides the oil's)";
+    p_cav "p_cav": f64 => f64 = -1.0e5, given, "-1e5", "Pa", Range::ANY, "a chamber pressure below this flags cavitation";
+    g "g": f64 => f64 = 9.81, given, "9.81", "m/s^2", POS, "gravity";
+}
+
+/// Keys whose value, when not set, comes from the oil.
+pub const FROM_OIL: &[&str] = &["bulk_modulus", "density", "viscosity_cst"];
 
 /// Look a key up; an unknown key is an error that suggests the nearest known one.
 pub fn key_spec(key: &str) -> Result<&'static KeySpec, ParamError> {
@@ -115,76 +337,6 @@ pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) ->
         .map(|(_, c)| c.to_string())
 }
 
-/// A value given to a key: from the CLI (`--set key=value`) or a TOML spec.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Value {
-    Num(f64),
-    Str(String),
-}
-
-impl std::fmt::Display for Value {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Value::Num(x) => write!(f, "{x}"),
-            Value::Str(s) => write!(f, "{s:?}"),
-        }
-    }
-}
-
-/// The parameters of one run, as MODEL.md lists them. `None` in `bulk_modulus`, `density` or
-/// `viscosity_cst` means "from the oil".
-#[derive(Debug, Clone, PartialEq)]
-pub struct Params {
-    pub mass: f64,
-    pub stroke: f64,
-    pub bore: f64,
-    pub rod: f64,
-    pub speed: f64,
-    pub h: Option<f64>,
-    pub direction: Option<Direction>,
-    pub oil: String,
-    pub k_delta: f64,
-    pub k_l: f64,
-    pub t_move: f64,
-    pub t_end: f64,
-    pub t_ramp: f64,
-    pub dead_length: f64,
-    pub p_back: f64,
-    pub bulk_modulus: Option<f64>,
-    pub density: Option<f64>,
-    pub viscosity_cst: Option<f64>,
-    pub p_cav: f64,
-    pub g: f64,
-}
-
-impl Default for Params {
-    /// The MODEL.md defaults (Table 1 of the paper). `H` and `direction` are required and unset.
-    fn default() -> Self {
-        Params {
-            mass: 50010.0,
-            stroke: 10.0,
-            bore: 0.3,
-            rod: 0.2,
-            speed: 2.0 / 60.0,
-            h: None,
-            direction: None,
-            oil: "ISO VG32".to_string(),
-            k_delta: 2.0e4,
-            k_l: 1.0,
-            t_move: 5.0,
-            t_end: 15.0,
-            t_ramp: 0.0,
-            dead_length: 0.05,
-            p_back: 1.0e6,
-            bulk_modulus: None,
-            density: None,
-            viscosity_cst: None,
-            p_cav: -1.0e5,
-            g: 9.81,
-        }
-    }
-}
-
 impl Params {
     /// Defaults with the two required keys set.
     pub fn new(h: f64, direction: Direction) -> Self {
@@ -194,32 +346,7 @@ impl Params {
     /// Set one key. Numbers must be finite; strings go to `direction` and `oil`.
     pub fn set(&mut self, key: &str, value: Value) -> Result<(), ParamError> {
         let spec = key_spec(key)?;
-        match (spec.kind, value) {
-            (KeyKind::Number, Value::Num(x)) => {
-                if !x.is_finite() {
-                    return Err(ParamError::NonFinite { key: key.to_string(), value: x });
-                }
-                *self.number_slot(spec.key) = x;
-                Ok(())
-            }
-            (KeyKind::Direction, Value::Str(s)) => {
-                self.direction = Some(Direction::parse(&s)?);
-                Ok(())
-            }
-            (KeyKind::Oil, Value::Str(s)) => {
-                self.oil = s;
-                Ok(())
-            }
-            (kind, v) => Err(ParamError::WrongType {
-                key: key.to_string(),
-                value: v.to_string(),
-                expected: match kind {
-                    KeyKind::Number => "a number",
-                    KeyKind::Direction => "a string, \"hoist\" or \"lower\"",
-                    KeyKind::Oil => "a string naming an oil",
-                },
-            }),
-        }
+        self.put(spec.key, value)
     }
 
     /// Set one key from text, as on the command line: numbers are parsed, strings kept.
@@ -236,130 +363,52 @@ impl Params {
         self.set(key, value)
     }
 
-    /// The storage of a numeric key. Optional ones (`H`, oil overrides) are filled in.
-    fn number_slot(&mut self, key: &str) -> &mut f64 {
-        match key {
-            "mass" => &mut self.mass,
-            "stroke" => &mut self.stroke,
-            "bore" => &mut self.bore,
-            "rod" => &mut self.rod,
-            "speed" => &mut self.speed,
-            "H" => self.h.insert(0.0),
-            "k_delta" => &mut self.k_delta,
-            "k_l" => &mut self.k_l,
-            "t_move" => &mut self.t_move,
-            "t_end" => &mut self.t_end,
-            "t_ramp" => &mut self.t_ramp,
-            "dead_length" => &mut self.dead_length,
-            "p_back" => &mut self.p_back,
-            "bulk_modulus" => self.bulk_modulus.insert(0.0),
-            "density" => self.density.insert(0.0),
-            "viscosity_cst" => self.viscosity_cst.insert(0.0),
-            "p_cav" => &mut self.p_cav,
-            "g" => &mut self.g,
-            other => unreachable!("number_slot called with non-numeric key {other}"),
-        }
-    }
-
     /// Validate and resolve into a [`Cylinder`]: oil properties filled in, derived quantities
-    /// computed. Every check of MODEL.md and issue #2 is here, so a `Cylinder` is always sound.
+    /// computed. Every check of MODEL.md is here, so a `Cylinder` is always sound: each number
+    /// finite, each key in its own range (the key table), then the checks between keys.
     pub fn resolve(&self, oils: &OilCatalog) -> Result<Cylinder, ParamError> {
-        let h = self.h.ok_or(ParamError::Missing { key: "H" })?;
-        let direction = self.direction.ok_or(ParamError::Missing { key: "direction" })?;
+        self.h.ok_or(ParamError::Missing { key: "H" })?;
+        self.direction.ok_or(ParamError::Missing { key: "direction" })?;
         let oil: &Oil = oils.get(&self.oil)?;
-        let bulk_modulus = self.bulk_modulus.unwrap_or(oil.bulk_modulus);
-        let density = self.density.unwrap_or(oil.density);
-        let viscosity_cst = self.viscosity_cst.unwrap_or(oil.viscosity_cst);
-
-        let all = [
-            ("mass", self.mass),
-            ("stroke", self.stroke),
-            ("bore", self.bore),
-            ("rod", self.rod),
-            ("speed", self.speed),
-            ("H", h),
-            ("k_delta", self.k_delta),
-            ("k_l", self.k_l),
-            ("t_move", self.t_move),
-            ("t_end", self.t_end),
-            ("t_ramp", self.t_ramp),
-            ("dead_length", self.dead_length),
-            ("p_back", self.p_back),
-            ("bulk_modulus", bulk_modulus),
-            ("density", density),
-            ("viscosity_cst", viscosity_cst),
-            ("p_cav", self.p_cav),
-            ("g", self.g),
-        ];
-        for (key, value) in all {
+        let p = self.inputs(oil)?;
+        let numbers = || KEYS.iter().filter_map(|k| match p.get(k.key) {
+            Some(KeyValue::Num(x)) => Some((k, x)),
+            _ => None,
+        });
+        for (k, value) in numbers() {
             if !value.is_finite() {
-                return Err(ParamError::NonFinite { key: key.into(), value });
+                return Err(ParamError::NonFinite { key: k.key.into(), value });
             }
         }
-        // Sizes, mass, speed, moduli, viscosity, geometry ratios and times must be > 0.
-        for (key, value) in [
-            ("mass", self.mass),
-            ("stroke", self.stroke),
-            ("bore", self.bore),
-            ("rod", self.rod),
-            ("speed", self.speed),
-            ("k_delta", self.k_delta),
-            ("k_l", self.k_l),
-            ("t_move", self.t_move),
-            ("dead_length", self.dead_length),
-            ("bulk_modulus", bulk_modulus),
-            ("density", density),
-            ("viscosity_cst", viscosity_cst),
-            ("g", self.g),
-        ] {
-            if value <= 0.0 {
-                return Err(range(key, value, "(0, inf)", "must be positive"));
+        for (k, value) in numbers() {
+            if !k.range.contains(value) {
+                return Err(range(k.key, value, &k.range.allowed(), k.range.why));
             }
         }
-        if self.rod >= self.bore {
-            return Err(range("rod", self.rod, &format!("(0, bore = {})", self.bore), "the rod must be thinner than the bore"));
+        // Checks between keys.
+        if p.rod >= p.bore {
+            return Err(range("rod", p.rod, &format!("(0, bore = {})", p.bore), "the rod must be thinner than the bore"));
         }
-        if !(0.0..=self.stroke).contains(&h) {
-            return Err(range("H", h, &format!("[0, stroke = {}]", self.stroke), "the start position must lie in the stroke"));
+        if !(0.0..=p.stroke).contains(&p.h) {
+            return Err(range("H", p.h, &format!("[0, stroke = {}]", p.stroke), "the start position must lie in the stroke"));
         }
-        if self.t_ramp < 0.0 || self.t_ramp > self.t_move / 2.0 {
-            return Err(range("t_ramp", self.t_ramp, &format!("[0, t_move/2 = {}]", self.t_move / 2.0), "the two valve ramps must not overlap"));
+        if p.t_ramp < 0.0 || p.t_ramp > p.t_move / 2.0 {
+            return Err(range("t_ramp", p.t_ramp, &format!("[0, t_move/2 = {}]", p.t_move / 2.0), "the two valve ramps must not overlap"));
         }
-        if self.t_end <= self.t_move {
-            return Err(range("t_end", self.t_end, &format!("(t_move = {}, inf)", self.t_move), "the record must extend past the stop"));
+        if p.t_end <= p.t_move {
+            return Err(range("t_end", p.t_end, &format!("(t_move = {}, inf)", p.t_move), "the record must extend past the stop"));
         }
-        // p_back is a gauge pressure: it cannot be below vacuum.
-        if self.p_back < -101_325.0 {
-            return Err(range("p_back", self.p_back, "[-101325, inf)", "a gauge pressure cannot be below vacuum"));
+        let x_nominal = p.h + p.direction.sign() * p.speed * (p.t_move - p.t_ramp);
+        if !(0.0..=p.stroke).contains(&x_nominal) {
+            return Err(ParamError::StopOutsideStroke { x_nominal, h: p.h, stroke: p.stroke });
         }
-        let x_nominal = h + direction.sign() * self.speed * (self.t_move - self.t_ramp);
-        if !(0.0..=self.stroke).contains(&x_nominal) {
-            return Err(ParamError::StopOutsideStroke { x_nominal, h, stroke: self.stroke });
-        }
-        Ok(Cylinder::derive(Inputs {
-            mass: self.mass,
-            stroke: self.stroke,
-            bore: self.bore,
-            rod: self.rod,
-            speed: self.speed,
-            h,
-            direction,
-            oil: oil.name.clone(),
-            k_delta: self.k_delta,
-            k_l: self.k_l,
-            t_move: self.t_move,
-            t_end: self.t_end,
-            t_ramp: self.t_ramp,
-            dead_length: self.dead_length,
-            p_back: self.p_back,
-            bulk_modulus,
-            density,
-            viscosity_cst,
-            p_cav: self.p_cav,
-            g: self.g,
-        }))
+        Ok(Cylinder::derive(p))
     }
 }
+
+/// The keys a check between keys involves, for pointing at the right line of a spec.
+pub const CROSS_CHECKS: &[(&str, &[&str])] =
+    &[("rod", &["rod", "bore"]), ("H", &["H", "stroke"]), ("t_ramp", &["t_ramp", "t_move"]), ("t_end", &["t_end", "t_move"])];
 
 fn range(key: &str, value: f64, allowed: &str, why: &str) -> ParamError {
     ParamError::OutOfRange { key: key.to_string(), value, allowed: allowed.to_string(), why: why.to_string() }

@@ -65,5 +65,5 @@ fn column_strings(c: &dyn Array) -> Vec<String> {
 
 /// The index of a column in the runs schema.
 pub fn col(name: &str) -> usize {
-    hydrosweep::columns::columns().iter().position(|c| c.name == name).unwrap()
+    hydrosweep::dataset::columns().iter().position(|c| c.name == name).unwrap()
 }

@@ -14,10 +14,14 @@
 //! λ± = −c/(2m) ± j ω_n √(1 − ζ²), with k_hyd = E (A_L²/V_L + A_U²/V_U) (Eq. 7 for each chamber,
 //! the two springs in parallel), ω_n = √(k_hyd/m), ζ = c / (2√(k_hyd m)).
 
-use crate::error::EigenError;
-use crate::model::Cylinder;
+use super::Cylinder;
 use faer::{c64, Mat};
 use std::f64::consts::PI;
+
+/// The eigen decomposition failed (faer's `EvdError` has no `Display`, so it is wrapped here).
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+#[error("eigenvalue computation did not converge: {0}")]
+pub struct EigenError(pub String);
 
 /// The results of the eigen analysis, as written to the output columns.
 #[derive(Debug, Clone, Copy, PartialEq)]

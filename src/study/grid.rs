@@ -1,23 +1,22 @@
-//! The run list of a [`Spec`]: every point of every `[[grid]]` block, decoded lazily.
+//! The grid design: every point of every `[[grid]]` block of a [`Spec`], decoded lazily.
 //!
 //! Nothing is stored per run. A `run_id` is the 0-based index into the concatenation of the
 //! blocks (file order); inside a block it is a mixed-radix number whose digits are the axes'
 //! value indices, the first key being the most significant (the outermost loop). So
-//! [`Plan::params`] and [`Plan::case`] decode any id in O(axes), and the ids depend only on
+//! [`Design::params`] decodes any id in O(axes), and the ids depend only on
 //! the spec text: the same on every machine, with or without `skip_invalid`.
 //!
-//! [`Plan::new`] checks every point with [`Params::resolve`] (in parallel chunks, an odometer
+//! [`GridDesign::new`] checks every point with [`Params::resolve`] (in parallel chunks, an odometer
 //! inside each chunk). Any invalid point is an error listing how many and the first few, unless
 //! the spec sets `skip_invalid = true`: then they are marked in a bitmap (one bit per point,
-//! only kept when some point is invalid), dropped from [`Plan::run_ids`] and counted by
-//! [`Plan::n_invalid`]; the remaining ids keep their value (the list has gaps).
+//! only kept when some point is invalid), not valid by [`Design::is_valid`] and counted by
+//! [`Design::n_invalid`]; the remaining ids keep their value (the list has gaps).
 //!
 //! A plan of more than [`MAX_RUNS`] points is refused unless the caller passes `yes = true`.
 
-use crate::error::ParamError;
-use crate::metrics::SolverSettings;
-use crate::model::{Cylinder, OilCatalog, Params, Value};
-use crate::spec::{related_keys, Axis, Generator, OutputSettings, Spec, SpecError};
+use super::design::Design;
+use super::spec::{Axis, Generator, Spec, SpecError};
+use crate::model::{OilCatalog, ParamError, Params, Value};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 
@@ -63,11 +62,11 @@ impl Block {
     }
 }
 
-/// A validated run list.
+/// The validated points of a spec's `[[grid]]` blocks.
 #[derive(Debug, Clone)]
-pub struct Plan {
-    spec: Spec,
+pub struct GridDesign {
     base: Params,
+    oils: OilCatalog,
     blocks: Vec<Block>,
     total: u64,
     n_invalid: u64,
@@ -75,14 +74,9 @@ pub struct Plan {
     invalid: Option<Vec<u64>>,
 }
 
-impl Plan {
-    /// Read a spec file and build its plan.
-    pub fn from_file(path: impl AsRef<std::path::Path>, yes: bool) -> Result<Plan, SpecError> {
-        Plan::new(Spec::from_file(path)?, yes)
-    }
-
-    /// Build the plan of `spec` and check every point. `yes` lifts the [`MAX_RUNS`] limit.
-    pub fn new(spec: Spec, yes: bool) -> Result<Plan, SpecError> {
+impl GridDesign {
+    /// Build the grid of `spec` and check every point. `yes` lifts the [`MAX_RUNS`] limit.
+    pub fn new(spec: &Spec, yes: bool) -> Result<GridDesign, SpecError> {
         let mut blocks = Vec::with_capacity(spec.grids.len());
         let mut total: u64 = 0;
         for g in &spec.grids {
@@ -117,17 +111,17 @@ impl Plan {
             }
         }
         let base = spec.base_params();
-        let mut plan = Plan { spec, base, blocks, total, n_invalid: 0, invalid: None };
-        plan.check_points()?;
-        Ok(plan)
+        let mut grid = GridDesign { base, oils: spec.oils.clone(), blocks, total, n_invalid: 0, invalid: None };
+        grid.check_points(spec)?;
+        Ok(grid)
     }
 
     /// `Params::resolve` on every point, in parallel chunks.
-    fn check_points(&mut self) -> Result<(), SpecError> {
+    fn check_points(&mut self, spec: &Spec) -> Result<(), SpecError> {
         let words = self.total.div_ceil(64) as usize;
         let mut bits = vec![0u64; words];
         let this = &*self;
-        let oils = this.oils();
+        let oils = &this.oils;
         let results: Vec<(u64, Vec<(u64, ParamError)>)> = bits
             .par_chunks_mut((CHUNK / 64) as usize)
             .enumerate()
@@ -158,9 +152,9 @@ impl Plan {
             return Ok(());
         }
         let first: Vec<(u64, ParamError)> = results.into_iter().flat_map(|r| r.1).take(SHOW_INVALID).collect();
-        if !self.spec.skip_invalid || n_invalid == self.total {
+        if !spec.skip_invalid || n_invalid == self.total {
             let (id, e) = &first[0];
-            let head = self.explain(*id, e);
+            let head = self.explain(spec, *id, e);
             let mut msg = if self.total == 1 {
                 "the plan's only point is invalid".to_string()
             } else if n_invalid == self.total {
@@ -178,7 +172,7 @@ impl Plan {
                 msg.push(':');
             }
             for (id, e) in &first {
-                let x = self.explain(*id, e);
+                let x = self.explain(spec, *id, e);
                 let _ = write!(msg, "\n  line {}, key `{}`: {}", x.line.unwrap_or(0), x.key.as_deref().unwrap_or(""), x.message);
             }
             return Err(SpecError { message: msg, ..head });
@@ -188,62 +182,30 @@ impl Plan {
         Ok(())
     }
 
-    /// Wrap a point's `ParamError` with the file, the line and key that produced it (the
-    /// offending key's axis in the point's block, else its `[base]` key, else the block header),
-    /// the run_id and the point's values.
-    pub fn explain(&self, run_id: u64, err: &ParamError) -> SpecError {
+    /// See [`Design::explain`].
+    fn explain_point(&self, spec: &Spec, run_id: u64, err: &ParamError) -> SpecError {
         let block = &self.blocks[self.block_of(run_id)];
-        let related = related_keys(err);
+        let related = err.related_keys();
         let (line, key) = if let Some(a) = related.iter().find_map(|k| block.axes.iter().find(|a| a.key == *k)) {
             (a.line, format!("grid[{}].{}", block.index, a.key))
-        } else if let Some(s) = related.iter().find_map(|k| self.spec.base_setting(k)) {
+        } else if let Some(s) = related.iter().find_map(|k| spec.base_setting(k)) {
             (s.line, format!("base.{}", s.key))
         } else {
             (block.line, format!("grid[{}]", block.index))
         };
-        let point: Vec<String> = self.point(run_id).iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        self.spec.error(
+        let point: Vec<String> = self.point_ref(run_id).iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        spec.error(
             line,
             Some(key),
             format!("run {run_id} (grid[{}] at line {}: {}): {err}", block.index, block.line, point.join(", ")),
         )
     }
+}
 
-    pub fn spec(&self) -> &Spec {
-        &self.spec
-    }
-
+impl GridDesign {
+    /// The blocks, in file order.
     pub fn blocks(&self) -> &[Block] {
         &self.blocks
-    }
-
-    /// Points in the full product, valid or not (one past the largest run_id).
-    pub fn total(&self) -> u64 {
-        self.total
-    }
-
-    /// Invalid points dropped by `skip_invalid` (0 without it).
-    pub fn n_invalid(&self) -> u64 {
-        self.n_invalid
-    }
-
-    /// Valid runs.
-    pub fn len(&self) -> u64 {
-        self.total - self.n_invalid
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Whether `run_id` is a run of this plan (in range and not skipped).
-    pub fn is_valid(&self, run_id: u64) -> bool {
-        run_id < self.total && !self.invalid.as_ref().is_some_and(|b| b[(run_id / 64) as usize] >> (run_id % 64) & 1 == 1)
-    }
-
-    /// The valid run_ids, ascending.
-    pub fn run_ids(&self) -> impl Iterator<Item = u64> + '_ {
-        (0..self.total).filter(move |&id| self.is_valid(id))
     }
 
     /// The block index of `run_id`. Panics if `run_id >= total()`.
@@ -252,56 +214,60 @@ impl Plan {
         self.blocks.partition_point(|b| b.first_id + b.count <= run_id)
     }
 
-    /// The swept values of `run_id`: (key, value) per axis of its block, in file order.
-    /// Panics if `run_id >= total()`.
-    pub fn point(&self, run_id: u64) -> Vec<(&'static str, &Value)> {
+    /// The swept values of `run_id`, borrowed: (key, value) per axis of its block, in file order.
+    fn point_ref(&self, run_id: u64) -> Vec<(&'static str, &Value)> {
         let block = &self.blocks[self.block_of(run_id)];
         let mut digits = Vec::new();
         block.digits(run_id - block.first_id, &mut digits);
         block.axes.iter().zip(&digits).map(|(a, &d)| (a.key, &a.values[d])).collect()
     }
+}
 
-    /// The parameters of `run_id`: model defaults, then `[base]`, then the block's values.
-    /// Panics if `run_id >= total()`.
-    pub fn params(&self, run_id: u64) -> Params {
+impl Design for GridDesign {
+    fn kind(&self) -> &'static str {
+        "grid"
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
+    fn total(&self) -> u64 {
+        self.total
+    }
+
+    fn n_invalid(&self) -> u64 {
+        self.n_invalid
+    }
+
+    fn is_valid(&self, run_id: u64) -> bool {
+        run_id < self.total && !self.invalid.as_ref().is_some_and(|b| b[(run_id / 64) as usize] >> (run_id % 64) & 1 == 1)
+    }
+
+    fn point(&self, run_id: u64) -> Vec<(&'static str, Value)> {
+        self.point_ref(run_id).into_iter().map(|(k, v)| (k, v.clone())).collect()
+    }
+
+    /// Model defaults, then `[base]`, then the block's values.
+    fn params(&self, run_id: u64) -> Params {
         let mut p = self.base.clone();
-        for (key, value) in self.point(run_id) {
+        for (key, value) in self.point_ref(run_id) {
             p.set(key, value.clone()).expect("grid values are validated at parse time");
         }
         p
     }
 
-    /// The resolved case of `run_id` (an `Err` only for a point skipped as invalid).
-    /// Panics if `run_id >= total()`.
-    pub fn case(&self, run_id: u64) -> Result<Cylinder, ParamError> {
-        self.params(run_id).resolve(self.oils())
+    /// The file, the line and key that produced a point's error: the offending key's axis in the
+    /// point's block, else its `[base]` key, else the block header; with the run_id and values.
+    fn explain(&self, spec: &Spec, run_id: u64, err: &ParamError) -> SpecError {
+        self.explain_point(spec, run_id, err)
     }
 
-    pub fn oils(&self) -> &OilCatalog {
-        &self.spec.oils
-    }
-
-    pub fn solver(&self) -> &SolverSettings {
-        &self.spec.solver
-    }
-
-    pub fn output(&self) -> &OutputSettings {
-        &self.spec.output
-    }
-
-    /// A human-readable summary for `hydrosweep plan`.
-    pub fn describe(&self) -> String {
-        let s = &self.spec;
-        let mut out = String::new();
-        let _ = writeln!(out, "spec: {} ({})", s.name, s.file.display());
-        if let Some(d) = &s.description {
-            let _ = writeln!(out, "  {d}");
-        }
-        let _ = writeln!(out, "sha256: {}", s.sha256);
+    fn describe(&self, s: &Spec, out: &mut String) {
         let _ = writeln!(
             out,
             "runs: {} valid of {} points in {} block{}",
-            thousands(self.len()),
+            thousands(self.total - self.n_invalid),
             thousands(self.total),
             self.blocks.len(),
             if self.blocks.len() == 1 { "" } else { "s" }
@@ -352,19 +318,6 @@ impl Plan {
                 let _ = writeln!(out, "  {:width$}  {} value{}{gen}: {}", a.key, a.values.len(), if a.values.len() == 1 { "" } else { "s" }, abbreviate(&a.values));
             }
         }
-        let v = &s.solver;
-        let _ = writeln!(
-            out,
-            "solver: {} rtol = {:e}, atol_x = {:e}, atol_v = {:e}, atol_p = {:e}, max_steps = {}",
-            v.method.as_str(),
-            v.rtol,
-            v.atol_x,
-            v.atol_v,
-            v.atol_p,
-            v.max_steps
-        );
-        let _ = writeln!(out, "output: timeseries = {}, sample_dt = {} s", s.output.timeseries, s.output.sample_dt);
-        out
     }
 }
 
@@ -377,7 +330,7 @@ struct Cursor {
 }
 
 impl Cursor {
-    fn new(plan: &Plan, run_id: u64) -> Self {
+    fn new(plan: &GridDesign, run_id: u64) -> Self {
         let mut c = Cursor { block: 0, offset: 0, digits: Vec::new(), params: plan.base.clone() };
         if run_id < plan.total {
             c.block = plan.block_of(run_id);
@@ -387,7 +340,7 @@ impl Cursor {
         c
     }
 
-    fn load(&mut self, plan: &Plan) {
+    fn load(&mut self, plan: &GridDesign) {
         let b = &plan.blocks[self.block];
         b.digits(self.offset, &mut self.digits);
         self.params = plan.base.clone();
@@ -396,7 +349,7 @@ impl Cursor {
         }
     }
 
-    fn advance(&mut self, plan: &Plan) {
+    fn advance(&mut self, plan: &GridDesign) {
         self.offset += 1;
         if self.offset == plan.blocks[self.block].count {
             self.block += 1;

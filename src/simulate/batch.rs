@@ -5,7 +5,7 @@
 //! loop per quantity over the lanes and vectorises (one vector division for all lanes). The
 //! lanes share the step size; the error norm is DOP853's per lane and the step is controlled by
 //! the largest, so every lane meets its own tolerance (no tolerance halving). Each lane keeps
-//! its own [`Tracker`](crate::metrics) for the events, on its slice of the continuous output.
+//! its own [`Tracker`] for the events, on its slice of the continuous output.
 //!
 //! The right-hand side of each lane is bit-identical to the single-lane one; the lanes differ
 //! from single runs only through the shared step sequence.
@@ -16,11 +16,13 @@
 //! (t_ramp, t_move, t_end), `LANES` at a time; the rest run singly, and so do the lanes of a
 //! batch that fails. The result depends only on the slice, never on threads.
 
-use crate::error::IntegrateError;
-use crate::integrate::{self, Dop853, Method, OdeSystem, Options, Stats, StepData, StepView};
-use crate::linear;
-use crate::metrics::{failed, nan_linear, simulate_with, Extremum, LaneStep, MethodKind, RunOutput, SolverSettings, Tracker, Workspace};
+use super::output::{failed, nan_linear};
+use super::tracker::{Extremum, LaneStep, Tracker};
+use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
+use crate::model::linear;
+use crate::model::physics::{self, Coeffs, Lanes};
 use crate::model::{Cylinder, ValvePiece, N_STATE};
+use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepData, StepView};
 
 /// Transients per batch.
 pub const LANES: usize = 4;
@@ -30,34 +32,12 @@ const NB: usize = N_STATE * LANES;
 /// `LANES` cylinders as one system, SoA: component `q·LANES + l` is state q of lane l.
 struct Batch<'a> {
     cyls: [&'a Cylinder; LANES],
-    sign: [f64; LANES],
-    speed: [f64; LANES],
-    dead: [f64; LANES],
-    stroke: [f64; LANES],
-    bulk: [f64; LANES],
-    al: [f64; LANES],
-    au: [f64; LANES],
-    weight: [f64; LANES],
-    damp: [f64; LANES],
-    inv_mass: [f64; LANES],
+    coeffs: Coeffs<Lanes<LANES>>,
 }
 
 impl<'a> Batch<'a> {
     fn new(cyls: [&'a Cylinder; LANES]) -> Self {
-        let f = |g: &dyn Fn(&Cylinder) -> f64| std::array::from_fn(|l| g(cyls[l]));
-        Batch {
-            cyls,
-            sign: f(&|c| c.derived.sign),
-            speed: f(&|c| c.inputs.speed),
-            dead: f(&|c| c.inputs.dead_length),
-            stroke: f(&|c| c.inputs.stroke),
-            bulk: f(&|c| c.inputs.bulk_modulus),
-            al: f(&|c| c.derived.area_lower),
-            au: f(&|c| c.derived.area_upper),
-            weight: f(&|c| c.derived.weight),
-            damp: f(&|c| c.derived.damping_c),
-            inv_mass: f(&|c| c.derived.inv_mass),
-        }
+        Batch { cyls, coeffs: Coeffs::gather(std::array::from_fn(|l| &cyls[l].coeffs)) }
     }
 }
 
@@ -70,23 +50,13 @@ impl OdeSystem<NB> for Batch<'_> {
         self.cyls[0].valve_piece(t0, t1)
     }
 
-    /// `Cylinder::rhs_with_valve` per lane, operation for operation (bit-identical per lane).
+    /// [`physics::rhs`] on the lanes: the same source as the scalar system, so each lane is
+    /// bit-identical to the single run of its case.
     #[inline(always)]
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; NB]) -> [f64; NB] {
-        let u = piece.at(t);
-        let mut out = [0.0; NB];
-        for l in 0..LANES {
-            let (x, v, pl, pu) = (y[l], y[LANES + l], y[2 * LANES + l], y[3 * LANES + l]);
-            let q = self.sign[l] * u * self.speed[l];
-            let ll = x + self.dead[l];
-            let lu = self.stroke[l] - x + self.dead[l];
-            let e_over = self.bulk[l] / (ll * lu);
-            out[l] = v;
-            out[LANES + l] = (pl * self.al[l] - pu * self.au[l] - self.weight[l] - self.damp[l] * v) * self.inv_mass[l];
-            out[2 * LANES + l] = e_over * lu * (q - v);
-            out[3 * LANES + l] = e_over * ll * (v - q);
-        }
-        out
+        let q = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| y[k * LANES + l]));
+        let f = physics::rhs(&self.coeffs, piece.at(t), [q(0), q(1), q(2), q(3)]);
+        std::array::from_fn(|i| f[i / LANES].0[i % LANES])
     }
 
     #[inline]
@@ -157,7 +127,7 @@ fn run_batch_body(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut
     for e in ext.iter_mut() {
         e.clear();
     }
-    let (end, stats) = integrate::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
+    let (end, stats) = ode::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
         for l in 0..LANES {
             let d = step.data;
             let data = StepData {
@@ -202,7 +172,9 @@ fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec
 /// Reusable buffers of a worker that runs batches.
 #[derive(Debug, Default)]
 pub struct LaneWorkspace {
+    /// Buffers of the single-lane path.
     pub single: Workspace,
+    /// The x extrema of each lane.
     pub extrema: [Vec<Extremum>; LANES],
 }
 

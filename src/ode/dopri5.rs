@@ -2,7 +2,8 @@
 //! Seven stages, FSAL (the seventh stage is f at the new point), local extrapolation, and the
 //! 4th-order continuous extension of Shampine / Hairer (`CONTD5`), which costs no extra RHS.
 
-use super::{error_norm, Attempt, Method, OdeSystem, Options, StepData};
+use super::control::error_norm;
+use super::{Attempt, Method, OdeSystem, Options, StepData};
 
 const C2: f64 = 1.0 / 5.0;
 const C3: f64 = 3.0 / 10.0;

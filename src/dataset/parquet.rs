@@ -2,8 +2,9 @@
 //! atomic part files (write to a temporary name, fsync, rename), so a reader never sees a
 //! partial file.
 
-use crate::columns::{columns, units_json, Cell, ColType, Record};
-use crate::error::Error;
+use super::atomic;
+use super::columns::{columns, units_json, Cell, ColType, Record};
+use super::error::DatasetError;
 use arrow::array::{ArrayRef, BooleanBuilder, Float64Builder, StringBuilder, StringDictionaryBuilder, UInt64Builder};
 use arrow::datatypes::{DataType, Field, Int32Type, Schema, SchemaRef};
 use arrow::record_batch::RecordBatch;
@@ -13,7 +14,6 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -202,49 +202,36 @@ pub fn runs_metadata(spec_toml: Option<&str>, spec_sha256: Option<&str>) -> Vec<
     file_metadata(spec_toml, spec_sha256, units_json())
 }
 
-/// Write `batches` to `path` atomically: a temporary file beside it, zstd, fsync, rename, fsync
-/// of the directory. On any error the temporary file is removed and `path` is untouched.
-pub fn write_parquet_atomic(path: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<(), Error> {
+/// Write `batches` as one Parquet file (zstd, the metadata on the file and on the Arrow schema)
+/// into `file`, and hand the file back for the atomic writer to fsync and rename.
+fn write_parquet(file: File, tmp: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<File, DatasetError> {
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
+        .set_max_row_group_row_count(Some(1 << 20))
+        .set_key_value_metadata(Some(metadata.clone()))
+        .build();
+    let out = |e: parquet::errors::ParquetError| DatasetError::format(tmp, e.to_string());
+    // The key-values also go on the Arrow schema, so readers that look there (pyarrow's
+    // `read_schema(...).metadata`) see them too.
+    let schema = Arc::new(schema.as_ref().clone().with_metadata(
+        metadata.iter().map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default())).collect::<HashMap<String, String>>(),
+    ));
+    let mut writer = ArrowWriter::try_new(file, schema, Some(props)).map_err(out)?;
+    for b in batches {
+        writer.write(b).map_err(out)?;
+    }
+    writer.into_inner().map_err(out)
+}
+
+/// Write a Parquet file to `dest` atomically through the temporary file `tmp`.
+pub fn write_parquet_via(tmp: &Path, dest: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<(), DatasetError> {
+    atomic::write_via(tmp, dest, |f| write_parquet(f, tmp, schema, batches, metadata))
+}
+
+/// Write a Parquet file to `path` atomically, through a temporary file beside it.
+pub fn write_parquet_atomic(path: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<(), DatasetError> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp"));
-    let result = (|| -> Result<(), Error> {
-        // The temporary directory may have been removed by a finishing shard: make it again.
-        let file = match File::create(&tmp) {
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-                File::create(&tmp)
-            }
-            other => other,
-        }
-        .map_err(|e| Error::io(&tmp, e))?;
-        let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
-            .set_max_row_group_row_count(Some(1 << 20))
-            .set_key_value_metadata(Some(metadata.clone()))
-            .build();
-        let out = |e: parquet::errors::ParquetError| Error::Output { path: tmp.clone(), message: e.to_string() };
-        // The key-values also go on the Arrow schema, so readers that look there (pyarrow's
-        // `read_schema(...).metadata`) see them too.
-        let schema = Arc::new(schema.as_ref().clone().with_metadata(
-            metadata.iter().map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default())).collect::<HashMap<String, String>>(),
-        ));
-        let mut writer = ArrowWriter::try_new(file, schema, Some(props)).map_err(out)?;
-        for b in batches {
-            writer.write(b).map_err(out)?;
-        }
-        let mut file = writer.into_inner().map_err(out)?;
-        file.flush().map_err(|e| Error::io(&tmp, e))?;
-        file.sync_all().map_err(|e| Error::io(&tmp, e))?;
-        drop(file);
-        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
-        if let Ok(d) = File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    write_parquet_via(&tmp, path, schema, batches, metadata)
 }

@@ -2,8 +2,8 @@
 //! unit, type and how to read the value from a [`Record`]. The `case` table and JSON, and the
 //! Parquet dataset, are all written from this list.
 
-use crate::metrics::RunOutput;
-use crate::model::{Cylinder, KEYS};
+use crate::model::{Cylinder, KeyValue, KEYS};
+use crate::simulate::RunOutput;
 
 /// The type of a column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -23,25 +23,35 @@ pub enum ColType {
 /// One output column.
 #[derive(Debug, Clone, Copy)]
 pub struct Column {
+    /// Column name.
     pub name: &'static str,
+    /// SI unit (`-` for none).
     pub unit: &'static str,
+    /// Arrow type.
     pub ty: ColType,
 }
 
 /// One value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Cell<'a> {
+    /// A float.
     F64(f64),
+    /// A boolean.
     Bool(bool),
+    /// A count or id.
     U64(u64),
+    /// A string.
     Str(&'a str),
 }
 
 /// A finished run: its id, its case, and what was measured.
 #[derive(Debug, Clone)]
 pub struct Record {
+    /// The run id in the plan.
     pub run_id: u64,
+    /// The case.
     pub cylinder: Cylinder,
+    /// What was simulated.
     pub output: RunOutput,
 }
 
@@ -93,9 +103,9 @@ pub fn columns() -> &'static [Column] {
     ALL.get_or_init(|| {
         let mut v = vec![col("run_id", "-", ColType::U64)];
         for k in KEYS {
-            let ty = match k.key {
-                "oil" | "direction" => ColType::Dict,
-                _ => ColType::F64,
+            let ty = match k.kind {
+                crate::model::KeyKind::Number => ColType::F64,
+                _ => ColType::Dict,
             };
             v.push(col(k.key, k.unit, ty));
         }
@@ -108,33 +118,18 @@ impl Record {
     /// The value of column `name`. Panics on an unknown column name: the names are the fixed
     /// list of [`columns`].
     pub fn cell(&self, name: &str) -> Cell<'_> {
-        let p = &self.cylinder.inputs;
+        // The parameter keys, from the key table.
+        match self.cylinder.inputs.get(name) {
+            Some(KeyValue::Num(x)) => return Cell::F64(x),
+            Some(KeyValue::Str(s)) => return Cell::Str(s),
+            None => {}
+        }
         let d = &self.cylinder.derived;
         let o = &self.output;
         let l = &o.linear;
         use Cell::*;
         match name {
             "run_id" => U64(self.run_id),
-            "mass" => F64(p.mass),
-            "stroke" => F64(p.stroke),
-            "bore" => F64(p.bore),
-            "rod" => F64(p.rod),
-            "speed" => F64(p.speed),
-            "H" => F64(p.h),
-            "direction" => Str(p.direction.as_str()),
-            "oil" => Str(&p.oil),
-            "k_delta" => F64(p.k_delta),
-            "k_l" => F64(p.k_l),
-            "t_move" => F64(p.t_move),
-            "t_end" => F64(p.t_end),
-            "t_ramp" => F64(p.t_ramp),
-            "dead_length" => F64(p.dead_length),
-            "p_back" => F64(p.p_back),
-            "bulk_modulus" => F64(p.bulk_modulus),
-            "density" => F64(p.density),
-            "viscosity_cst" => F64(p.viscosity_cst),
-            "p_cav" => F64(p.p_cav),
-            "g" => F64(p.g),
             "area_lower" => F64(d.area_lower),
             "area_upper" => F64(d.area_upper),
             "damping_c" => F64(d.damping_c),

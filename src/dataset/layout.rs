@@ -1,0 +1,55 @@
+//! The layout of a dataset directory.
+//!
+//! - `hydrosweep.json`: the manifest ([`super::manifest`]).
+//! - `runs/part-KKKKKKKKK.parquet`: chunk K of the plan: the valid run ids in positions
+//!   `[K·chunk, (K+1)·chunk)` of the plan, in run_id order. Part names sort in run_id order.
+//! - `timeseries/part-KKKKKKKKK.parquet`: the same chunk's samples (when the spec asks for them).
+//! - `.tmp/<host>-<pid>-<random>/`: each process's files being written; each is fsynced and
+//!   renamed into place, so `runs/` and `timeseries/` only ever hold complete files.
+//!
+//! A chunk is done when its `runs` part exists.
+
+use super::error::DatasetError;
+use std::path::Path;
+
+/// The part file of chunk K. Nine digits: names sort in chunk order up to 10⁹ parts.
+pub fn part_name(chunk: usize) -> String {
+    format!("part-{chunk:09}.parquet")
+}
+
+/// The chunk index of a part file name, if it is one.
+pub fn parse_part_name(name: &str) -> Option<usize> {
+    name.strip_prefix("part-")?.strip_suffix(".parquet")?.parse().ok()
+}
+
+/// Chunks whose `runs` part exists.
+pub fn done_chunks(out: &Path) -> Result<std::collections::BTreeSet<usize>, DatasetError> {
+    let dir = out.join("runs");
+    let mut done = std::collections::BTreeSet::new();
+    if !dir.exists() {
+        return Ok(done);
+    }
+    for e in std::fs::read_dir(&dir).map_err(|e| DatasetError::io(&dir, e))? {
+        let e = e.map_err(|e| DatasetError::io(&dir, e))?;
+        if let Some(k) = parse_part_name(&e.file_name().to_string_lossy()) {
+            done.insert(k);
+        }
+    }
+    Ok(done)
+}
+
+/// This process's own temporary directory, `DIR/.tmp/<host>-<pid>-<random>`: unique across
+/// the hosts and pods of a cluster (where every process may be pid 1), removed when the run
+/// ends. The shared `DIR/.tmp` itself is never removed, so shards never race on it. A process
+/// killed with SIGKILL leaves its directory behind; nothing under `runs/` refers to it.
+pub fn private_tmp(out: &Path) -> Result<tempfile::TempDir, DatasetError> {
+    let shared = out.join(".tmp");
+    std::fs::create_dir_all(&shared).map_err(|e| DatasetError::io(&shared, e))?;
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "host".into());
+    let prefix = format!("{}-{}-", host.trim().replace(['/', ' '], "_"), std::process::id());
+    tempfile::Builder::new().prefix(&prefix).tempdir_in(&shared).map_err(|e| DatasetError::io(&shared, e))
+}
+

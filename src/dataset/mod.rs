@@ -1,0 +1,22 @@
+//! The dataset: the output columns, the directory layout and manifest, the one atomic writer,
+//! the Parquet sink, and a reader.
+//!
+//! - [`columns`]: every output column (name, unit, type) and how to read it from a [`Record`];
+//! - [`layout`]: part names, done chunks, each process's temporary directory;
+//! - [`manifest`]: `hydrosweep.json`;
+//! - [`atomic`]: write, fsync, rename;
+//! - [`parquet`]: Arrow schemas with units, record batches, Parquet files;
+//! - [`reader`]: counts of a part file.
+
+pub mod atomic;
+pub mod columns;
+pub mod error;
+pub mod layout;
+pub mod manifest;
+pub mod parquet;
+pub mod reader;
+
+pub use columns::{columns, Cell, ColType, Column, Record};
+pub use error::DatasetError;
+pub use manifest::{read_manifest, Manifest, MANIFEST};
+pub use parquet::{TimeSeries, MODEL_VERSION};

@@ -1,0 +1,197 @@
+//! The number type the physics is written for: one transient ([`f64`]) or several transients in
+//! SIMD lanes ([`Lanes`]). The physics functions of [`super`] are generic over [`Real`], so the
+//! scalar system and the batched lanes run the same source, operation for operation: a lane of a
+//! batch computes exactly the same bits as the scalar run of its case.
+//!
+//! Only IEEE operations that are exactly rounded per element appear here (no fused
+//! multiply-add, no reassociation), which is what makes the lanes bit-identical to the scalar path.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A real number, or `L` of them side by side.
+pub trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// A per-lane truth value.
+    type Mask: Copy;
+    /// The same value in every lane.
+    fn splat(x: f64) -> Self;
+    /// Lane-wise maximum.
+    fn max(self, o: Self) -> Self;
+    /// Lane-wise minimum.
+    fn min(self, o: Self) -> Self;
+    /// Lane-wise absolute value.
+    fn abs(self) -> Self;
+    /// Lane-wise square root.
+    fn sqrt(self) -> Self;
+    /// Lane-wise e^x.
+    fn exp(self) -> Self;
+    /// Lane-wise tanh.
+    fn tanh(self) -> Self;
+    /// Lane-wise x^e for one exponent.
+    fn powf(self, e: f64) -> Self;
+    /// Lane-wise x^e, one exponent per lane.
+    fn pow(self, e: Self) -> Self;
+    /// Lane-wise `self < o`.
+    fn lt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self > o`.
+    fn gt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `if m { a } else { b }`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        f64::min(self, o)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        f64::tanh(self)
+    }
+    #[inline(always)]
+    fn powf(self, e: f64) -> Self {
+        f64::powf(self, e)
+    }
+    #[inline(always)]
+    fn pow(self, e: Self) -> Self {
+        f64::powf(self, e)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+/// `L` values of one quantity, one per transient of a batch. Element-wise operations on a fixed
+/// array, which the compiler turns into SIMD instructions (AVX2 for `L = 4`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(transparent)]
+pub struct Lanes<const L: usize>(pub [f64; L]);
+
+impl<const L: usize> Lanes<L> {
+    /// Apply `f` lane by lane.
+    #[inline(always)]
+    pub fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Lanes(std::array::from_fn(|i| f(self.0[i])))
+    }
+    /// Combine two values lane by lane.
+    #[inline(always)]
+    pub fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Lanes(std::array::from_fn(|i| f(self.0[i], o.0[i])))
+    }
+    /// Gather one quantity of `L` items.
+    #[inline(always)]
+    pub fn gather<T>(items: &[T; L], f: impl Fn(&T) -> f64) -> Self {
+        Lanes(std::array::from_fn(|i| f(&items[i])))
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const L: usize> $tr for Lanes<L> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Lanes(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl<const L: usize> Neg for Lanes<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Lanes(std::array::from_fn(|i| -self.0[i]))
+    }
+}
+
+impl<const L: usize> Real for Lanes<L> {
+    type Mask = [bool; L];
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Lanes([x; L])
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.zip(o, f64::max)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        self.zip(o, f64::min)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        self.map(f64::exp)
+    }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        self.map(f64::tanh)
+    }
+    #[inline(always)]
+    fn powf(self, e: f64) -> Self {
+        self.map(|x| x.powf(e))
+    }
+    #[inline(always)]
+    fn pow(self, e: Self) -> Self {
+        self.zip(e, f64::powf)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> [bool; L] {
+        std::array::from_fn(|i| self.0[i] < o.0[i])
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> [bool; L] {
+        std::array::from_fn(|i| self.0[i] > o.0[i])
+    }
+    #[inline(always)]
+    fn select(m: [bool; L], a: Self, b: Self) -> Self {
+        Lanes(std::array::from_fn(|i| if m[i] { a.0[i] } else { b.0[i] }))
+    }
+}

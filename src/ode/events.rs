@@ -1,0 +1,101 @@
+//! Events on the continuous output: the root of a scalar function inside an accepted step, and
+//! a cheap bound on the range of a component over a step (so most steps need no dense output).
+
+/// The range of the cubic Hermite interpolant p(θ) on [0, 1] with p(0) = y0, p(1) = y1,
+/// p'(0) = d0, p'(1) = d1: its end values and its interior stationary values.
+#[inline]
+pub fn hermite_range(y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
+    let dy = y1 - y0;
+    // p(θ) = y0 + d0 θ + b θ² + a θ³
+    let b = 3.0 * dy - 2.0 * d0 - d1;
+    let a = d0 + d1 - 2.0 * dy;
+    let p = |t: f64| y0 + t * (d0 + t * (b + t * a));
+    let (mut lo, mut hi) = (y0.min(y1), y0.max(y1));
+    // p'(θ) = 3a θ² + 2b θ + d0
+    let mut consider = |t: f64| {
+        if t > 0.0 && t < 1.0 {
+            let v = p(t);
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    };
+    if a.abs() < 1e-14 * (b.abs() + d0.abs()) {
+        if b != 0.0 {
+            consider(-d0 / (2.0 * b));
+        }
+    } else {
+        let disc = b * b - 3.0 * a * d0;
+        if disc >= 0.0 {
+            let r = disc.sqrt();
+            consider((-b + r) / (3.0 * a));
+            consider((-b - r) / (3.0 * a));
+        }
+    }
+    (lo, hi)
+}
+
+/// Illinois (modified regula falsi) on [a, b] with f(a) = fa, f(b) = fb of opposite signs.
+/// Converges superlinearly; stops when the last correction is below 1e-11 of the step (for a
+/// 10 ms step, 1e-13 s: far below what any metric resolves) or f hits 0.
+pub fn find_root(mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
+    let tol = 1e-11 * (b - a).abs().max(f64::MIN_POSITIVE) + 4.0 * f64::EPSILON * a.abs().max(b.abs());
+    let mut side = 0i8;
+    let mut c = f64::NAN;
+    for _ in 0..100 {
+        let prev = c;
+        c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a.min(b) && c < a.max(b)) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc == 0.0 || (c - prev).abs() < tol || (b - a).abs() < tol {
+            return c;
+        }
+        if fc * fb > 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn illinois_finds_roots_to_the_tolerance() {
+        // cos has its root at π/2; a cubic with a root at 0.3; a steep tanh.
+        let r = find_root(0.0, 3.0, 1.0, (3.0f64).cos(), f64::cos);
+        assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-10, "{r}");
+        let f = |t: f64| (t - 0.3) * (1.0 + t * t);
+        let r = find_root(0.0, 1.0, f(0.0), f(1.0), f);
+        assert!((r - 0.3).abs() < 1e-12, "{r}");
+        let g = |t: f64| (50.0 * (t - 0.77)).tanh();
+        let r = find_root(0.0, 1.0, g(0.0), g(1.0), g);
+        assert!((r - 0.77).abs() < 1e-10, "{r}");
+    }
+
+    #[test]
+    fn hermite_range_is_exact_on_cubics() {
+        // p(θ) = θ³ − 1.5θ² + 0.5θ has stationary points at θ = (3 ± √3)/6 on (0, 1).
+        let p = |t: f64| t * t * t - 1.5 * t * t + 0.5 * t;
+        let dp = |t: f64| 3.0 * t * t - 3.0 * t + 0.5;
+        let (lo, hi) = hermite_range(p(0.0), p(1.0), dp(0.0), dp(1.0));
+        let (a, b) = ((3.0 - 3f64.sqrt()) / 6.0, (3.0 + 3f64.sqrt()) / 6.0);
+        assert!((hi - p(a)).abs() < 1e-15 && (lo - p(b)).abs() < 1e-15, "{lo} {hi}");
+        // A monotone cubic: the range is its end values.
+        assert_eq!(hermite_range(0.0, 1.0, 1.0, 1.0), (0.0, 1.0));
+    }
+}

@@ -1,0 +1,345 @@
+//! The parallel runner: executes a plan in chunks with rayon and streams each chunk to its own
+//! Parquet part file as soon as it is complete (the layout is [`crate::dataset::layout`]).
+//!
+//! A chunk is done when its `runs` part exists: that is what `--resume` skips. Chunks are
+//! assigned to shards round-robin (chunk K belongs to shard K mod N), so N processes writing
+//! into shared storage make one table.
+//!
+//! Results do not depend on the thread count: every run is computed independently and chunks
+//! are collected in order.
+
+pub mod progress;
+pub mod shard;
+pub mod status;
+
+pub use progress::Progress;
+pub use shard::Shard;
+pub use status::{status, DatasetStatus, ShardStatus};
+
+use crate::dataset::layout::{done_chunks, part_name, private_tmp};
+use crate::dataset::parquet::{self as sink, TimeSeries};
+use crate::dataset::{atomic, read_manifest, Manifest, Record, MANIFEST};
+use crate::error::Error;
+use crate::model::{Cylinder, ParamError};
+use crate::simulate::{simulate_par, simulate_with, Sampler, SolverSettings, Status, Workspace};
+use progress::ProgressShow;
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// Runs per chunk without time series.
+pub const CHUNK_RUNS: usize = 4096;
+/// Runs per chunk with time series (each run carries t_end/sample_dt samples).
+pub const CHUNK_RUNS_TIMESERIES: usize = 32;
+
+/// Everything the runner needs to know about a plan.
+pub struct Job<'a> {
+    /// The valid run ids of the whole plan, in order.
+    pub ids: Vec<u64>,
+    /// The case of a run id.
+    pub case: &'a (dyn Fn(u64) -> Result<Cylinder, ParamError> + Sync),
+    pub settings: SolverSettings,
+    /// Sampling step of the time series, if the spec asks for one.
+    pub sample_dt: Option<f64>,
+    pub spec_toml: String,
+    pub spec_sha256: String,
+    pub spec_name: String,
+    /// The spec's file name, for messages.
+    pub spec_file: String,
+    /// Runs per part file, if the spec sets it.
+    pub chunk_runs: Option<usize>,
+}
+
+/// How a run goes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub threads: Option<usize>,
+    pub resume: bool,
+    pub force: bool,
+    pub shard: Shard,
+    pub progress: Progress,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub runs_planned: u64,
+    pub runs_done: u64,
+    pub runs_skipped: u64,
+    pub failures: u64,
+    pub chunks_written: usize,
+    pub seconds: f64,
+    pub out: PathBuf,
+}
+
+impl Summary {
+    pub fn throughput(&self) -> f64 {
+        self.runs_done as f64 / self.seconds.max(1e-9)
+    }
+}
+
+impl std::fmt::Display for Summary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "runs: {} done ({} already present, {} in this shard's plan), failures: {}",
+            self.runs_done, self.runs_skipped, self.runs_planned, self.failures
+        )?;
+        writeln!(f, "wall time: {:.2} s, throughput: {:.0} runs/s", self.seconds, self.throughput())?;
+        write!(f, "dataset: {} ({} part files written)", self.out.join("runs").display(), self.chunks_written)
+    }
+}
+
+/// Prepare `out` for a run: refuse a non-empty directory without `--resume`, refuse a different
+/// spec without `--force` (which then discards the old parts), write the manifest.
+fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<tempfile::TempDir, Error> {
+    let out = &opts.out;
+    if out.exists() && !out.is_dir() {
+        return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
+    }
+    // Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
+    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp");
+    let mut foreign = false;
+    let mut non_empty = false;
+    if out.is_dir() {
+        for e in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
+            let e = e.map_err(|e| Error::io(out, e))?;
+            non_empty = true;
+            foreign |= !ours(&e.file_name().to_string_lossy());
+        }
+    }
+    if non_empty {
+        let existing = read_manifest(out)?;
+        // The same spec, cut the same way, by the same model: only then may parts be mixed.
+        let same_spec = existing.as_ref().map(|m| {
+            m.spec_sha256 == job.spec_sha256 && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version
+        });
+        match same_spec {
+            Some(false) if !opts.force => {
+                let m = existing.expect("manifest present");
+                return Err(Error::flag(
+                    "--out",
+                    format!(
+                        "{} holds a dataset of a different spec or model ({} with sha256 {}, model version {}, \
+                         {} runs per part); this spec has sha256 {} (model version {}, {} runs per part). \
+                         Use another --out, or --force to discard the old dataset",
+                        out.display(),
+                        m.spec_name,
+                        m.spec_sha256,
+                        m.model_version,
+                        m.chunk_runs,
+                        job.spec_sha256,
+                        manifest.model_version,
+                        manifest.chunk_runs
+                    ),
+                ));
+            }
+            Some(false) => {
+                for sub in ["runs", "timeseries", ".tmp"] {
+                    let p = out.join(sub);
+                    if p.exists() {
+                        std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+                    }
+                }
+            }
+            None if foreign && !opts.force => {
+                return Err(Error::flag(
+                    "--out",
+                    format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", out.display()),
+                ));
+            }
+            Some(true) if !opts.resume && !opts.force => {
+                return Err(Error::flag(
+                    "--out",
+                    format!("{} already holds a dataset of this spec; use --resume to continue it", out.display()),
+                ));
+            }
+            _ => {}
+        }
+    }
+    for sub in ["runs", "timeseries"] {
+        if sub == "timeseries" && !manifest.timeseries {
+            continue;
+        }
+        let p = out.join(sub);
+        std::fs::create_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+    }
+    let tmp = private_tmp(out)?;
+    // Every shard of a dataset writes the same manifest; rewrite it only when it changes.
+    let text = serde_json::to_string_pretty(manifest).expect("manifest serialises");
+    if std::fs::read_to_string(out.join(MANIFEST)).ok().as_deref() != Some(text.as_str()) {
+        atomic::write_bytes(&tmp.path().join(MANIFEST), &out.join(MANIFEST), text.as_bytes())?;
+    }
+    Ok(tmp)
+}
+
+/// The chunk size of a job.
+pub fn chunk_runs(job: &Job<'_>) -> usize {
+    if let Some(n) = job.chunk_runs {
+        n
+    } else if job.sample_dt.is_some() {
+        CHUNK_RUNS_TIMESERIES
+    } else {
+        CHUNK_RUNS
+    }
+}
+
+/// A finished chunk on its way to the writer.
+struct ChunkOut {
+    index: usize,
+    records: Vec<Record>,
+    series: Option<TimeSeries>,
+}
+
+/// Run the job into `opts.out`.
+pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
+    let chunk = chunk_runs(job);
+    let n_chunks = job.ids.len().div_ceil(chunk);
+    let manifest = Manifest {
+        hydrosweep_version: env!("CARGO_PKG_VERSION").to_string(),
+        model_version: sink::MODEL_VERSION.to_string(),
+        spec_name: job.spec_name.clone(),
+        spec_file: job.spec_file.clone(),
+        shards: opts.shard.count,
+        spec_sha256: job.spec_sha256.clone(),
+        spec_toml: job.spec_toml.clone(),
+        runs: job.ids.len() as u64,
+        chunk_runs: chunk,
+        chunks: n_chunks,
+        timeseries: job.sample_dt.is_some(),
+    };
+    if n_chunks > 999_999_999 {
+        return Err(Error::Spec(crate::study::SpecError {
+            file: job.spec_file.clone(),
+            line: None,
+            key: Some("output.chunk_runs".into()),
+            message: format!("{n_chunks} part files would be needed; raise chunk_runs (at most 999,999,999 parts)"),
+        }));
+    }
+    let threads = opts.threads.unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::flag("--threads", e.to_string()))?;
+    let tmp_dir = prepare_dir(job, opts, &manifest)?;
+    let done = done_chunks(&opts.out)?;
+    let mine: Vec<usize> = (0..n_chunks).filter(|&k| opts.shard.owns(k)).collect();
+    let todo: Vec<usize> = mine.iter().copied().filter(|k| !done.contains(k)).collect();
+    let runs_of = |k: usize| &job.ids[k * chunk..((k + 1) * chunk).min(job.ids.len())];
+    let planned: u64 = mine.iter().map(|&k| runs_of(k).len() as u64).sum();
+    let todo_runs: u64 = todo.iter().map(|&k| runs_of(k).len() as u64).sum();
+
+    let failures = AtomicU64::new(0);
+    let done_runs = AtomicU64::new(0);
+    let progress = ProgressShow::new(opts.progress, todo_runs);
+    let start = Instant::now();
+    let meta_runs = sink::runs_metadata(Some(&job.spec_toml), Some(&job.spec_sha256));
+    let meta_ts = sink::file_metadata(Some(&job.spec_toml), Some(&job.spec_sha256), TimeSeries::units_json());
+
+    // The writer thread: parts are written while the next chunk computes (bounded: 2 in flight).
+    let (tx, rx) = mpsc::sync_channel::<ChunkOut>(1);
+    let out_dir = opts.out.clone();
+    let private = tmp_dir.path().to_path_buf();
+    let writer = std::thread::spawn(move || -> Result<usize, Error> {
+        let mut written = 0;
+        for c in rx {
+            let name = part_name(c.index);
+            if let Some(ts) = c.series {
+                let (tmp, dest) = (private.join(format!("timeseries-{name}")), out_dir.join("timeseries").join(&name));
+                sink::write_parquet_via(&tmp, &dest, TimeSeries::schema(), &[ts.batch()], meta_ts.clone())?;
+            }
+            let (tmp, dest) = (private.join(format!("runs-{name}")), out_dir.join("runs").join(&name));
+            sink::write_parquet_via(&tmp, &dest, sink::runs_schema(), &[sink::runs_batch(&c.records)], meta_runs.clone())?;
+            written += 1;
+        }
+        Ok(written)
+    });
+
+    let count = |rec: &Record| {
+        if rec.output.status == Status::Failed {
+            failures.fetch_add(1, Ordering::Relaxed);
+        }
+        let n = done_runs.fetch_add(1, Ordering::Relaxed) + 1;
+        progress.update(n, failures.load(Ordering::Relaxed));
+    };
+    let mut send_failed = false;
+    for &k in &todo {
+        let ids = runs_of(k);
+        let results: Vec<(Record, Option<TimeSeries>)> = pool.install(|| match job.sample_dt {
+            // Time series: one run at a time (the batched path has no sampler).
+            Some(_) => ids
+                .par_iter()
+                .with_max_len(8)
+                .map_init(Workspace::default, |ws, &id| {
+                    let r = run_one(job, id, ws);
+                    count(&r.0);
+                    r
+                })
+                .collect(),
+            // Fixed groups of consecutive runs, batched through SIMD lanes: results do not
+            // depend on the thread count.
+            None => simulate_par(ids, &job.settings, |&id| planned_case(job, id), |&run_id, cylinder, output| {
+                let rec = Record { run_id, cylinder, output };
+                count(&rec);
+                (rec, None)
+            }),
+        });
+        let mut records = Vec::with_capacity(results.len());
+        let mut series = job.sample_dt.map(|_| TimeSeries::default());
+        for (rec, ts) in results {
+            records.push(rec);
+            if let (Some(all), Some(mut one)) = (series.as_mut(), ts) {
+                all.append(&mut one);
+            }
+        }
+        if tx.send(ChunkOut { index: k, records, series }).is_err() {
+            send_failed = true;
+            break;
+        }
+    }
+    drop(tx);
+    let written = writer.join().expect("writer thread does not panic");
+    progress.finish(done_runs.load(Ordering::Relaxed), failures.load(Ordering::Relaxed));
+    let written = written?;
+    debug_assert!(!send_failed);
+    drop(tmp_dir);
+    Ok(Summary {
+        runs_planned: planned,
+        runs_done: done_runs.load(Ordering::Relaxed),
+        runs_skipped: planned - todo_runs,
+        failures: failures.load(Ordering::Relaxed),
+        chunks_written: written,
+        seconds: start.elapsed().as_secs_f64(),
+        out: opts.out.clone(),
+    })
+}
+
+/// One run of the plan. A case that cannot be built (it was validated by the planner, so this is
+/// not expected) becomes a failed row too.
+/// The case of a planned run id. The planner validated every planned point, so this cannot fail.
+fn planned_case(job: &Job<'_>, id: u64) -> Cylinder {
+    match (job.case)(id) {
+        Ok(c) => c,
+        Err(e) => panic!("run {id}: the planner passed an invalid case: {e}"),
+    }
+}
+
+fn run_one(job: &Job<'_>, id: u64, ws: &mut Workspace) -> (Record, Option<TimeSeries>) {
+    let cylinder = planned_case(job, id);
+    match job.sample_dt {
+        None => {
+            let output = simulate_with(&cylinder, &job.settings, ws, None);
+            (Record { run_id: id, cylinder, output }, None)
+        }
+        Some(dt) => {
+            let mut ts = TimeSeries::default();
+            let mut sink = |t: f64, y: &[f64; 4]| ts.push(id, t, y);
+            let output = simulate_with(&cylinder, &job.settings, ws, Some(Sampler { dt, sink: &mut sink }));
+            (Record { run_id: id, cylinder, output }, Some(ts))
+        }
+    }
+}
+

@@ -1,0 +1,96 @@
+//! The metrics of one run (MODEL.md, "Simulated"): from the x extrema of the post-stop window
+//! and the running extremes, the output columns.
+
+use super::output::{RunOutput, Status};
+use super::tracker::{Extremum, Tracker};
+use crate::model::linear::Linear;
+use crate::model::Cylinder;
+use crate::ode::Stats;
+use std::f64::consts::PI;
+
+impl Tracker {
+    /// Turn the extrema into the MODEL.md metrics.
+    pub(crate) fn finish(self, cyl: &Cylinder, ext: &[Extremum], stats: Stats, linear: Linear) -> RunOutput {
+        let p = &cyl.inputs;
+        let maxima = || ext.iter().filter(|e| e.is_max);
+        let minima = || ext.iter().filter(|e| !e.is_max);
+        let n_max = maxima().count();
+
+        // f_sim: (maxima − 1) / (last − first maximum); NaN below 3 maxima.
+        let f_sim = match (maxima().next(), maxima().last()) {
+            (Some(a), Some(b)) if n_max >= 3 => (n_max - 1) as f64 / (b.t - a.t),
+            _ => f64::NAN,
+        };
+
+        // zeta_sim: a_i = maximum i minus the next minimum; least-squares slope of ln a_i on i.
+        let (mut n, mut si, mut sii, mut sl, mut sil) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, e) in ext.iter().enumerate() {
+            if !e.is_max {
+                continue;
+            }
+            if let Some(next_min) = ext[k + 1..].iter().find(|m| !m.is_max) {
+                let a = e.x - next_min.x;
+                if a > 0.0 {
+                    let (i, l) = (n, a.ln());
+                    si += i;
+                    sii += i * i;
+                    sl += l;
+                    sil += i * l;
+                    n += 1.0;
+                }
+            }
+        }
+        let zeta_sim = if n >= 3.0 {
+            let slope = (n * sil - si * sl) / (n * sii - si * si);
+            let delta = -slope;
+            delta / (4.0 * PI * PI + delta * delta).sqrt()
+        } else {
+            f64::NAN
+        };
+
+        let largest_max = maxima().map(|e| e.x).fold(f64::NEG_INFINITY, f64::max);
+        let smallest_min = minima().map(|e| e.x).fold(f64::INFINITY, f64::min);
+        let have_both = largest_max.is_finite() && smallest_min.is_finite();
+        let x_amplitude = if have_both { 0.5 * (largest_max - smallest_min) } else { 0.0 };
+        let x_center = match (maxima().last(), minima().last()) {
+            (Some(a), Some(b)) => 0.5 * (a.x + b.x),
+            _ => self.x_end,
+        };
+
+        // t_settle: band = 5 % of the first post-stop half-swing |x_e1 − x_center|; the first
+        // extremum from which every extremum stays in the band.
+        let t_settle = match ext.first() {
+            Some(first) => {
+                let band = 0.05 * (first.x - x_center).abs();
+                let outside = |e: &Extremum| (e.x - x_center).abs() > band;
+                match ext.iter().rposition(outside) {
+                    None => first.t - p.t_move,
+                    Some(k) if k + 1 < ext.len() => ext[k + 1].t - p.t_move,
+                    Some(_) => f64::NAN,
+                }
+            }
+            None => f64::NAN,
+        };
+
+        RunOutput {
+            linear,
+            x_stop: self.x_stop,
+            f_sim,
+            zeta_sim,
+            x_amplitude,
+            x_center,
+            position_error: x_center - cyl.derived.x_nominal,
+            t_settle,
+            v_max: self.v_abs_max,
+            p_lower_max: self.pl.1,
+            p_lower_min: self.pl.0,
+            p_upper_max: self.pu.1,
+            p_upper_min: self.pu.0,
+            cavitation: self.pl.0.min(self.pu.0) < p.p_cav,
+            status: Status::Ok,
+            message: String::new(),
+            stats,
+        }
+    }
+}
+

@@ -1,0 +1,138 @@
+//! One run and one batch: integrate the transient, track its events, measure it (MODEL.md,
+//! "Simulated") and attach the linear analysis.
+//!
+//! - [`settings`]: the method and tolerances;
+//! - [`tracker`]: the events of every accepted step (extrema by root finding on the continuous
+//!   output);
+//! - [`metrics`]: the output columns from the tracked events;
+//! - [`batch`]: several transients at once in SIMD lanes;
+//! - here: [`simulate_with`] (one run, optionally sampled) and [`simulate_group`] (many runs, the
+//!   single/batched dispatch written once).
+
+pub mod batch;
+pub mod metrics;
+pub mod output;
+pub mod settings;
+pub mod tracker;
+
+pub use batch::{simulate_group, LaneWorkspace, LANES};
+pub use output::{RunOutput, Status};
+pub use settings::{MethodKind, SolverSettings};
+pub use tracker::Extremum;
+
+use crate::model::linear;
+use crate::model::{Cylinder, N_STATE};
+use crate::ode::{self, Dop853, Dopri5, IntegrateError, Method, Stats};
+use output::{failed, nan_linear};
+use rayon::prelude::*;
+use std::borrow::Borrow;
+use tracker::Tracker;
+
+/// Runs per parallel work item on the batched path: 16 batches of [`LANES`]. The groups are
+/// fixed slices of the input, so the batches, and so the results, do not depend on the number
+/// of threads.
+pub const GROUP: usize = 64;
+
+/// Simulate `items` on the current rayon pool, in order: each item becomes a case (`case`), the
+/// cases go in fixed groups of [`GROUP`] through [`simulate_group`] (batched through SIMD
+/// lanes where they can be), and `done` turns each (item, case, output) into a result.
+/// The one place the parallel, batched dispatch is written (the runner and the benchmark use it).
+pub fn simulate_par<'a, T, C, R>(
+    items: &'a [T],
+    settings: &SolverSettings,
+    case: impl Fn(&'a T) -> C + Sync,
+    done: impl Fn(&'a T, C, RunOutput) -> R + Sync,
+) -> Vec<R>
+where
+    T: Sync,
+    C: Borrow<Cylinder> + Send,
+    R: Send,
+{
+    items
+        .par_chunks(GROUP)
+        .map_init(LaneWorkspace::default, |ws, group| {
+            let cases: Vec<C> = group.iter().map(&case).collect();
+            let outs = {
+                let refs: Vec<&Cylinder> = cases.iter().map(|c| c.borrow()).collect();
+                simulate_group(&refs, settings, ws)
+            };
+            group.iter().zip(cases).zip(outs).map(|((item, c), out)| done(item, c, out)).collect::<Vec<R>>()
+        })
+        .flatten_iter()
+        .collect()
+}
+
+/// Reusable buffers for runs on one worker thread: nothing is allocated per run once warm.
+#[derive(Debug, Default)]
+pub struct Workspace {
+    /// The x extrema of the current run.
+    pub extrema: Vec<Extremum>,
+}
+
+/// Simulate one case with fresh buffers and no time series.
+pub fn simulate(cyl: &Cylinder, settings: &SolverSettings) -> RunOutput {
+    simulate_with(cyl, settings, &mut Workspace::default(), None)
+}
+
+/// A sampler for the time series: the sampling step and a sink for (t, state).
+pub struct Sampler<'a> {
+    /// The sampling step, s.
+    pub dt: f64,
+    /// Receives (t, y) at t = 0, dt, 2 dt, … up to t_end.
+    pub sink: &'a mut dyn FnMut(f64, &[f64; N_STATE]),
+}
+
+/// Simulate one case. A failure (step-size underflow, non-finite state, the max-steps guard, a
+/// chamber volume reaching zero, an eigen failure) is reported in `status` and `message`; the
+/// measured columns are then NaN.
+pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
+    let (linear, eigen_error) = match linear::analyse(cyl) {
+        Ok(l) => (l, None),
+        Err(e) => (nan_linear(cyl), Some(e.to_string())),
+    };
+    let (result, stats) = match settings.method {
+        MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
+        MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
+    };
+    match (result, eigen_error) {
+        (Ok(tracker), None) => tracker.finish(cyl, &ws.extrema, stats, linear),
+        (Err(err), _) => failed(err.to_string(), stats, linear),
+        (Ok(_), Some(msg)) => failed(msg, stats, linear),
+    }
+}
+
+type TransientResult = (Result<Tracker, IntegrateError>, Stats);
+
+fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
+    let opts = settings.options();
+    let y0 = cyl.initial_state();
+    let (bp, nbp) = cyl.breakpoints();
+    ws.extrema.clear();
+    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0);
+    let extrema = &mut ws.extrema;
+    let result = match sampler {
+        None => ode::integrate::<Cylinder, M, _, N_STATE>(cyl, y0, &bp[..nbp], &opts, &mut |step| {
+            tracker.observe(step, extrema);
+            Ok(())
+        }),
+        Some(Sampler { dt, sink }) => {
+            sink(0.0, &y0);
+            let mut k: u64 = 1;
+            ode::integrate::<Cylinder, M, _, N_STATE>(cyl, y0, &bp[..nbp], &opts, &mut |step| {
+                tracker.observe(step, extrema);
+                loop {
+                    let t = k as f64 * dt;
+                    if t > step.data.t1 {
+                        break;
+                    }
+                    let y = step.dense(t);
+                    sink(t, &y);
+                    k += 1;
+                }
+                Ok(())
+            })
+        }
+    };
+    let (end, stats) = result;
+    (end.map(|_| tracker), stats)
+}

@@ -1,0 +1,73 @@
+//! Solver settings of a run: the method and its tolerances.
+
+use crate::model::N_STATE;
+use crate::ode::{Options, SolverOptionError};
+
+/// The Runge–Kutta pair to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MethodKind {
+    /// Dormand–Prince 5(4).
+    Dopri5,
+    /// Dormand–Prince 8(5,3).
+    Dop853,
+}
+
+impl MethodKind {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "dopri5" => Some(MethodKind::Dopri5),
+            "dop853" => Some(MethodKind::Dop853),
+            _ => None,
+        }
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MethodKind::Dopri5 => "dopri5",
+            MethodKind::Dop853 => "dop853",
+        }
+    }
+    pub const ALL: &'static [&'static str] = &["dopri5", "dop853"];
+}
+
+/// Solver settings of a run: the method and its tolerances.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SolverSettings {
+    pub method: MethodKind,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance on x, m.
+    pub atol_x: f64,
+    /// Absolute tolerance on v, m/s.
+    pub atol_v: f64,
+    /// Absolute tolerance on both pressures, Pa.
+    pub atol_p: f64,
+    /// The max-steps guard.
+    pub max_steps: u64,
+}
+
+impl Default for SolverSettings {
+    /// The fastest combination found to meet the accuracy bounds of issue #2 on the bench
+    /// workload (measured with `examples/tune.rs`; checked by `tests/accuracy.rs`): DOP853 at
+    /// rtol 2e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa). DOPRI5 needs rtol ≤ 1e-9 for the
+    /// zeta_sim bound and then takes about 6× the steps.
+    fn default() -> Self {
+        SolverSettings { method: MethodKind::Dop853, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
+    }
+}
+
+impl SolverSettings {
+    /// The same method at tight tolerances (a reference solution).
+    pub fn reference(method: MethodKind) -> Self {
+        SolverSettings { method, rtol: 1e-12, atol_x: 1e-14, atol_v: 1e-14, atol_p: 1e-6, max_steps: 50_000_000 }
+    }
+
+    pub fn options(&self) -> Options<N_STATE> {
+        Options { rtol: self.rtol, atol: [self.atol_x, self.atol_v, self.atol_p, self.atol_p], max_steps: self.max_steps, h_max: f64::INFINITY }
+    }
+
+    pub fn validate(&self) -> Result<(), SolverOptionError> {
+        self.options().validate()
+    }
+}
+

@@ -228,6 +228,17 @@ fn human_seconds(s: f64) -> String {
 
 /// Which shard this process runs, from `--shard` and `--shards` (and the scheduler's variables
 /// for `--shard auto`).
+///
+/// Under Slurm the shard index is always `SLURM_ARRAY_TASK_ID`, so a task keeps its shard when it
+/// is resubmitted alone (a singleton array `--array=2` has ID = MIN = MAX = 2, COUNT = 1):
+/// - with `--shards N` the original array was `--array=0-(N-1)`; every task ID of this array
+///   (up to `SLURM_ARRAY_TASK_MAX`) must be below N;
+/// - without `--shards` the array must be exactly `0..COUNT-1` with COUNT >= 2 (MIN = 0,
+///   MAX = COUNT-1) and N is COUNT; any other array (one starting at 1, a one-task array as a
+///   resubmission is, a subset, a step) is refused: it cannot tell the original split.
+///
+/// Under a Kubernetes Indexed Job the index is `JOB_COMPLETION_INDEX` and `--shards N` is
+/// required. Both schedulers' variables at once is refused. Every refusal is a flag error (exit 2).
 pub fn shard_from_args(shard: Option<&str>, shards: Option<usize>, env: impl Fn(&str) -> Option<String>) -> Result<Shard, Error> {
     let bad = |m: String| Error::flag("--shard", m);
     let parse = |name: &str, v: &str| v.trim().parse::<usize>().map_err(|_| bad(format!("{name} = {v:?} is not a non-negative integer")));
@@ -239,22 +250,75 @@ pub fn shard_from_args(shard: Option<&str>, shards: Option<usize>, env: impl Fn(
             Ok(Shard::ALL)
         }
         Some("auto") => {
-            let (index, count) = if let (Some(id), Some(count)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
-                // Slurm arrays may start at any index (--array=1-8): count from the minimum.
-                let min = match env("SLURM_ARRAY_TASK_MIN") {
-                    Some(m) => parse("SLURM_ARRAY_TASK_MIN", &m)?,
-                    None => 0,
-                };
-                let id = parse("SLURM_ARRAY_TASK_ID", &id)?;
-                let index = id.checked_sub(min).ok_or_else(|| bad(format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")))?;
-                // A resubmitted single task (--array=5) sees a count of 1: --shards N keeps the
-                // original split.
-                (index, shards.unwrap_or(parse("SLURM_ARRAY_TASK_COUNT", &count)?))
-            } else if let Some(idx) = env("JOB_COMPLETION_INDEX") {
-                let n = shards.ok_or_else(|| Error::flag("--shards", "JOB_COMPLETION_INDEX is set: give the number of shards with --shards N (the Job's completions)"))?;
-                (parse("JOB_COMPLETION_INDEX", &idx)?, n)
-            } else {
-                return Err(bad("auto: neither SLURM_ARRAY_TASK_ID with SLURM_ARRAY_TASK_COUNT nor JOB_COMPLETION_INDEX is set".into()));
+            if shards == Some(0) {
+                return Err(Error::flag("--shards", "0 is outside the allowed range [1, inf)"));
+            }
+            let slurm = env("SLURM_ARRAY_TASK_ID");
+            let k8s = env("JOB_COMPLETION_INDEX");
+            let (index, count) = match (slurm, k8s) {
+                (Some(_), Some(_)) => {
+                    return Err(bad("auto: both SLURM_ARRAY_TASK_ID (Slurm) and JOB_COMPLETION_INDEX (Kubernetes) are set; \
+                         unset one, or give the shard as --shard I/N"
+                        .into()))
+                }
+                (Some(id), None) => {
+                    let id = parse("SLURM_ARRAY_TASK_ID", &id)?;
+                    let var = |name: &str| env(name).map(|v| parse(name, &v)).transpose();
+                    let (min, max, n) = (var("SLURM_ARRAY_TASK_MIN")?, var("SLURM_ARRAY_TASK_MAX")?, var("SLURM_ARRAY_TASK_COUNT")?);
+                    match shards {
+                        // The original array was 0..N-1 and this task is (a resubmission of) one of it.
+                        Some(n_shards) => {
+                            let top = max.unwrap_or(id).max(id);
+                            if top >= n_shards {
+                                return Err(bad(format!(
+                                    "auto: with --shards {n_shards} the array task IDs are the shard indices 0..{}, \
+                                     but this array has task ID {top}; submit the array as --array=0-{} \
+                                     (and a resubmitted task with its original ID)",
+                                    n_shards - 1,
+                                    n_shards - 1
+                                )));
+                            }
+                            (id, n_shards)
+                        }
+                        None => match (min, max, n) {
+                            (Some(0), Some(max), Some(n)) if n >= 2 && max == n - 1 => (id, n),
+                            (Some(min), Some(max), Some(n)) => {
+                                let what = if n == 1 {
+                                    format!("this is a one-task array (--array={id}), as a resubmitted task is")
+                                } else {
+                                    format!("this array has task IDs {min}..{max} ({n} tasks), not 0..{}", n - 1)
+                                };
+                                return Err(Error::flag(
+                                    "--shards",
+                                    format!(
+                                        "--shard auto under Slurm takes N from an array 0..N-1 (N >= 2) or from --shards N; {what}. \
+                                         Submit --array=0-(N-1); a task resubmitted alone keeps its original ID and needs \
+                                         the original shard count: --shards N (SHARDS=N for sweeps/cluster/slurm-array.sh)"
+                                    ),
+                                ));
+                            }
+                            _ => {
+                                return Err(Error::flag(
+                                    "--shards",
+                                    "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_MIN, _MAX or _COUNT is not: give the shard count with --shards N",
+                                ))
+                            }
+                        },
+                    }
+                }
+                (None, Some(idx)) => {
+                    let n = shards.ok_or_else(|| Error::flag("--shards", "JOB_COMPLETION_INDEX is set: give the number of shards with --shards N (the Job's completions)"))?;
+                    let index = parse("JOB_COMPLETION_INDEX", &idx)?;
+                    if index >= n {
+                        return Err(bad(format!(
+                            "auto: JOB_COMPLETION_INDEX {index} is not below --shards {n}; --shards must equal the Job's completions"
+                        )));
+                    }
+                    (index, n)
+                }
+                (None, None) => {
+                    return Err(bad("auto: neither SLURM_ARRAY_TASK_ID (a Slurm array task) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set".into()));
+                }
             };
             if count == 0 || index >= count {
                 return Err(bad(format!("auto: shard index {index} is outside the allowed range [0, {count})")));

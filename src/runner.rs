@@ -201,7 +201,9 @@ fn private_tmp(out: &Path) -> Result<tempfile::TempDir, Error> {
 }
 
 /// Prepare `out` for a run: refuse a non-empty directory without `--resume`, refuse a different
-/// spec without `--force` (which then discards the old parts), write the manifest.
+/// spec without `--force` (which then discards the old parts), write the manifest. A shard of N
+/// joins a dataset of the same spec split into the same N shards without `--resume` while none
+/// of its own parts is there (shards started by hand at once into one directory).
 fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<tempfile::TempDir, Error> {
     let out = &opts.out;
     if out.exists() && !out.is_dir() {
@@ -259,10 +261,21 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
                 ));
             }
             Some(true) if !opts.resume && !opts.force => {
-                return Err(Error::flag(
-                    "--out",
-                    format!("{} already holds a dataset of this spec; use --resume to continue it", out.display()),
-                ));
+                // Joining: a shard may start beside the other shards of the same split (shards
+                // started by hand at once) as long as none of its own parts is there yet.
+                let m = existing.expect("manifest present");
+                let own = done_chunks(out)?.into_iter().filter(|&k| opts.shard.owns(k)).count();
+                let split = m.shards == opts.shard.count;
+                if !(opts.shard.count > 1 && split && own == 0) {
+                    let why = if opts.shard.count > 1 && split {
+                        format!("already holds {own} part(s) of shard {}/{} of this spec", opts.shard.index, opts.shard.count)
+                    } else if opts.shard.count > 1 {
+                        format!("already holds a dataset of this spec split into {} shard(s), not {}", m.shards, opts.shard.count)
+                    } else {
+                        "already holds a dataset of this spec".to_string()
+                    };
+                    return Err(Error::flag("--out", format!("{} {why}; use --resume to continue it", out.display())));
+                }
             }
             _ => {}
         }

@@ -231,12 +231,13 @@ fn shard_auto_reads_the_scheduler() {
     let d = tempfile::tempdir().unwrap();
     let spec = write_spec(d.path(), "s.toml", SPEC);
     let out = d.path().join("o");
-    // Slurm: --array=1-4, task 2 → shard 1/4.
+    // Slurm: --array=0-3, task 1 → shard 1/4 (more Slurm cases in tests/cluster.rs).
     let o = bin()
         .args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--shard", "auto"])
-        .env("SLURM_ARRAY_TASK_ID", "2")
+        .env("SLURM_ARRAY_TASK_ID", "1")
         .env("SLURM_ARRAY_TASK_COUNT", "4")
-        .env("SLURM_ARRAY_TASK_MIN", "1")
+        .env("SLURM_ARRAY_TASK_MIN", "0")
+        .env("SLURM_ARRAY_TASK_MAX", "3")
         .env_remove("JOB_COMPLETION_INDEX")
         .output()
         .unwrap();

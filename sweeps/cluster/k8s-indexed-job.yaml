@@ -6,8 +6,10 @@
 #   kubectl logs -l job-name=hydrosweep-design --prefix
 #
 # `completions` and `--shards` must be equal. JOB_COMPLETION_INDEX is set by Kubernetes for
-# Indexed Jobs; `--shard auto --shards N` reads it. A pod that fails is retried (backoffLimit)
-# and resumes from its completed parts.
+# Indexed Jobs; `--shard auto --shards N` reads it as the shard index (an index >= N exits 2).
+# A pod that fails or is killed is retried (backoffLimitPerIndex) with the same index and the
+# same args, and `--resume` makes it finish its shard from its completed parts; the other pods
+# are not disturbed (tests/cluster.rs: kubernetes_retried_pod_finishes_its_shard).
 apiVersion: batch/v1
 kind: Job
 metadata:

@@ -24,7 +24,7 @@ pub struct Extremum {
 
 /// What [`Tracker::observe`] needs of one accepted step of one transient: the step's data and
 /// its continuous output. A single run's [`StepView`] gives it directly; a lane of a batched run
-/// (`crate::lanes`) gives its lane's slice.
+/// ([`super::batch`]) gives its lane's slice.
 pub(crate) trait LaneStep {
     fn data(&self) -> &StepData<N_STATE>;
     fn piece(&self) -> ValvePiece;

@@ -221,6 +221,49 @@ impl Problem<2> for Switched {
     }
 }
 
+/// Four copies of a 2-state problem side by side in SIMD-lane layout (SoA: all first states,
+/// then all second states), as the batched cylinder path integrates them: `LANES = 4`, so DOP853
+/// controls the step by the largest per-lane error. The closed form is each lane's own.
+struct InLanes<P: Problem<2>>([P; 4]);
+
+impl<P: Problem<2>> OdeSystem<8> for InLanes<P> {
+    type Piece = P::Piece;
+    const LANES: usize = 4;
+    fn piece(&self, t0: f64, t1: f64) -> P::Piece {
+        self.0[0].piece(t0, t1)
+    }
+    fn rhs(&self, piece: &P::Piece, t: f64, y: &[f64; 8]) -> [f64; 8] {
+        let mut out = [0.0; 8];
+        for l in 0..4 {
+            let f = self.0[l].rhs(piece, t, &[y[l], y[4 + l]]);
+            out[l] = f[0];
+            out[4 + l] = f[1];
+        }
+        out
+    }
+}
+
+impl<P: Problem<2>> Problem<8> for InLanes<P> {
+    const NAME: &'static str = "4 lanes";
+    const ATOL_RATIO: f64 = P::ATOL_RATIO;
+    fn t_points(&self) -> Vec<f64> {
+        self.0[0].t_points()
+    }
+    fn y0(&self) -> [f64; 8] {
+        let y: Vec<[f64; 2]> = self.0.iter().map(|p| p.y0()).collect();
+        std::array::from_fn(|i| y[i % 4][i / 4])
+    }
+    fn exact(&self, t: f64) -> [f64; 8] {
+        let y: Vec<[f64; 2]> = self.0.iter().map(|p| p.exact(t)).collect();
+        std::array::from_fn(|i| y[i % 4][i / 4])
+    }
+}
+
+/// Four harmonic oscillators of different frequencies in lanes.
+fn harmonic_lanes() -> InLanes<Harmonic> {
+    InLanes([2.0, 2.5, 3.0, 1.5].map(|omega| Harmonic { omega, t_end: 20.0 }))
+}
+
 // ---------------------------------------------------------------------------------------------
 // Harness
 // ---------------------------------------------------------------------------------------------
@@ -399,6 +442,17 @@ fn convergence_and_order_dop853() {
     check_convergence::<Dop853<1>, _, 1>(&DECAY, BAND_DOP853);
     check_convergence::<Dop853<2>, _, 2>(&FORCED, BAND_DOP853);
     check_convergence::<Dop853<2>, _, 2>(&switched(), lower_side(BAND_DOP853));
+}
+
+/// The SIMD-lane layout through the same harness: the per-lane error norm keeps every lane
+/// convergent at the method's order, and identical lanes take exactly the single run's steps.
+#[test]
+fn convergence_and_order_dop853_in_lanes() {
+    check_convergence::<Dop853<8>, _, 8>(&harmonic_lanes(), BAND_DOP853);
+    let same = InLanes([0; 4].map(|_| Harmonic { omega: 2.0, t_end: 20.0 }));
+    let (a, b) = (run::<Dop853<8>, _, 8>(&same, &opts(1e-8), false), run::<Dop853<2>, _, 2>(&HARMONIC, &opts(1e-8), false));
+    assert_eq!((a.stats.n_steps, a.stats.n_rejected), (b.stats.n_steps, b.stats.n_rejected), "{:?} vs {:?}", a.stats, b.stats);
+    assert_eq!(a.steps, b.steps);
 }
 
 /// The higher-order method is the cheaper one at tight tolerance on a smooth problem.

@@ -93,6 +93,25 @@ H = [1.0, 9.0]
 timeseries = false
 """
 
+# Twelve runs with one valve schedule and no time series: the runner integrates them four at a
+# time through the SIMD-lane batches (MODEL.md, "Batched runs"), the path of every large sweep.
+# The other datasets all go through the single-lane path (time series on, or only two runs).
+BATCHED_SPEC = """\
+# interop test: batched runs (no time series, one schedule, 3 batches of 4)
+name = "interop-batched"
+
+[base]
+t_end = 12.0
+
+[[grid]]
+H = { linspace = [1.0, 9.0, 3] }
+direction = ["hoist", "lower"]
+oil = ["ISO VG32", "Skydrol 500B-4"]
+
+[output]
+timeseries = false
+"""
+
 
 @dataclass
 class Dataset:
@@ -128,3 +147,15 @@ def design_dataset(tmp_path_factory) -> Dataset:
 @pytest.fixture(scope="session")
 def plain_dataset(tmp_path_factory) -> Dataset:
     return _make_dataset(tmp_path_factory, "plain", PLAIN_SPEC)
+
+
+@pytest.fixture(scope="session")
+def batched_dataset(tmp_path_factory) -> Dataset:
+    return _make_dataset(tmp_path_factory, "batched", BATCHED_SPEC)
+
+
+@pytest.fixture(scope="session")
+def batched_single_dataset(tmp_path_factory) -> Dataset:
+    """BATCHED_SPEC with time series on: the same runs through the single-lane path."""
+    return _make_dataset(tmp_path_factory, "batched_single",
+                         BATCHED_SPEC.replace("timeseries = false", "timeseries = true\nsample_dt = 0.05"))

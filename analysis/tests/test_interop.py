@@ -106,9 +106,10 @@ def run_script(script: str, *args) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=180, env={**os.environ, "MPLBACKEND": "Agg"})
 
 
-@pytest.fixture(params=["paper", "design", "plain"])
+@pytest.fixture(params=["paper", "design", "plain", "batched"])
 def dataset(request) -> Dataset:
-    """Every test dataset: the paper cases and the design grid (with time series), plain (without)."""
+    """Every test dataset: the paper cases and the design grid (with time series), plain and
+    batched (without; batched goes through the SIMD-lane batches)."""
     return request.getfixturevalue(f"{request.param}_dataset")
 
 
@@ -120,21 +121,43 @@ def ts_dataset(request) -> Dataset:
 
 # --- the contract on the Python side vs. the Rust source -------------------------------------
 
+_COL_RE = re.compile(r'col\("(\w+)", "([^"]*)", ColType::(\w+)\)')
+_KEY_RE = re.compile(r'(?:num\("(\w+)", "([^"]*)"|key: "(\w+)", unit: "([^"]*)")')
+
+
+def _rust_definitions(pattern: re.Pattern, what: str, min_count: int) -> tuple[Path, list]:
+    """The one file under src/ (searched recursively, so a module move is followed) whose
+    matches of `pattern` form the definition list; fail, never skip, when it cannot be found:
+    a refactor must not quietly switch the drift check off."""
+    src = REPO / "src"
+    assert src.is_dir(), f"contract drift check: no Rust sources at {src}"
+    hits = []
+    for f in sorted(src.rglob("*.rs")):
+        found = pattern.findall(f.read_text())
+        if len(found) >= min_count:
+            hits.append((f, found))
+    assert hits, (f"contract drift check: no file under {src} defines {what} (expected at least {min_count} "
+                  f"matches of {pattern.pattern!r}); the Rust side was refactored: update this check "
+                  f"and analysis/tests/contract.py")
+    assert len(hits) == 1, f"contract drift check: {what} seems defined in several files: {[str(f) for f, _ in hits]}"
+    return hits[0]
+
+
 def test_contract_matches_columns_rs():
-    """contract.py is a transcription of src/columns.rs + src/model/params.rs: keep them in step."""
-    columns_rs, params_rs = REPO / "src/columns.rs", REPO / "src/model/params.rs"
-    if not (columns_rs.is_file() and params_rs.is_file()):
-        pytest.skip("Rust sources not found")
+    """contract.py is a transcription of the Rust column table (src/columns.rs, moving to
+    src/dataset/columns.rs) and the parameter key table (src/model/params.rs): keep them in step.
+    The files are located by their contents, anywhere under src/."""
     kinds = {"F64": "f64", "U64": "u64", "Bool": "bool", "Dict": "dict", "Str": "str"}
-    out = [(n, u, kinds[k]) for n, u, k in re.findall(r'col\("(\w+)", "([^"]*)", ColType::(\w+)\)',
-                                                      columns_rs.read_text())]
-    keys = re.findall(r'(?:num\("(\w+)", "([^"]*)"|key: "(\w+)", unit: "([^"]*)")', params_rs.read_text())
+    # Thresholds well below the real counts (35 output columns, 20 keys), well above a stray match.
+    columns_rs, out = _rust_definitions(_COL_RE, 'the output columns (col("name", "unit", ColType::...))', 20)
+    params_rs, keys = _rust_definitions(_KEY_RE, 'the parameter keys (num("key", "unit", ...), KeySpec { key, unit, .. })', 10)
+    unknown = sorted({k for _, _, k in out} - kinds.keys())
+    assert not unknown, f"{columns_rs}: unknown ColType {unknown}: update the drift check"
+    out = [(n, u, kinds[k]) for n, u, k in out]
     keys = [(a or c, b or d) for a, b, c, d in keys]
-    if not out or not keys:
-        pytest.skip("could not parse the column lists out of the Rust sources (refactored?)")
     out = [c for c in out if c[0] != "run_id"]
     params = [(n, u, "dict" if n in ("oil", "direction") else "f64") for n, u in keys]
-    assert [("run_id", "-", "u64"), *params, *out] == RUN_COLUMNS
+    assert [("run_id", "-", "u64"), *params, *out] == RUN_COLUMNS, f"contract.py differs from {columns_rs} + {params_rs}"
 
 
 # --- layout, schema, metadata ----------------------------------------------------------------
@@ -193,8 +216,10 @@ def test_timeseries_schema_units_and_metadata(ts_dataset):
         assert ts_meta[key] == runs_meta[key]
 
 
-def test_no_timeseries_when_not_asked(plain_dataset):
-    assert not list((plain_dataset.path / "timeseries").glob("part-*.parquet"))
+@pytest.mark.parametrize("name", ["plain", "batched"])
+def test_no_timeseries_when_not_asked(name, request):
+    ds = request.getfixturevalue(f"{name}_dataset")
+    assert not list((ds.path / "timeseries").glob("part-*.parquet"))
 
 
 def test_duckdb_sees_the_file_metadata(paper_dataset):
@@ -341,8 +366,15 @@ def test_paper_cases(paper_dataset):
     for col in ("x_stop", "f_sim", "zeta_sim", "x_amplitude", "x_center", "position_error", "v_max",
                 "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min"):
         assert np.all(np.isfinite(r[col].to_numpy())), f"non-finite {col} in a paper case"
+    # The hold is only weakly nonlinear (swing of mm on oil columns of m): f_sim sits within
+    # 5.2e-6 of f_d_lin on the bench workload; 1e-4 leaves a 20x margin and is 50x tighter than
+    # the 0.5 % once used.
     rel = np.abs(r["f_sim"].to_numpy() / r["f_d_lin"].to_numpy() - 1)
-    assert rel.max() < 0.005, f"f_sim vs f_d_lin: worst {rel.max():.2%}"
+    assert rel.max() < 1e-4, f"f_sim vs f_d_lin: worst {rel.max():.2e}"
+    # The measured decay is the linear one: true ratio 1.00001-1.00005; 1e-2 is the accuracy
+    # bound of zeta_sim itself (MODEL.md).
+    zrel = np.abs(r["zeta_sim"].to_numpy() / r["zeta_lin"].to_numpy() - 1)
+    assert zrel.max() < 1e-2, f"zeta_sim vs zeta_lin: worst {zrel.max():.2e}"
     assert np.all(r["n_steps"].to_numpy() > 0) and np.all(r["n_rhs"].to_numpy() >= r["n_steps"].to_numpy())
 
 
@@ -362,16 +394,46 @@ def test_timeseries_consistent_with_runs(ts_dataset):
     at_stop = j.filter((pl.col("t") - pl.col("t_move")).abs() < 1e-9)
     assert at_stop.height == runs.height
     assert rel_close(at_stop["x"], at_stop["x_stop"], 0, atol=1e-7)
+    # The recorded extremes against the samples, both ways. A sample never exceeds a recorded
+    # extreme (1 Pa, 1e-9 m/s of rounding). And a recorded extreme exceeds the best sample by at
+    # most the sampling miss: the true extreme lies within dt/2 of a sample, so it is missed by
+    # at most |y''|max (dt/2)^2 / 2. Bound |y''| by the fastest oscillation of the record
+    # (omega_max from k_hyd at both ends of the stroke travelled, k(x) being convex) acting on
+    # the recorded peak rate: |p''| <= E/(x_lo + L0) * |v'|max with |v'| <= omega_max v_max,
+    # and |v''| <= omega_max^2 v_max; a factor 2 covers the non-harmonic parts (start and stop
+    # transients superposed, the valve steps).
+    dt = tomllib.loads(ts_dataset.spec_text)["output"]["sample_dt"]
     ext = j.group_by("run_id").agg(
-        (pl.col("p_lower").max() - pl.col("p_lower_max").first()).alias("d_pl_max"),
-        (pl.col("p_lower_min").first() - pl.col("p_lower").min()).alias("d_pl_min"),
-        (pl.col("p_upper").max() - pl.col("p_upper_max").first()).alias("d_pu_max"),
-        (pl.col("p_upper_min").first() - pl.col("p_upper").min()).alias("d_pu_min"),
-        (pl.col("v").abs().max() - pl.col("v_max").first()).alias("d_v"),
-    )
-    for col in ("d_pl_max", "d_pl_min", "d_pu_max", "d_pu_min"):
-        assert ext[col].max() <= 1.0, f"a sample exceeds the recorded extreme ({col}, Pa)"
-    assert ext["d_v"].max() <= 1e-9
+        pl.col("p_lower").max().alias("s_pl_max"), pl.col("p_lower").min().alias("s_pl_min"),
+        pl.col("p_upper").max().alias("s_pu_max"), pl.col("p_upper").min().alias("s_pu_min"),
+        pl.col("v").abs().max().alias("s_v"),
+        pl.col("x").filter(pl.col("t") >= pl.col("t_move")).max().alias("s_x_max"),
+        pl.col("x").filter(pl.col("t") >= pl.col("t_move")).min().alias("s_x_min"),
+    ).join(runs, on="run_id").sort("run_id")
+    g = {c: ext[c].to_numpy() for c in ext.columns if ext[c].dtype.is_numeric()}
+    L0, S, E, m = g["dead_length"], g["stroke"], g["bulk_modulus"], g["mass"]
+    a_l, a_u = g["area_lower"], g["area_upper"]
+    k_at = lambda x: E * (a_l / (x + L0) + a_u / (S - x + L0))  # noqa: E731
+    x_lo = np.minimum(g["H"], g["x_nominal"]) - g["x_amplitude"]
+    x_hi = np.maximum(g["H"], g["x_nominal"]) + g["x_amplitude"]
+    omega_max = np.sqrt(np.maximum(k_at(x_lo), k_at(x_hi)) / m)
+    miss = lambda curvature: 2.0 * curvature * (dt / 2) ** 2 / 2  # noqa: E731
+    acc = omega_max * g["v_max"]
+    for side, chamber, ls in (("lower", "pl", x_lo + L0), ("upper", "pu", S - x_hi + L0)):
+        bound = miss(E / ls * acc) + 1.0
+        for which, sign in (("max", 1.0), ("min", -1.0)):
+            gap = sign * (g[f"p_{side}_{which}"] - g[f"s_{chamber}_{which}"])
+            assert gap.min() >= -1.0, f"a sample exceeds the recorded p_{side}_{which} by {-gap.min():.3g} Pa"
+            worst = int(np.argmax(gap / bound))
+            assert np.all(gap <= bound), (f"p_{side}_{which} exceeds every sample by {gap[worst]:.4g} Pa, more than "
+                                          f"the sampling miss {bound[worst]:.4g} Pa (run {g['run_id'][worst]})")
+    gap_v = g["v_max"] - g["s_v"]
+    assert gap_v.min() >= -1e-9, "a sample exceeds the recorded v_max"
+    assert np.all(gap_v <= miss(omega_max**2 * g["v_max"]) + 1e-9), "v_max exceeds every sample by more than the sampling miss"
+    # x_amplitude: half the post-stop range; |x''| <= omega_max^2 x_amplitude.
+    gap_x = g["x_amplitude"] - 0.5 * (g["s_x_max"] - g["s_x_min"])
+    assert gap_x.min() >= -1e-12, "the post-stop samples span more than 2 x_amplitude"
+    assert np.all(gap_x <= miss(omega_max**2 * g["x_amplitude"]) + 1e-12), "x_amplitude exceeds the samples' half-range"
 
 
 def test_design_grid_has_both_regimes(design_dataset):
@@ -379,6 +441,48 @@ def test_design_grid_has_both_regimes(design_dataset):
     assert r["H"].n_unique() == 7 and r["bore"].n_unique() == 3
     n_cav = int(r["cavitation"].sum())
     assert 0 < n_cav < r.height, "the small design grid should have cavitating and clean runs"
+
+
+def test_batched_rows_carry_their_batch_statistics(batched_dataset):
+    """MODEL.md, "Batched runs": n_steps, n_rejected and n_rhs of a batched row are its batch's,
+    so the four rows of each batch agree on them (four different designs run singly never do)."""
+    r = pl.read_parquet(str(batched_dataset.path / "runs/*.parquet")).sort("run_id")
+    assert r.height == 12 and r["status"].cast(pl.String).to_list() == ["ok"] * 12
+    stats = list(r.select("n_steps", "n_rejected", "n_rhs").iter_rows())
+    batches = [stats[i:i + 4] for i in range(0, 12, 4)]
+    for k, b in enumerate(batches):
+        assert len(set(b)) == 1, f"batch {k} (runs {4 * k}..{4 * k + 3}): statistics differ {b}"
+    assert len(set(stats)) > 1
+    rel = np.abs(r["f_sim"].to_numpy() / r["f_d_lin"].to_numpy() - 1)
+    assert rel.max() < 1e-4, f"f_sim vs f_d_lin: worst {rel.max():.2e}"
+
+
+def test_batched_rows_match_the_single_lane_path(batched_dataset, batched_single_dataset):
+    """Batched and single-lane rows of the same runs: inputs, derived and linear columns equal
+    bit for bit; measured columns within twice the accuracy bounds of MODEL.md (each path is
+    within the bound of the reference solution, so they are within twice it of each other)."""
+    a = pl.read_parquet(str(batched_dataset.path / "runs/*.parquet")).sort("run_id")
+    b = pl.read_parquet(str(batched_single_dataset.path / "runs/*.parquet")).sort("run_id")
+    exact = [n for n, _, _ in RUN_COLUMNS[:RUN_COLUMNS.index(("x_stop", "m", "f64"))]]
+    for name in exact:
+        assert a[name].to_list() == b[name].to_list(), name
+    assert a["status"].to_list() == b["status"].to_list() and a["cavitation"].to_list() == b["cavitation"].to_list()
+    col = lambda df, c: df[c].to_numpy()  # noqa: E731
+    rel = lambda c: np.abs(col(a, c) - col(b, c)) / np.abs(col(b, c))  # noqa: E731
+    assert rel("f_sim").max() <= 2e-6, rel("f_sim").max()
+    assert rel("zeta_sim").max() <= 2e-2, rel("zeta_sim").max()
+    assert rel("x_amplitude").max() <= 2e-4, rel("x_amplitude").max()
+    assert rel("v_max").max() <= 2e-4, rel("v_max").max()
+    assert rel("x_stop").max() <= 2e-4, rel("x_stop").max()
+    # x_center and position_error against the swing, not against x ~ 5 m.
+    for c in ("x_center", "position_error"):
+        d = np.abs(col(a, c) - col(b, c)) / col(b, "x_amplitude")
+        assert d.max() <= 2e-4, (c, d.max())
+    for side in ("lower", "upper"):
+        scale = np.maximum(np.abs(col(b, f"p_{side}_max")), np.abs(col(b, f"p_{side}_min")))
+        for which in ("max", "min"):
+            d = np.abs(col(a, f"p_{side}_{which}") - col(b, f"p_{side}_{which}")) / scale
+            assert d.max() <= 2e-4, (side, which, d.max())
 
 
 # --- the figure scripts -----------------------------------------------------------------------

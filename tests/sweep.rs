@@ -72,16 +72,30 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
     let out = d.path().join("killed");
     let mut seed = 0x5eed_u64;
     let mut kills = 0;
+    // Kills that left a dataset part-way done (0 < parts < 48): without one, every kill may have
+    // landed before the first part (slow start-up) and the test would be a plain fresh run.
+    let mut mid_kills = 0;
     for attempt in 0..60 {
         let mut args = vec!["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "2"];
         if attempt > 0 {
             args.push("--resume");
         }
+        let before = parts(&out, "runs").len();
         let mut child = bin().args(&args).spawn().unwrap();
-        // A random moment between 2.5 % and 15 % of the uninterrupted wall time, so that every
-        // attempt is likely to be killed mid-way and the run needs several resumes.
-        let wait_ms = wall_ms / 40 + lcg(&mut seed) % (wall_ms / 8).max(1);
-        std::thread::sleep(Duration::from_millis(wait_ms));
+        if attempt % 2 == 0 {
+            // A random moment between 2.5 % and 15 % of the uninterrupted wall time, so that
+            // every attempt is likely to be killed mid-way and the run needs several resumes.
+            let wait_ms = wall_ms / 40 + lcg(&mut seed) % (wall_ms / 8).max(1);
+            std::thread::sleep(Duration::from_millis(wait_ms));
+        } else {
+            // Whatever the start-up costs: wait for this attempt's first new part, then kill a
+            // random few milliseconds later, while the next chunks are in flight.
+            let deadline = std::time::Instant::now() + Duration::from_secs(60);
+            while parts(&out, "runs").len() <= before && child.try_wait().unwrap().is_none() && std::time::Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            std::thread::sleep(Duration::from_millis(lcg(&mut seed) % 5));
+        }
         match child.try_wait().unwrap() {
             Some(status) => {
                 assert!(status.success(), "attempt {attempt} failed");
@@ -94,13 +108,21 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
                 // Whatever is visible under runs/ is complete and readable.
                 let partial = rows(&out, "runs");
                 assert!(partial.len() <= 4800);
+                let n = parts(&out, "runs").len();
                 for p in parts(&out, "runs") {
-                    assert!(p.file_name().unwrap().to_string_lossy().starts_with("part-"), "{p:?}");
+                    let name = p.file_name().unwrap().to_string_lossy().to_string();
+                    assert!(name.starts_with("part-"), "{p:?}");
+                    assert_eq!(rows_of_file(&p), rows_of_file(&reference.join("runs").join(&name)), "{name} differs from the uninterrupted run's");
+                }
+                if n > 0 && n < 48 {
+                    mid_kills += 1;
                 }
             }
         }
     }
     assert!(kills >= 2, "the run was never interrupted ({kills} kills): make the sweep longer");
+    println!("{kills} kills, {mid_kills} of them part-way");
+    assert!(mid_kills >= 1, "no kill left a part-way dataset (0 < parts < 48) in {kills} kills: the resume was never exercised");
     // One more --resume on a complete dataset does nothing and succeeds.
     let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--resume"]);
     assert!(o.status.success(), "{}", text(&o));
@@ -324,36 +346,161 @@ fn unwritable_output_is_a_clear_error() {
     assert!(!text(&o).contains("panicked"));
 }
 
-#[test]
-fn full_disk_keeps_completed_parts() {
-    // A 600 kB tmpfs fills up part-way through a time-series sweep. Needs mount rights (root in
-    // CI); where mounting is not allowed the test says so and checks nothing else.
-    let d = tempfile::tempdir().unwrap();
-    let mnt = d.path().join("small");
-    std::fs::create_dir(&mnt).unwrap();
-    let ok = std::process::Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=600k", "tmpfs", mnt.to_str().unwrap()])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        eprintln!("full_disk_keeps_completed_parts: cannot mount a tmpfs here; not checked");
-        return;
-    }
-    struct Unmount(std::path::PathBuf);
-    impl Drop for Unmount {
-        fn drop(&mut self) {
-            let _ = std::process::Command::new("umount").arg(&self.0).status();
+/// 12 runs with time series in 6 chunks of 2: a few hundred kB per chunk.
+const TS_SPEC: &str = r#"
+name = "ts-small"
+[base]
+t_end = 8.0
+[[grid]]
+direction = ["hoist", "lower"]
+H = { linspace = [2.0, 8.0, 6] }
+[output]
+timeseries = true
+sample_dt = 0.002
+chunk_runs = 2
+"#;
+
+/// Bytes a file occupies on a tmpfs: whole 4 kB pages.
+fn pages(p: &std::path::Path) -> u64 {
+    std::fs::metadata(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).len().div_ceil(4096) * 4096
+}
+
+/// A tmpfs mounted for one test, unmounted when dropped (before its parent tempdir goes).
+struct Tmpfs(std::path::PathBuf);
+
+impl Tmpfs {
+    /// Mount a tmpfs of `bytes` at `dir`, or `None` when HYDROSWEEP_TEST_NO_MOUNT=1 says this
+    /// machine cannot. Without that opt-out a refused mount fails the test: CI runs as root and
+    /// must run it.
+    fn mount(dir: &std::path::Path, bytes: u64, test: &str) -> Option<Tmpfs> {
+        if std::env::var_os("HYDROSWEEP_TEST_NO_MOUNT").is_some_and(|v| v == "1") {
+            eprintln!("{test}: NOT CHECKED: HYDROSWEEP_TEST_NO_MOUNT=1 says this machine cannot mount a tmpfs");
+            return None;
+        }
+        std::fs::create_dir_all(dir).unwrap();
+        let o = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={bytes}"), "tmpfs", dir.to_str().unwrap()])
+            .output();
+        match o {
+            Ok(o) if o.status.success() => Some(Tmpfs(dir.to_path_buf())),
+            other => panic!(
+                "{test}: cannot mount a {bytes}-byte tmpfs at {} ({}): this test needs mount rights (root or \
+                 CAP_SYS_ADMIN, as in CI). On a machine that cannot, set HYDROSWEEP_TEST_NO_MOUNT=1 to skip it explicitly",
+                dir.display(),
+                match other {
+                    Ok(o) => String::from_utf8_lossy(&o.stderr).trim().to_string(),
+                    Err(e) => e.to_string(),
+                }
+            ),
         }
     }
-    let _guard = Unmount(mnt.clone());
-    let spec = write_spec(d.path(), "ts.toml", &format!("{SPEC}timeseries = true\nsample_dt = 0.001\n").replace("chunk_runs = 20", "chunk_runs = 2"));
-    let out = mnt.join("out");
-    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+
+    fn resize(&self, bytes: u64) {
+        let st = std::process::Command::new("mount")
+            .args(["-o", &format!("remount,size={bytes}"), self.0.to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(st.success(), "remount of {} failed", self.0.display());
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn full_disk_keeps_completed_parts_and_resume_finishes() {
+    // The filesystem is sized from an uninterrupted run of the same spec (the parts are
+    // deterministic, bit for bit): the manifest and chunks 0 and 1 fit, and half of chunk 2.
+    // Parts are written in chunk order by one writer, so exactly chunks 0 and 1 complete.
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(d.path(), "ts.toml", TS_SPEC);
+    let reference = d.path().join("ref");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", reference.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (want_runs, want_ts) = (rows(&reference, "runs"), rows(&reference, "timeseries"));
+    assert_eq!((parts(&reference, "runs").len(), parts(&reference, "timeseries").len()), (6, 6));
+    let chunk = |k: usize| {
+        let name = format!("part-{k:09}.parquet");
+        pages(&reference.join("runs").join(&name)) + pages(&reference.join("timeseries").join(&name))
+    };
+    let third = chunk(2);
+    assert!(third >= 8 * 4096, "chunk 2 is only {third} bytes: too small to size the filesystem around");
+    let size = pages(&reference.join("hydrosweep.json")) + chunk(0) + chunk(1) + third / 2;
+
+    let Some(fs) = Tmpfs::mount(&d.path().join("small"), size, "full_disk_keeps_completed_parts_and_resume_finishes") else {
+        return;
+    };
+    let out = fs.0.join("out");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "2"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).to_lowercase().contains("no space left"), "{}", text(&o));
-    // Every part that is there is complete.
-    let r = rows(&out, "runs");
-    assert!(r.len() % 2 == 0);
-    let _ = rows(&out, "timeseries");
+    assert!(!text(&o).contains("panicked"), "{}", text(&o));
+    // Exactly the completed chunks are there, complete, readable and equal to the reference.
+    let names = |sub: &str| -> Vec<String> { parts(&out, sub).iter().map(|p| p.file_name().unwrap().to_string_lossy().into()).collect() };
+    let first_two = ["part-000000000.parquet", "part-000000001.parquet"];
+    assert_eq!(names("runs"), first_two, "{size}-byte filesystem");
+    assert_eq!(names("timeseries"), first_two, "{size}-byte filesystem");
+    let per_run = want_ts.len() / want_runs.len();
+    assert_eq!(rows(&out, "runs"), want_runs[..4], "the completed runs parts differ from the uninterrupted run");
+    assert_eq!(rows(&out, "timeseries"), want_ts[..4 * per_run], "the completed timeseries parts differ");
+    let st = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(st.status.code(), Some(3), "{}", text(&st));
+
+    // Free space, resume: the dataset is the uninterrupted one.
+    fs.resize(64 << 20);
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(rows(&out, "runs"), want_runs, "resumed runs differ from the uninterrupted run");
+    assert_eq!(rows(&out, "timeseries"), want_ts, "resumed time series differ from the uninterrupted run");
+    let st = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(st.status.code(), Some(0), "{}", text(&st));
+}
+
+/// The fault hook of the runner this test needs (to be added in src/, see the test).
+const FAULT_HOOK: &str = "HYDROSWEEP_FAULT";
+
+#[test]
+fn timeseries_crash_between_the_two_renames_then_resume() {
+    // WAITING ON A HOOK IN src/ (issue 13): with HYDROSWEEP_FAULT=after_timeseries_rename:K the
+    // runner's writer calls std::process::abort() right after renaming chunk K's timeseries
+    // part into timeseries/ and before renaming its runs part into runs/ (the writer renames
+    // the timeseries part first, see src/runner.rs). Until the hook exists this test fails
+    // with a message that says so.
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(d.path(), "ts.toml", TS_SPEC);
+    let reference = d.path().join("ref");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", reference.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = d.path().join("crashed");
+    let o = bin()
+        .args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "2"])
+        .env(FAULT_HOOK, "after_timeseries_rename:2")
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success(),
+        "the run completed: the fault hook {FAULT_HOOK}=after_timeseries_rename:K is not implemented in src/runner.rs yet (issue 13)"
+    );
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(o.status.signal(), Some(libc::SIGABRT), "expected an abort from the hook: {}", text(&o));
+    // The crash window: chunk 2's time series is in place, its runs part is not.
+    let name = |k: usize| format!("part-{k:09}.parquet");
+    assert!(out.join("timeseries").join(name(2)).exists());
+    assert!(!out.join("runs").join(name(2)).exists());
+    let runs_names: Vec<_> = parts(&out, "runs").iter().map(|p| p.file_name().unwrap().to_string_lossy().to_string()).collect();
+    assert_eq!(runs_names, [name(0), name(1)]);
+    // The orphan part is complete and readable (it equals the reference's).
+    assert_eq!(rows_of_file(&out.join("timeseries").join(name(2))), rows_of_file(&reference.join("timeseries").join(name(2))));
+    let st = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(st.status.code(), Some(3), "{}", text(&st));
+    // --resume redoes chunk 2 (its runs part is missing), replaces the orphan, finishes.
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(rows(&out, "runs"), rows(&reference, "runs"));
+    assert_eq!(rows(&out, "timeseries"), rows(&reference, "timeseries"));
+    let st = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(st.status.code(), Some(0), "{}", text(&st));
 }

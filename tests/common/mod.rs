@@ -51,6 +51,21 @@ pub fn rows(dir: &Path, sub: &str) -> Vec<Vec<String>> {
     out
 }
 
+/// Every row of one Parquet file, as [`rows`] gives them.
+pub fn rows_of_file(p: &Path) -> Vec<Vec<String>> {
+    let f = std::fs::File::open(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let reader = ParquetRecordBatchReaderBuilder::try_new(f).unwrap_or_else(|e| panic!("{}: {e}", p.display())).build().unwrap();
+    let mut out = Vec::new();
+    for batch in reader {
+        let batch = batch.unwrap();
+        let cols: Vec<Vec<String>> = batch.columns().iter().map(|c| column_strings(c.as_ref())).collect();
+        for i in 0..batch.num_rows() {
+            out.push(cols.iter().map(|c| c[i].clone()).collect());
+        }
+    }
+    out
+}
+
 fn column_strings(c: &dyn Array) -> Vec<String> {
     match c.data_type() {
         DataType::Float64 => c.as_primitive::<Float64Type>().values().iter().map(|x| format!("{:016x}", x.to_bits())).collect(),

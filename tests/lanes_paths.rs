@@ -1,0 +1,158 @@
+//! Paths of the batched (SIMD-lane) runner that only special inputs or machines reach, run
+//! through the binary: a batch with a failing lane, and every dispatch path of the batched step
+//! loop (AVX2 and generic), which must give the same dataset bit for bit.
+
+mod common;
+use common::*;
+use std::path::Path;
+
+/// The column `name` of a dataset row, as f64 (rows hold floats by their bits).
+fn f(row: &[String], name: &str) -> f64 {
+    f64::from_bits(u64::from_str_radix(&row[col(name)], 16).unwrap_or_else(|_| panic!("{name} = {} is not a float", row[col(name)])))
+}
+
+/// `hydrosweep case ... --json` for one hoist from `h` with `--set` overrides. Numbers are
+/// read from the text with `str::parse` (correctly rounded; serde_json's default float parser
+/// may be 1 ulp off), NaN for null.
+fn single(h: f64, sets: &[&str], env: &[(&str, &str)]) -> Single {
+    let h = h.to_string();
+    let mut args = vec!["case", "--H", &h, "--direction", "hoist", "--json"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = bin().args(&args).envs(env.iter().copied()).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut numbers = std::collections::HashMap::new();
+    for line in String::from_utf8_lossy(&o.stdout).lines() {
+        if let Some((k, v)) = line.trim().trim_end_matches(',').split_once("\": ") {
+            let v = if v == "null" { Some(f64::NAN) } else { v.parse::<f64>().ok() };
+            if let Some(v) = v {
+                numbers.insert(k.trim_start_matches('"').to_string(), v);
+            }
+        }
+    }
+    Single { json, numbers }
+}
+
+struct Single {
+    json: serde_json::Value,
+    numbers: std::collections::HashMap<String, f64>,
+}
+
+/// A number of the single-path output, exactly as printed.
+fn j(s: &Single, name: &str) -> f64 {
+    *s.numbers.get(name).unwrap_or_else(|| panic!("no number {name} in the case output"))
+}
+
+/// Four runs with one valve schedule, so the runner puts them in one batch (MODEL.md, "Batched
+/// runs"): hoists from H = 2, `second`, 5 and 7 m.
+fn four_runs(second: &str) -> String {
+    format!("name = \"one-batch\"\n[base]\ndirection = \"hoist\"\n[[grid]]\nH = [2.0]\n{second}\n[[grid]]\nH = [5.0, 7.0]\n")
+}
+
+/// A fast hoist stopping 1 cm below the top on a soft oil (E = 1 MPa) collapses the upper
+/// chamber (as in tests/physics.rs).
+const COLLAPSE: &str = "[[grid]]\nH = [9.0]\nspeed = [0.198]\ndead_length = [0.001]\nbulk_modulus = [1.0e6]";
+const COLLAPSE_SET: [&str; 3] = ["speed=0.198", "dead_length=0.001", "bulk_modulus=1.0e6"];
+
+fn sweep(dir: &Path, name: &str, spec: &str, env: &[(&str, &str)]) -> Vec<Vec<String>> {
+    let spec = write_spec(dir, &format!("{name}.toml"), spec);
+    let out = dir.join(name);
+    let o = bin().args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).envs(env.iter().copied()).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    rows(&out, "runs")
+}
+
+/// The dispatch paths of the batched step loop, selected by the environment (src/lanes.rs).
+/// A later dispatch path (AVX-512, NEON, ...) gets its line here.
+const DISPATCH: &[(&str, &[(&str, &str)])] = &[("default (AVX2 where the CPU has it)", &[]), ("generic", &[("HYDROSWEEP_NO_AVX2", "1")])];
+
+fn cpu_has_avx2() -> bool {
+    std::fs::read_to_string("/proc/cpuinfo").map(|c| c.split_whitespace().any(|w| w == "avx2")).unwrap_or(false)
+}
+
+#[test]
+fn a_failing_lane_keeps_its_own_message_and_the_other_three_their_values() {
+    let d = tempfile::tempdir().unwrap();
+    for (path, env) in DISPATCH {
+        // Control: four good runs share one batch, so all four rows carry its statistics.
+        let good = sweep(d.path(), &format!("good-{}", env.len()), &four_runs("[[grid]]\nH = [3.0]"), env);
+        let stats = |r: &Vec<String>| (r[col("n_steps")].clone(), r[col("n_rejected")].clone(), r[col("n_rhs")].clone());
+        assert!(good.iter().all(|r| stats(r) == stats(&good[0])), "{path}: the control runs were not batched together");
+
+        // One collapsing chamber among three good runs: the batch fails and is rerun lane by lane.
+        let r = sweep(d.path(), &format!("bad-{}", env.len()), &four_runs(COLLAPSE), env);
+        assert_eq!(r.len(), 4);
+        let status: Vec<&str> = r.iter().map(|row| row[col("status")].as_str()).collect();
+        assert_eq!(status, ["ok", "failed", "ok", "ok"], "{path}");
+
+        // The failure carries its own message: the one the single path gives for that case.
+        let alone = single(9.0, &COLLAPSE_SET, env);
+        let msg = &r[1][col("message")];
+        assert!(msg.starts_with("upper chamber volume reached zero at t = "), "{path}: {msg}");
+        assert_eq!(msg, alone.json["message"].as_str().unwrap(), "{path}");
+        for name in ["x_stop", "f_sim", "zeta_sim", "x_amplitude", "x_center", "v_max", "p_lower_max", "p_upper_min"] {
+            assert!(f(&r[1], name).is_nan(), "{path}: {name} of the failed run");
+        }
+        assert_eq!(f(&r[1], "k_hyd"), j(&alone, "k_hyd"), "{path}");
+
+        // The three good rows: their single-path values within the accuracy bounds (MODEL.md,
+        // solver defaults; x_center against the swing), inputs and linear columns exactly.
+        for (row, h) in [(&r[0], 2.0), (&r[2], 5.0), (&r[3], 7.0)] {
+            let s = single(h, &[], env);
+            let what = format!("{path}: H = {h}");
+            assert_eq!(row[col("message")], "", "{what}");
+            for name in ["H", "speed", "bulk_modulus", "x_nominal", "k_hyd", "f_d_lin", "zeta_lin", "eig1_im"] {
+                assert_eq!(f(row, name), j(&s, name), "{what}: {name}");
+            }
+            let rel = |name: &str| (f(row, name) - j(&s, name)).abs() / j(&s, name).abs();
+            assert!(rel("f_sim") <= 1e-6, "{what}: f_sim {:e}", rel("f_sim"));
+            assert!(rel("zeta_sim") <= 1e-2, "{what}: zeta_sim {:e}", rel("zeta_sim"));
+            assert!(rel("x_amplitude") <= 1e-4 && rel("v_max") <= 1e-4, "{what}");
+            let center = (f(row, "x_center") - j(&s, "x_center")).abs() / j(&s, "x_amplitude");
+            assert!(center <= 1e-4, "{what}: x_center {center:e} of the swing");
+            for side in ["lower", "upper"] {
+                let scale = j(&s, &format!("p_{side}_max")).abs().max(j(&s, &format!("p_{side}_min")).abs());
+                for which in ["max", "min"] {
+                    let name = format!("p_{side}_{which}");
+                    let e = (f(row, &name) - j(&s, &name)).abs() / scale;
+                    assert!(e <= 1e-4, "{what}: {name} {e:e}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn every_dispatch_path_gives_the_same_dataset_bit_for_bit() {
+    // The standard workload (sweeps/bench.toml, 7,938 runs, all batched) once per dispatch path
+    // of the batched step loop: every row equal, every float by its bits, the step statistics
+    // included. (The lanes' arithmetic is the same code compiled twice; a path that fused
+    // operations or reordered a reduction would change the bits.)
+    if !cpu_has_avx2() {
+        eprintln!("every_dispatch_path_gives_the_same_dataset_bit_for_bit: this CPU has no AVX2: both runs take the generic path");
+    }
+    let d = tempfile::tempdir().unwrap();
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/bench.toml");
+    let mut first: Option<Vec<Vec<String>>> = None;
+    for (path, env) in DISPATCH {
+        let out = d.path().join(format!("out-{}", env.len()));
+        let o = bin().args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).envs(env.iter().copied()).output().unwrap();
+        assert!(o.status.success(), "{path}: {}", text(&o));
+        let r = rows(&out, "runs");
+        assert_eq!(r.len(), 7938, "{path}");
+        match &first {
+            None => first = Some(r),
+            Some(want) => {
+                for (k, (a, b)) in want.iter().zip(&r).enumerate() {
+                    if a != b {
+                        let cols = hydrosweep::columns::columns();
+                        let diff: Vec<&str> = (0..a.len()).filter(|&i| a[i] != b[i]).map(|i| cols[i].name).collect();
+                        panic!("run {k}: the {path} path differs from the {} path in {diff:?}", DISPATCH[0].0);
+                    }
+                }
+            }
+        }
+    }
+}

@@ -32,7 +32,10 @@ fn case_json_and_timeseries() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["oil"], "Skydrol LD-4");
     assert_eq!(v["status"], "ok");
-    assert!(v["f_sim"].as_f64().unwrap() > 3.0);
+    // Lowering to H = 2 m on Skydrol LD-4: f_sim ≈ 5.2 Hz, at the linear prediction to within
+    // 1e-4 (measured ≤ 6e-6 on the paper cases, see tests/physics.rs).
+    let (f_sim, f_d) = (v["f_sim"].as_f64().unwrap(), v["f_d_lin"].as_f64().unwrap());
+    assert!((f_sim / f_d - 1.0).abs() < 1e-4, "f_sim {f_sim} vs f_d_lin {f_d}");
     let file = std::fs::File::open(&ts).unwrap();
     let reader = parquet::file::reader::SerializedFileReader::new(file).unwrap();
     use parquet::file::reader::FileReader;
@@ -73,4 +76,110 @@ fn bad_inputs_exit_2_naming_the_parameter() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert!(out.is_empty(), "{args:?} printed {out}");
     }
+}
+
+#[test]
+fn plan_describes_the_spec_and_estimates_the_time() {
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/paper.toml");
+    let (code, out, err) = hydrosweep(&["plan", paper, "--threads", "2"]);
+    assert_eq!(code, 0, "{err}");
+    for needle in [
+        "spec: paper (",
+        "runs: 18 valid of 18 points in 2 blocks",
+        "invalid points: none",
+        "grid[0] (line 10): 9 points = 1 x 3 x 3, run_id 0..=8",
+        "grid[1] (line 16): 9 points = 1 x 3 x 3, run_id 9..=17",
+        "H          3 values: 10, 5, 2",
+        "output: timeseries = true, sample_dt = 0.001 s",
+        "(calibrated on 18 runs)",
+        "on 2 threads",
+        // 15 s at 1 ms, 48 bytes per sample (t, x, v, p_L, p_U, run_id).
+        "time series: about 15000 samples per run, 720.0 MB per 1000 runs before compression",
+    ] {
+        assert!(out.contains(needle), "missing {needle:?} in:\n{out}");
+    }
+    let sha = out.lines().find_map(|l| l.strip_prefix("sha256: ")).expect("sha256 line");
+    assert_eq!(sha.len(), 64);
+    let est: f64 = out.lines().find_map(|l| l.strip_prefix("estimate: ")).and_then(|l| l.split_whitespace().next()).unwrap().parse().unwrap();
+    assert!(est > 0.0 && est < 1e3, "{est} ms per run");
+    // Bad input: exit 2, nothing on stdout.
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\n[[grid]]\nH = [5.0]\ndirection = [\"hoist\"]\nrod = [0.4]\n").unwrap();
+    let (code, out, err) = hydrosweep(&["plan", bad.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("bad.toml:5") && err.contains("rod"), "{err}");
+    assert!(out.is_empty());
+    let (code, _, err) = hydrosweep(&["plan", paper, "--threads", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--threads"), "{err}");
+}
+
+#[test]
+fn bench_reports_both_passes_with_the_same_work() {
+    let (code, out, err) = hydrosweep(&["bench", "--runs", "64", "--repeat", "1", "--threads", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("workload: 64 transients"), "{out}");
+    assert!(out.contains("method dop853 rtol 2e-8; median of 1"), "{out}");
+    // "threads   N:  <rate> transients/s  <rhs> RHS/s  <steps> steps/transient  <rej> rejected/transient  <s> s  failures F"
+    let pass = |n: &str| -> Vec<String> {
+        let line = out.lines().find(|l| l.split(':').next().map(str::split_whitespace).map(|mut w| (w.next(), w.next()) == (Some("threads"), Some(n))).unwrap_or(false));
+        line.unwrap_or_else(|| panic!("no line for {n} threads in:\n{out}")).split_whitespace().map(String::from).collect()
+    };
+    let (one, two) = (pass("1"), pass("2"));
+    for p in [&one, &two] {
+        assert_eq!(p[3], "transients/s", "{p:?}");
+        assert!(p[2].parse::<f64>().unwrap() > 0.0, "{p:?}");
+        assert_eq!(p[p.len() - 2..], ["failures", "0"], "{p:?}");
+    }
+    // The batches depend only on the case order: both passes do exactly the same steps.
+    assert_eq!((&one[6], &one[8]), (&two[6], &two[8]), "steps and rejections per transient differ between 1 and 2 threads");
+    let steps: f64 = one[6].parse().unwrap();
+    assert!(steps > 100.0 && steps < 10_000.0, "{steps} steps per transient");
+    assert!(out.lines().any(|l| l.starts_with("scaling: ") && l.ends_with("x on 2 threads")), "{out}");
+    for bad in [&["bench", "--runs", "0"][..], &["bench", "--threads", "0"], &["bench", "--rtol", "2"]] {
+        let (code, out, err) = hydrosweep(bad);
+        assert_eq!(code, 2, "{bad:?}: {out}{err}");
+        assert!(err.contains(bad[1]), "{bad:?}: {err}");
+    }
+}
+
+/// 101,000,000 points (rod × k_l), all but 101 of them invalid (rod ≥ bore) and skipped.
+const HUGE_SPEC: &str = "name = \"huge\"\nskip_invalid = true\n[base]\nH = 5.0\ndirection = \"hoist\"\nt_end = 6.0\n[[grid]]\nrod = { linspace = [0.2999, 10000.0, 1000000] }\nk_l = { linspace = [0.5, 1.5, 101] }\n";
+
+#[test]
+fn plans_over_the_limit_are_refused_without_yes() {
+    // The limit is checked before any point is validated, so this costs nothing.
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("huge.toml");
+    std::fs::write(&spec, HUGE_SPEC).unwrap();
+    let out = dir.path().join("out");
+    for args in [vec!["plan", spec.to_str().unwrap()], vec!["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]] {
+        let (code, stdout, err) = hydrosweep(&args);
+        assert_eq!(code, 2, "{args:?}: {stdout}{err}");
+        assert!(err.contains("101,000,000 runs") && err.contains("100,000,000") && err.contains("--yes"), "{args:?}: {err}");
+        assert!(stdout.is_empty());
+    }
+    assert!(!out.exists());
+    // On a plan under the limit --yes changes nothing.
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/paper.toml");
+    let (code, with, _) = hydrosweep(&["plan", paper, "--yes", "--threads", "1"]);
+    let (_, without, _) = hydrosweep(&["plan", paper, "--threads", "1"]);
+    assert_eq!(code, 0);
+    let head = |s: &str| s.lines().take_while(|l| !l.starts_with("estimate")).collect::<Vec<_>>().join("\n");
+    assert_eq!(head(&with), head(&without));
+}
+
+#[test]
+#[ignore = "validates 101,000,000 points: about 30 CPU-seconds (Plan::new checks every point eagerly)"]
+fn yes_accepts_a_plan_over_the_limit() {
+    // `cargo test --release --test cli -- --ignored`. Of the 101,000,000 points 101 are valid,
+    // so the plan is cheap once validated; `plan --yes` shows it, nothing is run.
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("huge.toml");
+    std::fs::write(&spec, HUGE_SPEC).unwrap();
+    let (code, out, err) = hydrosweep(&["plan", spec.to_str().unwrap(), "--yes"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("runs: 101 valid of 101,000,000 points in 1 block"), "{out}");
+    assert!(out.contains("invalid points skipped (skip_invalid = true): 100,999,899"), "{out}");
 }

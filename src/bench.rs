@@ -46,22 +46,32 @@ pub fn workload_cases(runs: Option<usize>) -> Vec<Cylinder> {
 /// One timed pass over the cases.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
+    /// Worker threads of the pool.
     pub threads: usize,
+    /// Transients simulated.
     pub transients: usize,
+    /// Wall time of the pass, s.
     pub seconds: f64,
+    /// Right-hand-side evaluations, summed over the transients (a batched transient counts its batch's).
     pub n_rhs: u64,
+    /// Accepted steps, summed over the transients (a batched transient counts its batch's).
     pub n_steps: u64,
+    /// Rejected steps, summed over the transients (a batched transient counts its batch's).
     pub n_rejected: u64,
+    /// Transients whose status is `failed`.
     pub failures: usize,
 }
 
 impl Measurement {
+    /// Transients per second of wall time.
     pub fn transients_per_s(&self) -> f64 {
         self.transients as f64 / self.seconds
     }
+    /// Right-hand-side evaluations per second of wall time.
     pub fn rhs_per_s(&self) -> f64 {
         self.n_rhs as f64 / self.seconds
     }
+    /// Mean accepted steps per transient.
     pub fn steps_per_transient(&self) -> f64 {
         self.n_steps as f64 / self.transients as f64
     }
@@ -103,17 +113,23 @@ pub fn median_of(repeat: usize, mut f: impl FnMut() -> Measurement) -> Measureme
 /// Largest relative deviation of each metric from a reference solution, over a set of cases.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Accuracy {
+    /// Relative deviation of `f_sim`.
     pub f_sim: f64,
+    /// Relative deviation of `zeta_sim`.
     pub zeta_sim: f64,
+    /// Relative deviation of `x_amplitude`.
     pub x_amplitude: f64,
+    /// Deviation of `x_center`, relative to the reference `x_amplitude` (the swing).
     pub x_center: f64,
+    /// Largest deviation of the four pressure extremes, relative to the reference chamber's largest |p|.
     pub p_extremes: f64,
+    /// Relative deviation of `v_max`.
     pub v_max: f64,
 }
 
 impl Accuracy {
     /// The bounds of issue #2: f_sim 1e-6; amplitude, centre, pressure extremes, v_max 1e-4;
-    /// zeta_sim 1e-2 (all relative; pressures relative to the chamber's largest |p|).
+    /// zeta_sim 1e-2 (relative; pressures relative to the chamber's largest |p|, the centre relative to the swing).
     pub fn within_bounds(&self) -> bool {
         self.f_sim <= 1e-6
             && self.x_amplitude <= 1e-4
@@ -181,7 +197,12 @@ pub fn compare(a: &RunOutput, b: &RunOutput) -> Accuracy {
         f_sim: e(a.f_sim, b.f_sim),
         zeta_sim: e(a.zeta_sim, b.zeta_sim),
         x_amplitude: e(a.x_amplitude, b.x_amplitude),
-        x_center: e(a.x_center, b.x_center),
+        // The centre sits metres from 0 while the swing is millimetres: measure its error
+        // against the swing (x_amplitude), as the pressures are measured against their scale.
+        x_center: {
+            let r = (a.x_center - b.x_center).abs() / b.x_amplitude.abs();
+            if r.is_nan() { f64::INFINITY } else { r }
+        },
         // Gauge pressures can sit near zero: measure their error against the chamber's
         // pressure scale (its largest |p|), not against the value itself.
         p_extremes: {

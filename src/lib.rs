@@ -21,7 +21,7 @@
 //! let out = simulate(&cylinder, &SolverSettings::default());
 //! assert_eq!(out.status, hydrosweep::Status::Ok);
 //! // The hold oscillation runs at the linear prediction, about 3.72 Hz at H = 5 m.
-//! assert!((out.f_sim / out.linear.f_d_lin - 1.0).abs() < 5e-3);
+//! assert!((out.f_sim / out.linear.f_d_lin - 1.0).abs() < 1e-4);
 //! ```
 
 #![warn(missing_docs)]

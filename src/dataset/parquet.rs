@@ -115,15 +115,22 @@ pub fn runs_batch(records: &[Record]) -> RecordBatch {
 /// Samples of the time series, long format: one row per (run_id, t).
 #[derive(Debug, Default, Clone)]
 pub struct TimeSeries {
+    /// The run each sample belongs to.
     pub run_id: Vec<u64>,
+    /// Sample time, s.
     pub t: Vec<f64>,
+    /// Position x, m.
     pub x: Vec<f64>,
+    /// Velocity v, m/s.
     pub v: Vec<f64>,
+    /// Lower-chamber pressure p_L (gauge), Pa.
     pub p_lower: Vec<f64>,
+    /// Upper-chamber pressure p_U (gauge), Pa.
     pub p_upper: Vec<f64>,
 }
 
 impl TimeSeries {
+    /// Append one sample of run `run_id` at time `t` (s), with state `y` = (x, v, p_L, p_U).
     pub fn push(&mut self, run_id: u64, t: f64, y: &[f64; 4]) {
         self.run_id.push(run_id);
         self.t.push(t);
@@ -133,14 +140,17 @@ impl TimeSeries {
         self.p_upper.push(y[3]);
     }
 
+    /// The number of samples.
     pub fn len(&self) -> usize {
         self.t.len()
     }
 
+    /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
 
+    /// Move every sample of `other` to the end of `self`, leaving `other` empty.
     pub fn append(&mut self, other: &mut TimeSeries) {
         self.run_id.append(&mut other.run_id);
         self.t.append(&mut other.t);
@@ -150,9 +160,11 @@ impl TimeSeries {
         self.p_upper.append(&mut other.p_upper);
     }
 
+    /// Each column's name and unit, in column order.
     pub const UNITS: [(&'static str, &'static str); 6] =
         [("run_id", "-"), ("t", "s"), ("x", "m"), ("v", "m/s"), ("p_lower", "Pa"), ("p_upper", "Pa")];
 
+    /// The schema of `timeseries/*.parquet`, with each column's unit as field metadata.
     pub fn schema() -> SchemaRef {
         let fields: Vec<Field> = Self::UNITS
             .iter()
@@ -161,12 +173,14 @@ impl TimeSeries {
         Arc::new(Schema::new(fields))
     }
 
+    /// The column units as a JSON object (name → unit), for the file metadata.
     pub fn units_json() -> String {
         let map: serde_json::Map<String, serde_json::Value> =
             Self::UNITS.iter().map(|(n, u)| (n.to_string(), serde_json::Value::String(u.to_string()))).collect();
         serde_json::Value::Object(map).to_string()
     }
 
+    /// Consume the samples into one record batch of [`TimeSeries::schema`].
     pub fn batch(self) -> RecordBatch {
         use arrow::array::{Float64Array, UInt64Array};
         let arrays: Vec<ArrayRef> = vec![

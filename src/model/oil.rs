@@ -79,10 +79,12 @@ impl OilCatalog {
         })
     }
 
+    /// The names of the known oils, in definition order.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.oils.iter().map(|o| o.name.as_str())
     }
 
+    /// The known oils, in definition order.
     pub fn iter(&self) -> impl Iterator<Item = &Oil> {
         self.oils.iter()
     }

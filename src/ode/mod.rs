@@ -139,8 +139,9 @@ pub trait Method<const N: usize>: Default {
     /// The weight of β in the exponent of the current error: err^(ERR_EXPONENT − BETA_WEIGHT·β)
     /// (Hairer: 0.75 for DOPRI5, 0.2 for DOP853).
     const BETA_WEIGHT: f64;
-    /// Smallest and largest step-size factor.
+    /// Smallest step-size factor: the next step is at least FAC_MIN·h.
     const FAC_MIN: f64;
+    /// Largest step-size factor: the next step is at most FAC_MAX·h.
     const FAC_MAX: f64;
 
     /// Try a step of size `h` from (t, y), with `f0 = f(t, y)`. Adds its RHS evaluations to `n_rhs`.
@@ -182,18 +183,27 @@ pub trait Method<const N: usize>: Default {
 /// The data of one accepted step.
 #[derive(Debug, Clone, Copy)]
 pub struct StepData<const N: usize> {
+    /// Start of the step.
     pub t0: f64,
+    /// End of the step (exactly the breakpoint when the step lands on one).
     pub t1: f64,
+    /// The step size taken, t1 − t0 (up to rounding when the step lands on a breakpoint).
     pub h: f64,
+    /// The state at t0.
     pub y0: [f64; N],
+    /// The state at t1.
     pub y1: [f64; N],
+    /// f(t0, y0).
     pub f0: [f64; N],
+    /// f(t1, y1).
     pub f1: [f64; N],
 }
 
 /// What an observer sees of one accepted step: its ends and the continuous output between them.
 pub struct StepView<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> {
+    /// The accepted step.
     pub data: &'a StepData<N>,
+    /// The smooth piece (between breakpoints) the step lies on.
     pub piece: &'a S::Piece,
     sys: &'a S,
     method: &'a mut M,

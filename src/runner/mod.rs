@@ -40,11 +40,15 @@ pub struct Job<'a> {
     pub ids: Vec<u64>,
     /// The case of a run id.
     pub case: &'a (dyn Fn(u64) -> Result<Cylinder, ParamError> + Sync),
+    /// Solver settings of every run.
     pub settings: SolverSettings,
     /// Sampling step of the time series, if the spec asks for one.
     pub sample_dt: Option<f64>,
+    /// The spec text, stored in the manifest and in every part file's metadata.
     pub spec_toml: String,
+    /// sha256 of the spec text; only parts of the same spec go into one dataset.
     pub spec_sha256: String,
+    /// The spec's `name`.
     pub spec_name: String,
     /// The spec's file name, for messages.
     pub spec_file: String,
@@ -55,27 +59,41 @@ pub struct Job<'a> {
 /// How a run goes.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
+    /// The dataset directory (`--out`).
     pub out: PathBuf,
+    /// Worker threads (`--threads`); `None` for rayon's default.
     pub threads: Option<usize>,
+    /// Continue a dataset of the same spec, skipping the chunks already written (`--resume`).
     pub resume: bool,
+    /// Discard a dataset of a different spec or model, or write into a non-empty directory that holds none (`--force`).
     pub force: bool,
+    /// Which chunks of the plan this process runs.
     pub shard: Shard,
+    /// How progress is shown.
     pub progress: Progress,
 }
 
 /// What a run did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
+    /// Runs in this shard's chunks of the plan.
     pub runs_planned: u64,
+    /// Runs simulated by this invocation.
     pub runs_done: u64,
+    /// Runs of this shard already present (their parts existed), not simulated again.
     pub runs_skipped: u64,
+    /// Runs of this invocation that failed.
     pub failures: u64,
+    /// Part files written by this invocation.
     pub chunks_written: usize,
+    /// Wall time, s.
     pub seconds: f64,
+    /// The dataset directory.
     pub out: PathBuf,
 }
 
 impl Summary {
+    /// Runs simulated per second of wall time.
     pub fn throughput(&self) -> f64 {
         self.runs_done as f64 / self.seconds.max(1e-9)
     }
@@ -256,6 +274,12 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let (tx, rx) = mpsc::sync_channel::<ChunkOut>(1);
     let out_dir = opts.out.clone();
     let private = tmp_dir.path().to_path_buf();
+    // Fault injection for the crash-window test (tests/sweep.rs): with
+    // HYDROSWEEP_FAULT=after_timeseries_rename:K the process aborts right after chunk K's
+    // time-series part is in place and before its runs part is written.
+    let fault_after_ts_rename: Option<usize> = std::env::var("HYDROSWEEP_FAULT")
+        .ok()
+        .and_then(|v| v.strip_prefix("after_timeseries_rename:").and_then(|k| k.parse().ok()));
     let writer = std::thread::spawn(move || -> Result<usize, Error> {
         let mut written = 0;
         for c in rx {
@@ -263,6 +287,9 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
             if let Some(ts) = c.series {
                 let (tmp, dest) = (private.join(format!("timeseries-{name}")), out_dir.join("timeseries").join(&name));
                 sink::write_parquet_via(&tmp, &dest, TimeSeries::schema(), &[ts.batch()], meta_ts.clone())?;
+                if fault_after_ts_rename == Some(c.index) {
+                    std::process::abort();
+                }
             }
             let (tmp, dest) = (private.join(format!("runs-{name}")), out_dir.join("runs").join(&name));
             sink::write_parquet_via(&tmp, &dest, sink::runs_schema(), &[sink::runs_batch(&c.records)], meta_runs.clone())?;

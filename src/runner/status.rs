@@ -9,16 +9,22 @@ use std::path::Path;
 /// One shard's counts in [`status`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ShardStatus {
+    /// Runs in this shard's chunks of the plan.
     pub planned: u64,
+    /// Rows in this shard's part files present.
     pub done: u64,
+    /// Of those, rows whose status is `failed`.
     pub failed: u64,
 }
 
 /// What a dataset directory holds against its plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DatasetStatus {
+    /// The spec's `name`, from the manifest.
     pub spec_name: String,
+    /// sha256 of the spec text, from the manifest.
     pub spec_sha256: String,
+    /// Counts per shard, indexed by shard (one entry for an unsharded dataset).
     pub shards: Vec<ShardStatus>,
 }
 

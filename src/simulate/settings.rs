@@ -14,6 +14,7 @@ pub enum MethodKind {
 }
 
 impl MethodKind {
+    /// The method named `s` (`dopri5` or `dop853`); `None` for any other name.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "dopri5" => Some(MethodKind::Dopri5),
@@ -21,18 +22,21 @@ impl MethodKind {
             _ => None,
         }
     }
+    /// The method's name, as `[solver] method` spells it.
     pub fn as_str(self) -> &'static str {
         match self {
             MethodKind::Dopri5 => "dopri5",
             MethodKind::Dop853 => "dop853",
         }
     }
+    /// Every method name [`MethodKind::parse`] accepts.
     pub const ALL: &'static [&'static str] = &["dopri5", "dop853"];
 }
 
 /// Solver settings of a run: the method and its tolerances.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SolverSettings {
+    /// The Runge–Kutta pair.
     pub method: MethodKind,
     /// Relative tolerance.
     pub rtol: f64,
@@ -62,10 +66,12 @@ impl SolverSettings {
         SolverSettings { method, rtol: 1e-12, atol_x: 1e-14, atol_v: 1e-14, atol_p: 1e-6, max_steps: 50_000_000 }
     }
 
+    /// These settings as integrator [`Options`]: tolerances on (x, v, p_L, p_U), no step-size cap.
     pub fn options(&self) -> Options<N_STATE> {
         Options { rtol: self.rtol, atol: [self.atol_x, self.atol_v, self.atol_p, self.atol_p], max_steps: self.max_steps, h_max: f64::INFINITY }
     }
 
+    /// Check that the tolerances and the max-steps guard are usable.
     pub fn validate(&self) -> Result<(), SolverOptionError> {
         self.options().validate()
     }

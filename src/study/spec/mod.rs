@@ -95,6 +95,7 @@ pub struct SpecError {
     pub line: Option<usize>,
     /// The dotted key, e.g. `grid[0].rod`.
     pub key: Option<String>,
+    /// What is wrong, with the allowed values or range where there is one.
     pub message: String,
 }
 
@@ -132,7 +133,9 @@ impl Default for OutputSettings {
 /// A fixed value from `[base]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setting {
+    /// The parameter key.
     pub key: &'static str,
+    /// Its value.
     pub value: Value,
     /// Line of the key.
     pub line: usize,
@@ -141,17 +144,45 @@ pub struct Setting {
 /// How an axis's values were written.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Generator {
+    /// An explicit list.
     List,
-    Linspace { a: f64, b: f64, n: usize },
-    Logspace { a: f64, b: f64, n: usize },
-    Range { a: f64, b: f64, step: f64 },
+    /// `{ linspace = [a, b, n] }`.
+    Linspace {
+        /// The first value.
+        a: f64,
+        /// The last value.
+        b: f64,
+        /// The number of points.
+        n: usize,
+    },
+    /// `{ logspace = [a, b, n] }` (end values, not exponents).
+    Logspace {
+        /// The first value.
+        a: f64,
+        /// The last value.
+        b: f64,
+        /// The number of points.
+        n: usize,
+    },
+    /// `{ range = [a, b, step] }`.
+    Range {
+        /// The first value.
+        a: f64,
+        /// The bound the values do not pass.
+        b: f64,
+        /// The increment.
+        step: f64,
+    },
 }
 
 /// One key of a `[[grid]]` block and its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
+    /// The parameter key swept.
     pub key: &'static str,
+    /// Its values, in order.
     pub values: Vec<Value>,
+    /// How the values were written.
     pub generator: Generator,
     /// Line of the key.
     pub line: usize,
@@ -180,8 +211,11 @@ impl Grid {
 pub struct Spec {
     /// The file as the caller named it (used in every message).
     pub file: PathBuf,
+    /// The spec's `name`.
     pub name: String,
+    /// The optional `description`.
     pub description: Option<String>,
+    /// Drop invalid grid points instead of failing (`skip_invalid`).
     pub skip_invalid: bool,
     /// `[base]`, in file order.
     pub base: Vec<Setting>,
@@ -191,7 +225,9 @@ pub struct Spec {
     pub custom_oils: Vec<Oil>,
     /// Built-in oils plus the custom ones.
     pub oils: OilCatalog,
+    /// `[solver]` applied over [`SolverSettings::default()`].
     pub solver: SolverSettings,
+    /// `[output]`, over [`OutputSettings::default()`].
     pub output: OutputSettings,
     /// The raw TOML text.
     pub text: String,

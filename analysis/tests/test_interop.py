@@ -122,7 +122,10 @@ def ts_dataset(request) -> Dataset:
 # --- the contract on the Python side vs. the Rust source -------------------------------------
 
 _COL_RE = re.compile(r'col\("(\w+)", "([^"]*)", ColType::(\w+)\)')
-_KEY_RE = re.compile(r'(?:num\("(\w+)", "([^"]*)"|key: "(\w+)", unit: "([^"]*)")')
+# A row of `key_table!` in src/model/params.rs: `field "key": Params type => Inputs type = default,
+# resolve, "default text", "unit", range, "meaning";` (rows may span lines; the unit is the quoted
+# string right before the range, which is POS or a Range:: expression).
+_KEY_RE = re.compile(r'(?m)^\s*\w+ "(\w+)": [^;]*?"[^"]*", "([^"]*)",\s*(?:POS\b|Range::)')
 
 
 def _rust_definitions(pattern: re.Pattern, what: str, min_count: int) -> tuple[Path, list]:
@@ -150,11 +153,11 @@ def test_contract_matches_columns_rs():
     kinds = {"F64": "f64", "U64": "u64", "Bool": "bool", "Dict": "dict", "Str": "str"}
     # Thresholds well below the real counts (35 output columns, 20 keys), well above a stray match.
     columns_rs, out = _rust_definitions(_COL_RE, 'the output columns (col("name", "unit", ColType::...))', 20)
-    params_rs, keys = _rust_definitions(_KEY_RE, 'the parameter keys (num("key", "unit", ...), KeySpec { key, unit, .. })', 10)
+    params_rs, keys = _rust_definitions(_KEY_RE, 'the parameter keys (rows `field "key": ... "unit", range, "meaning";` of key_table!)', 10)
     unknown = sorted({k for _, _, k in out} - kinds.keys())
     assert not unknown, f"{columns_rs}: unknown ColType {unknown}: update the drift check"
     out = [(n, u, kinds[k]) for n, u, k in out]
-    keys = [(a or c, b or d) for a, b, c, d in keys]
+
     out = [c for c in out if c[0] != "run_id"]
     params = [(n, u, "dict" if n in ("oil", "direction") else "f64") for n, u in keys]
     assert [("run_id", "-", "u64"), *params, *out] == RUN_COLUMNS, f"contract.py differs from {columns_rs} + {params_rs}"

@@ -38,3 +38,4 @@ pub mod columns;
 pub mod commands;
 pub mod sink;
 pub mod runner;
+pub mod sensitivity;

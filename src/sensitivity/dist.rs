@@ -357,7 +357,7 @@ impl Factor {
                 if u >= 1.0 {
                     *b
                 } else {
-                    a + u * (b - a)
+                    (a + u * (b - a)).min(*b)
                 }
             }
             (Dist::LogUniform { a, b }, _) => {

@@ -554,6 +554,32 @@ impl LocalDesign {
         }
     }
 
+    /// Checks that the base point and both perturbations of every factor lie in that
+    /// factor's support (`supports[i]` for factor i, e.g. from [`super::Factor::support`]);
+    /// the error names the first factor that leaves it.
+    pub fn check_within(&self, supports: &[super::Support]) -> Result<(), SensitivityError> {
+        if supports.len() != self.dims() {
+            return Err(SensitivityError::InvalidDesign {
+                reason: format!("{} supports for {} local factors", supports.len(), self.dims()),
+            });
+        }
+        for (i, sup) in supports.iter().enumerate() {
+            for side in [Side::Base, Side::Minus, Side::Plus] {
+                let x = self.value(i, side);
+                if !sup.contains(&super::FactorValue::Number(x)) {
+                    return Err(SensitivityError::InvalidFactor {
+                        factor: self.names[i].clone(),
+                        reason: format!(
+                            "local value {x} ({side:?} step of {}) lies outside {sup:?}",
+                            self.step
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Row `id`.
     pub fn row(&self, id: u64) -> Result<LocalRow, SensitivityError> {
         if id >= self.len() {
@@ -658,5 +684,11 @@ mod tests {
         assert_eq!(des.row(4).unwrap().side, Side::Plus);
         let e = LocalDesign::new(vec!["H".into()], vec![0.0], 1e-2).unwrap_err();
         assert!(e.to_string().contains('H'));
+        use crate::sensitivity::Support;
+        let wide = Support::Interval { lo: -10.0, hi: 10.0 };
+        des.check_within(&[wide.clone(), wide.clone()]).unwrap();
+        let tight = Support::Interval { lo: 0.5, hi: 5.0 };
+        let e = des.check_within(&[tight, wide]).unwrap_err();
+        assert!(e.to_string().contains("`H`"), "{e}");
     }
 }

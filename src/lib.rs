@@ -8,7 +8,8 @@
 //! designs into a Parquet dataset.
 //!
 //! The layers, each depending only on those before it (`docs/ARCHITECTURE.md`):
-//! [`ode`] (our adaptive Runge–Kutta, independent of the rest) → [`model`] (parameters, oils,
+//! [`ode`] (our adaptive Runge–Kutta, independent of the rest) and [`sensitivity`] (sampling
+//! designs and estimators of global sensitivity, also independent) → [`model`] (parameters, oils,
 //! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`] (one run or a batch
 //! in SIMD lanes: events and metrics) → [`dataset`] (columns, layout, Parquet) and [`study`]
 //! (spec, designs, plan) → [`runner`] (rayon, chunks, resume, shards) and [`bench`]. The
@@ -32,6 +33,7 @@ pub mod error;
 pub mod model;
 pub mod ode;
 pub mod runner;
+pub mod sensitivity;
 pub mod simulate;
 pub mod study;
 

@@ -8,6 +8,8 @@ use hydrosweep::error::Error;
 use hydrosweep::model::{OilCatalog, Params, Value};
 use hydrosweep::runner::{self, Shard};
 use hydrosweep::simulate::{simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
+use hydrosweep::study::sensitivity::SaDesign;
+use hydrosweep::study::spec::ModelKind;
 use hydrosweep::study::Plan;
 use std::fmt::Write as _;
 
@@ -276,17 +278,37 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         None if plan.output().timeseries => Some(timeseries_chunk(&plan)?),
         None => None,
     };
+    let sa = plan.sensitivity();
+    // A Sobol' study is cut into chunks of whole base points (256 of them), the same for every
+    // n, so that extending n with --resume keeps every earlier part.
+    let chunk_runs = chunk_runs.or_else(|| match sa.map(|d| d.design()) {
+        Some(SaDesign::Sobol(_)) => Some(256 * sa.map(|d| d.step()).unwrap_or(1) as usize),
+        _ => None,
+    });
     let case = |id: u64| plan.case(id);
+    let tag = |id: u64| plan.design().tag(id).expect("a sampling design tags every run");
+    let model = &spec.model;
+    let eval = |id: u64| {
+        let x = sa.expect("a test function is a sensitivity study").numbers(id);
+        let y = model.eval(&x);
+        (x, y)
+    };
+    let test_function = *model != ModelKind::Cylinder;
     let job = runner::Job {
         ids: plan.run_ids().collect(),
         case: &case,
         settings: *plan.solver(),
-        sample_dt: plan.output().timeseries.then_some(plan.output().sample_dt),
+        sample_dt: (plan.output().timeseries && !test_function).then_some(plan.output().sample_dt),
         spec_toml: spec.text.clone(),
         spec_sha256: spec.sha256.clone(),
+        plan_sha256: spec.plan_sha256(false),
+        extend_sha256: if spec.sobol_n().is_some() { spec.plan_sha256(true) } else { String::new() },
+        sobol_n: spec.sobol_n(),
         spec_name: spec.name.clone(),
         spec_file: spec.file.display().to_string(),
         chunk_runs,
+        tag: sa.map(|_| &tag as &(dyn Fn(u64) -> hydrosweep::study::design::RowTag + Sync)),
+        function: test_function.then(|| (model.inputs(), &eval as &(dyn Fn(u64) -> (Vec<f64>, f64) + Sync))),
     };
     let opts = runner::RunOptions {
         out: args.out.clone(),

@@ -29,6 +29,17 @@ pub struct Manifest {
     pub chunks: usize,
     /// Whether the dataset has time series.
     pub timeseries: bool,
+    /// sha256 of the spec's canonical plan (`Spec::plan_sha256`): the dataset's identity, so a
+    /// comment or layout edit of the spec does not change it. Empty in manifests written before
+    /// it existed (then `spec_sha256` is compared).
+    #[serde(default)]
+    pub plan_sha256: String,
+    /// The same without a Sobol' design's `n` (extending n keeps the earlier runs).
+    #[serde(default)]
+    pub extend_sha256: String,
+    /// A Sobol' design's base samples n.
+    #[serde(default)]
+    pub sobol_n: Option<u64>,
 }
 
 /// The manifest's file name in a dataset directory.

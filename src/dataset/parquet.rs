@@ -195,6 +195,65 @@ impl TimeSeries {
     }
 }
 
+/// The provenance columns of a sampling design's runs, appended to a runs batch:
+/// `sa_sample` (uint64), `sa_matrix` (dictionary string), `sa_factor` (dictionary string, null
+/// where no factor was swapped, moved or perturbed). One entry per row of `batch`.
+pub fn with_design_columns(batch: RecordBatch, samples: &[u64], matrices: &[&str], factors: &[Option<&str>]) -> RecordBatch {
+    let dict = || DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8));
+    let mut fields: Vec<Field> = batch.schema().fields().iter().map(|f| f.as_ref().clone()).collect();
+    fields.push(field("sa_sample", DataType::UInt64, false, "-"));
+    fields.push(field("sa_matrix", dict(), false, "-"));
+    fields.push(field("sa_factor", dict(), true, "-"));
+    let mut columns = batch.columns().to_vec();
+    columns.push(Arc::new(arrow::array::UInt64Array::from(samples.to_vec())));
+    let mut m = StringDictionaryBuilder::<Int32Type>::new();
+    for s in matrices {
+        m.append_value(s);
+    }
+    columns.push(Arc::new(m.finish()));
+    let mut f = StringDictionaryBuilder::<Int32Type>::new();
+    for s in factors {
+        f.append_option(*s);
+    }
+    columns.push(Arc::new(f.finish()));
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).expect("design columns match the batch")
+}
+
+/// The runs batch of an analytic test function (`model = "ishigami"`, `"sobol_g"`): `run_id`,
+/// the inputs, `y`, `status` and `message`.
+pub fn function_batch(ids: &[u64], inputs: &[String], x: &[Vec<f64>], y: &[f64]) -> RecordBatch {
+    let dict = || DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8));
+    let mut fields = vec![field("run_id", DataType::UInt64, false, "-")];
+    let mut columns: Vec<ArrayRef> = vec![Arc::new(arrow::array::UInt64Array::from(ids.to_vec()))];
+    for (i, name) in inputs.iter().enumerate() {
+        fields.push(field(name, DataType::Float64, false, "-"));
+        columns.push(Arc::new(arrow::array::Float64Array::from(x.iter().map(|r| r[i]).collect::<Vec<f64>>())));
+    }
+    fields.push(field("y", DataType::Float64, false, "-"));
+    columns.push(Arc::new(arrow::array::Float64Array::from(y.to_vec())));
+    let mut status = StringDictionaryBuilder::<Int32Type>::new();
+    let mut message = StringBuilder::new();
+    for v in y {
+        status.append_value(if v.is_finite() { "ok" } else { "failed" });
+        message.append_value(if v.is_finite() { "" } else { "the function is not finite here" });
+    }
+    fields.push(field("status", dict(), false, "-"));
+    columns.push(Arc::new(status.finish()));
+    fields.push(field("message", DataType::Utf8, false, "-"));
+    columns.push(Arc::new(message.finish()));
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).expect("function batch matches its schema")
+}
+
+/// The `{column: unit}` JSON of a schema, from each field's `unit` metadata.
+pub fn units_json_of(schema: &Schema) -> String {
+    let map: serde_json::Map<String, serde_json::Value> = schema
+        .fields()
+        .iter()
+        .map(|f| (f.name().clone(), serde_json::Value::String(f.metadata().get("unit").cloned().unwrap_or_else(|| "-".into()))))
+        .collect();
+    serde_json::Value::Object(map).to_string()
+}
+
 /// File-level key-value metadata of every part file.
 pub fn file_metadata(spec_toml: Option<&str>, spec_sha256: Option<&str>, units_json: String) -> Vec<KeyValue> {
     let mut kv = vec![

@@ -22,6 +22,7 @@ use crate::dataset::{atomic, read_manifest, Manifest, Record, MANIFEST};
 use crate::error::Error;
 use crate::model::{Cylinder, ParamError};
 use crate::simulate::{simulate_par, simulate_with, Sampler, SolverSettings, Status, Workspace};
+use crate::study::design::RowTag;
 use progress::ProgressShow;
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -46,14 +47,25 @@ pub struct Job<'a> {
     pub sample_dt: Option<f64>,
     /// The spec text, stored in the manifest and in every part file's metadata.
     pub spec_toml: String,
-    /// sha256 of the spec text; only parts of the same spec go into one dataset.
+    /// sha256 of the spec text.
     pub spec_sha256: String,
+    /// sha256 of the spec's canonical plan: only parts of the same plan go into one dataset.
+    pub plan_sha256: String,
+    /// The same without a Sobol' design's n (a larger n extends the dataset with `--resume`).
+    pub extend_sha256: String,
+    /// A Sobol' design's base samples n.
+    pub sobol_n: Option<u64>,
     /// The spec's `name`.
     pub spec_name: String,
     /// The spec's file name, for messages.
     pub spec_file: String,
     /// Runs per part file, if the spec sets it.
     pub chunk_runs: Option<usize>,
+    /// A sampling design's provenance of a run id (the `sa_*` columns); `None` for a grid.
+    pub tag: Option<&'a (dyn Fn(u64) -> RowTag + Sync)>,
+    /// An analytic test function instead of the cylinder: its input names, and the inputs and
+    /// value y of a run id.
+    pub function: Option<(Vec<String>, &'a (dyn Fn(u64) -> (Vec<f64>, f64) + Sync))>,
 }
 
 /// How a run goes.
@@ -134,9 +146,36 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
     if non_empty {
         let existing = read_manifest(out)?;
         // The same spec, cut the same way, by the same model: only then may parts be mixed.
+        // The same plan (by its canonical text, so a comment edit is the same plan; by the
+        // spec text for manifests older than that), or a Sobol' design extended to a larger n.
+        let same_plan = |m: &Manifest| {
+            if m.plan_sha256.is_empty() {
+                m.spec_sha256 == job.spec_sha256
+            } else {
+                m.plan_sha256 == manifest.plan_sha256
+            }
+        };
+        let extends = |m: &Manifest| {
+            !m.extend_sha256.is_empty()
+                && m.extend_sha256 == manifest.extend_sha256
+                && matches!((m.sobol_n, manifest.sobol_n), (Some(old), Some(new)) if new > old)
+        };
         let same_spec = existing.as_ref().map(|m| {
-            m.spec_sha256 == job.spec_sha256 && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version
+            (same_plan(m) || extends(m)) && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version
         });
+        // Extending n: the earlier runs keep their run ids and values; only a last part that
+        // was not full is recomputed (its runs are a prefix of the new, full chunk).
+        if let (Some(m), Some(true)) = (&existing, same_spec) {
+            if extends(m) && opts.resume && m.chunk_runs > 0 && m.runs % m.chunk_runs as u64 != 0 {
+                let last = part_name((m.runs / m.chunk_runs as u64) as usize);
+                for sub in ["runs", "timeseries"] {
+                    let p = out.join(sub).join(&last);
+                    if p.exists() {
+                        std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+                    }
+                }
+            }
+        }
         match same_spec {
             Some(false) if !opts.force => {
                 let m = existing.expect("manifest present");
@@ -221,8 +260,15 @@ pub fn chunk_runs(job: &Job<'_>) -> usize {
 /// A finished chunk on its way to the writer.
 struct ChunkOut {
     index: usize,
-    records: Vec<Record>,
+    rows: Rows,
+    tags: Option<Vec<RowTag>>,
     series: Option<TimeSeries>,
+}
+
+/// One chunk's rows: cylinder runs, or the values of a test function.
+enum Rows {
+    Cylinder(Vec<Record>),
+    Function { ids: Vec<u64>, x: Vec<Vec<f64>>, y: Vec<f64> },
 }
 
 /// Run the job into `opts.out`.
@@ -241,6 +287,9 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         chunk_runs: chunk,
         chunks: n_chunks,
         timeseries: job.sample_dt.is_some(),
+        plan_sha256: job.plan_sha256.clone(),
+        extend_sha256: job.extend_sha256.clone(),
+        sobol_n: job.sobol_n,
     };
     if n_chunks > 999_999_999 {
         return Err(Error::Spec(crate::study::SpecError {
@@ -267,7 +316,8 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let done_runs = AtomicU64::new(0);
     let progress = ProgressShow::new(opts.progress, todo_runs);
     let start = Instant::now();
-    let meta_runs = sink::runs_metadata(Some(&job.spec_toml), Some(&job.spec_sha256));
+    let (spec_toml, spec_sha) = (job.spec_toml.clone(), job.spec_sha256.clone());
+    let inputs: Vec<String> = job.function.as_ref().map(|f| f.0.clone()).unwrap_or_default();
     let meta_ts = sink::file_metadata(Some(&job.spec_toml), Some(&job.spec_sha256), TimeSeries::units_json());
 
     // The writer thread: parts are written while the next chunk computes (bounded: 2 in flight).
@@ -291,8 +341,19 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                     std::process::abort();
                 }
             }
+            let mut batch = match &c.rows {
+                Rows::Cylinder(records) => sink::runs_batch(records),
+                Rows::Function { ids, x, y } => sink::function_batch(ids, &inputs, x, y),
+            };
+            if let Some(tags) = &c.tags {
+                let samples: Vec<u64> = tags.iter().map(|t| t.sample).collect();
+                let matrices: Vec<&str> = tags.iter().map(|t| t.matrix).collect();
+                let factors: Vec<Option<&str>> = tags.iter().map(|t| t.factor.as_deref()).collect();
+                batch = sink::with_design_columns(batch, &samples, &matrices, &factors);
+            }
+            let meta = sink::file_metadata(Some(&spec_toml), Some(&spec_sha), sink::units_json_of(&batch.schema()));
             let (tmp, dest) = (private.join(format!("runs-{name}")), out_dir.join("runs").join(&name));
-            sink::write_parquet_via(&tmp, &dest, sink::runs_schema(), &[sink::runs_batch(&c.records)], meta_runs.clone())?;
+            sink::write_parquet_via(&tmp, &dest, batch.schema(), &[batch], meta)?;
             written += 1;
         }
         Ok(written)
@@ -308,6 +369,22 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let mut send_failed = false;
     for &k in &todo {
         let ids = runs_of(k);
+        let tags = job.tag.map(|tag| ids.iter().map(|&id| tag(id)).collect::<Vec<RowTag>>());
+        if let Some((_, eval)) = &job.function {
+            let (x, y): (Vec<Vec<f64>>, Vec<f64>) = pool.install(|| ids.par_iter().map(|&id| eval(id)).unzip());
+            for v in &y {
+                if !v.is_finite() {
+                    failures.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            let n = done_runs.fetch_add(ids.len() as u64, Ordering::Relaxed) + ids.len() as u64;
+            progress.update(n, failures.load(Ordering::Relaxed));
+            if tx.send(ChunkOut { index: k, rows: Rows::Function { ids: ids.to_vec(), x, y }, tags, series: None }).is_err() {
+                send_failed = true;
+                break;
+            }
+            continue;
+        }
         let results: Vec<(Record, Option<TimeSeries>)> = pool.install(|| match job.sample_dt {
             // Time series: one run at a time (the batched path has no sampler).
             Some(_) => ids
@@ -335,7 +412,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 all.append(&mut one);
             }
         }
-        if tx.send(ChunkOut { index: k, records, series }).is_err() {
+        if tx.send(ChunkOut { index: k, rows: Rows::Cylinder(records), tags, series }).is_err() {
             send_failed = true;
             break;
         }

@@ -37,6 +37,23 @@ pub trait Design: Send + Sync + std::fmt::Debug {
     /// The design's part of `hydrosweep plan`'s summary.
     fn describe(&self, spec: &Spec, out: &mut String);
 
+    /// Where a sampling design's run comes from (its `sa_*` columns); `None` for a grid.
+    fn tag(&self, _run_id: u64) -> Option<RowTag> {
+        None
+    }
+
     /// The concrete design, for callers that need its own API (a grid's blocks).
     fn as_any(&self) -> &dyn std::any::Any;
+}
+
+/// The provenance of one run of a sampling design: the dataset's `sa_sample`, `sa_matrix` and
+/// `sa_factor` columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowTag {
+    /// Sobol': the base point j; Morris: the trajectory; local: 0.
+    pub sample: u64,
+    /// `A`, `B`, `AB`, `BA`, `morris` or `local`.
+    pub matrix: &'static str,
+    /// The factor swapped (AB/BA), moved (Morris) or perturbed (local); `None` otherwise.
+    pub factor: Option<String>,
 }

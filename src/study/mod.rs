@@ -4,11 +4,13 @@
 //! - [`values`]: linspace, logspace and range;
 //! - [`design`]: the [`Design`] trait, a lazily decoded run list;
 //! - [`grid`]: the grid design of `[[grid]]` blocks;
+//! - [`sensitivity`]: the Sobol', Morris and local designs of a `[sensitivity]` table;
 //! - [`plan`]: a spec with its design, what the runner executes.
 
 pub mod design;
 pub mod grid;
 pub mod plan;
+pub mod sensitivity;
 pub mod spec;
 pub mod values;
 

@@ -2,6 +2,7 @@
 
 use super::design::Design;
 use super::grid::GridDesign;
+use super::sensitivity::SensitivityDesign;
 use super::spec::{OutputSettings, Spec, SpecError};
 use crate::model::{Cylinder, OilCatalog, ParamError, Params, Value};
 use crate::simulate::SolverSettings;
@@ -23,7 +24,10 @@ impl Plan {
     /// Build the plan of `spec` and check every point. `yes` lifts the
     /// [`MAX_RUNS`](super::grid::MAX_RUNS) limit.
     pub fn new(spec: Spec, yes: bool) -> Result<Plan, SpecError> {
-        let design = Box::new(GridDesign::new(&spec, yes)?);
+        let design: Box<dyn Design> = match spec.sensitivity {
+            Some(_) => Box::new(SensitivityDesign::new(&spec, yes)?),
+            None => Box::new(GridDesign::new(&spec, yes)?),
+        };
         Ok(Plan { spec, design })
     }
 
@@ -40,6 +44,11 @@ impl Plan {
     /// The grid design, when the spec is a grid.
     pub fn grid(&self) -> Option<&GridDesign> {
         self.design.as_any().downcast_ref::<GridDesign>()
+    }
+
+    /// The sensitivity design, when the spec is a sensitivity study.
+    pub fn sensitivity(&self) -> Option<&SensitivityDesign> {
+        self.design.as_any().downcast_ref::<SensitivityDesign>()
     }
 
     /// Points in the design, valid or not (one past the largest run_id).

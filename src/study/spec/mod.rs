@@ -235,6 +235,113 @@ pub struct Spec {
     pub sha256: String,
     /// Line of the `[oils.NAME]` headers, parallel to `custom_oils`.
     pub oil_lines: Vec<usize>,
+    /// What is simulated: the cylinder, or an analytic test function of a sensitivity study.
+    pub model: ModelKind,
+    /// `[sensitivity]` with `[factors]`, when the spec is a sensitivity study (then `grids` is
+    /// empty).
+    pub sensitivity: Option<SensitivitySpec>,
+}
+
+/// What a spec simulates (`model = ...` at the top; default `"cylinder"`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelKind {
+    /// The hoist cylinder (docs/MODEL.md).
+    Cylinder,
+    /// The Ishigami function y = sin x1 + a sin² x2 + b x3⁴ sin x1 (`a`, `b` in `[base]`;
+    /// defaults 7 and 0.1), factors `x1`, `x2`, `x3`: a check of the whole sensitivity pipeline
+    /// against analytic indices.
+    Ishigami {
+        /// a.
+        a: f64,
+        /// b.
+        b: f64,
+    },
+    /// The Sobol' G function y = Π (|4 x_i − 2| + a_i)/(1 + a_i), factors `x1`..`xk` on [0, 1],
+    /// `a = [a_1, …, a_k]` in `[base]`.
+    SobolG {
+        /// a_i ≥ 0, one per factor.
+        a: Vec<f64>,
+    },
+}
+
+impl ModelKind {
+    /// The name used in specs.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ModelKind::Cylinder => "cylinder",
+            ModelKind::Ishigami { .. } => "ishigami",
+            ModelKind::SobolG { .. } => "sobol_g",
+        }
+    }
+    /// The factor names a test function takes (none for the cylinder, whose factors are keys).
+    pub fn inputs(&self) -> Vec<String> {
+        match self {
+            ModelKind::Cylinder => vec![],
+            ModelKind::Ishigami { .. } => (1..=3).map(|i| format!("x{i}")).collect(),
+            ModelKind::SobolG { a } => (1..=a.len()).map(|i| format!("x{i}")).collect(),
+        }
+    }
+    /// Evaluate a test function at `x` (NaN for the cylinder).
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        match self {
+            ModelKind::Cylinder => f64::NAN,
+            ModelKind::Ishigami { a, b } => x[0].sin() + a * x[1].sin().powi(2) + b * x[2].powi(4) * x[0].sin(),
+            ModelKind::SobolG { a } => x.iter().zip(a).map(|(&xi, &ai)| ((4.0 * xi - 2.0).abs() + ai) / (1.0 + ai)).product(),
+        }
+    }
+}
+
+/// The sampling method of `[sensitivity]`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SaMethod {
+    /// Saltelli's pick-freeze design on a scrambled Sobol' sequence.
+    Sobol {
+        /// Base samples N, a power of 2.
+        n: u64,
+        /// Also the BA blocks for second-order indices.
+        second_order: bool,
+        /// Seed of the scrambling.
+        seed: u64,
+    },
+    /// Morris' elementary-effects screening.
+    Morris {
+        /// Trajectories.
+        r: u64,
+        /// Grid levels p (even).
+        levels: u32,
+        /// Seed of the trajectories.
+        seed: u64,
+    },
+    /// One-at-a-time central differences around `[base]`.
+    Local {
+        /// The factors, in order.
+        factors: Vec<String>,
+        /// Relative step h.
+        step: f64,
+    },
+}
+
+/// One `[factors]` entry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FactorSpec {
+    /// The key (a model key, or `x1`.. for a test function).
+    pub key: String,
+    /// Its distribution.
+    pub factor: crate::sensitivity::Factor,
+    /// Line of the key.
+    pub line: usize,
+}
+
+/// `[sensitivity]` and `[factors]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensitivitySpec {
+    /// The method and its settings.
+    pub method: SaMethod,
+    /// The factors in file order (for `local`, in the order of `factors = [...]`, their
+    /// distributions unused).
+    pub factors: Vec<FactorSpec>,
+    /// Line of the `[sensitivity]` header.
+    pub line: usize,
 }
 
 impl Spec {
@@ -258,6 +365,58 @@ impl Spec {
     /// An error about this spec.
     pub fn error(&self, line: usize, key: Option<String>, message: impl Into<String>) -> SpecError {
         SpecError { file: self.file.display().to_string(), line: Some(line), key, message: message.into() }
+    }
+
+    /// The plan this spec describes, as canonical text: the model, `[base]`, the grids or the
+    /// sensitivity design, the custom oils, `[solver]` and `[output]`, without names,
+    /// descriptions, comments, layout or line numbers. Two specs with the same canonical text
+    /// plan the same runs with the same settings, so a dataset's identity is its sha256
+    /// ([`Spec::plan_sha256`]). With `without_n`, a Sobol' design's `n` is left out: specs that
+    /// differ only in it plan prefixes of one another (extend n with `--resume`).
+    pub fn canonical(&self, without_n: bool) -> String {
+        use std::fmt::Write as _;
+        let mut c = String::new();
+        let _ = writeln!(c, "model {:?}", self.model);
+        let _ = writeln!(c, "skip_invalid {}", self.skip_invalid);
+        for b in &self.base {
+            let _ = writeln!(c, "base {} = {:?}", b.key, b.value);
+        }
+        for g in &self.grids {
+            let _ = writeln!(c, "grid {}", g.index);
+            for a in &g.axes {
+                let _ = writeln!(c, "  {} = {:?}", a.key, a.values);
+            }
+        }
+        if let Some(sa) = &self.sensitivity {
+            let method = match (&sa.method, without_n) {
+                (SaMethod::Sobol { second_order, seed, .. }, true) => format!("Sobol {{ second_order: {second_order}, seed: {seed} }}"),
+                (m, _) => format!("{m:?}"),
+            };
+            let _ = writeln!(c, "sensitivity {method}");
+            for f in &sa.factors {
+                let _ = writeln!(c, "  {} = {:?}", f.key, f.factor.dist());
+            }
+        }
+        for o in &self.custom_oils {
+            let _ = writeln!(c, "oil {o:?}");
+        }
+        let _ = writeln!(c, "solver {:?}", self.solver);
+        let _ = writeln!(c, "output {:?}", self.output);
+        c
+    }
+
+    /// sha256 of [`Spec::canonical`] (`without_n` as there), lowercase hex.
+    pub fn plan_sha256(&self, without_n: bool) -> String {
+        use sha2::{Digest, Sha256};
+        Sha256::digest(self.canonical(without_n).as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// A Sobol' design's base samples n, if the spec is one.
+    pub fn sobol_n(&self) -> Option<u64> {
+        match self.sensitivity.as_ref().map(|s| &s.method) {
+            Some(SaMethod::Sobol { n, .. }) => Some(*n),
+            _ => None,
+        }
     }
 
     /// The `[base]` setting of `key`, if any.

@@ -1,7 +1,8 @@
 //! The TOML reader of a spec: spans to lines, strict key checking, and every value validated
 //! where it is written, so each error names file:line and the dotted key.
 
-use super::{Axis, Generator, Grid, OutputSettings, Setting, Spec, SpecError};
+use super::{Axis, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, Setting, Spec, SpecError};
+use crate::sensitivity::{Dist, Factor, FactorValue, DEFAULT_LOCAL_STEP};
 use crate::model::params::{key_spec, suggest, KeyKind};
 use crate::model::{Oil, OilCatalog, ParamError, Params, Value, BUILTIN_OILS};
 use crate::simulate::{MethodKind, SolverSettings};
@@ -27,7 +28,10 @@ impl Lines {
     }
 }
 
-const TOP_KEYS: &[&str] = &["name", "description", "skip_invalid", "base", "grid", "oils", "solver", "output"];
+const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "base", "grid", "sensitivity", "factors", "oils", "solver", "output"];
+const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
+const METHODS: &[&str] = &["sobol", "morris", "local"];
+const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
 const OIL_KEYS: &[&str] = &["density", "viscosity_cst", "bulk_modulus"];
 const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "max_steps"];
 const OUTPUT_KEYS: &[&str] = &["timeseries", "sample_dt", "chunk_runs"];
@@ -166,6 +170,9 @@ impl<'t> Parser<'t> {
         let mut oils = None;
         let mut solver = None;
         let mut output = None;
+        let mut model = None;
+        let mut sensitivity = None;
+        let mut factors = None;
         for (k, v) in root.iter() {
             let key: &str = k.get_ref();
             match key {
@@ -177,6 +184,9 @@ impl<'t> Parser<'t> {
                 "oils" => oils = Some(self.table(key, v, "write [oils.NAME] tables")?),
                 "solver" => solver = Some((self.table(key, v, "write [solver]")?, v.span().start)),
                 "output" => output = Some(self.table(key, v, "write [output]")?),
+                "model" => model = Some((self.string(key, v)?, v.span().start)),
+                "sensitivity" => sensitivity = Some((self.table(key, v, "write [sensitivity]")?, v.span().start)),
+                "factors" => factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
                 other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
             }
         }
@@ -245,8 +255,30 @@ impl<'t> Parser<'t> {
             None => OutputSettings::default(),
         };
 
+        let model = match model {
+            None => ModelKind::Cylinder,
+            Some((m, at)) => match m.as_str() {
+                "cylinder" => ModelKind::Cylinder,
+                "ishigami" => ModelKind::Ishigami { a: 7.0, b: 0.1 },
+                "sobol_g" => ModelKind::SobolG { a: Vec::new() },
+                other => {
+                    let hint = suggest(other, MODELS.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
+                    return Err(self.err_at(at, "model".to_string(), format!("unknown model {other:?}{hint}; allowed: {}", MODELS.join(", "))));
+                }
+            },
+        };
+        let mut model = model;
         let mut base_settings: Vec<Setting> = Vec::new();
-        if let Some(base) = base {
+        if model != ModelKind::Cylinder {
+            if let Some(base) = base {
+                model = self.test_function_base(model, base)?;
+            }
+            if let ModelKind::SobolG { a } = &model {
+                if a.is_empty() {
+                    return Err(self.err_at(0, "base.a".to_string(), "missing: model = \"sobol_g\" needs `a = [a_1, ..., a_k]` in [base] (one a_i >= 0 per factor)"));
+                }
+            }
+        } else if let Some(base) = base {
             for (k, v) in base.iter() {
                 let key: &str = k.get_ref();
                 let path = format!("base.{}", path_part(key));
@@ -269,15 +301,29 @@ impl<'t> Parser<'t> {
             }
         }
 
-        let grids = match grid {
-            None => {
+        if let (Some(_), Some((_, at))) = (grid, &sensitivity) {
+            return Err(self.err_at(*at, "sensitivity".to_string(), "a spec has either [[grid]] blocks or one [sensitivity] table, never both"));
+        }
+        if let (Some((_, at)), None) = (&factors, &sensitivity) {
+            return Err(self.err_at(*at, "factors".to_string(), "[factors] belongs to a sensitivity study: add a [sensitivity] table (method = \"sobol\", \"morris\" or \"local\")"));
+        }
+        let (grids, sensitivity) = match (grid, sensitivity) {
+            (_, Some((t, at))) => (Vec::new(), Some(self.sensitivity(t, at, factors, &base_settings, &catalog, &model)?)),
+            (Some(g), None) if model == ModelKind::Cylinder => (self.grids(g, &base_settings, &catalog)?, None),
+            (_, None) if model != ModelKind::Cylinder => {
+                return Err(self.err_at(
+                    0,
+                    "sensitivity".to_string(),
+                    format!("missing: model = {:?} is a sensitivity test function and needs a [sensitivity] table with [factors]", model.as_str()),
+                ))
+            }
+            (_, None) => {
                 return Err(self.err_at(
                     0,
                     "grid".to_string(),
-                    "missing: a spec needs at least one [[grid]] block (an empty [[grid]] block is one run of [base])",
+                    "missing: a spec needs at least one [[grid]] block (an empty [[grid]] block is one run of [base]) or a [sensitivity] table",
                 ))
             }
-            Some(g) => self.grids(g, &base_settings, &catalog)?,
         };
 
         let sha256 = Sha256::digest(self.text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
@@ -295,6 +341,8 @@ impl<'t> Parser<'t> {
             text: self.text.to_string(),
             sha256,
             oil_lines,
+            model,
+            sensitivity,
         })
     }
 
@@ -492,6 +540,294 @@ impl<'t> Parser<'t> {
                 ),
             )),
         }
+    }
+
+    /// `[base]` of a test-function model: `a` and `b` (Ishigami), `a = [...]` (Sobol' G).
+    fn test_function_base(&self, model: ModelKind, base: &DeTable<'_>) -> Result<ModelKind, SpecError> {
+        let mut model = model;
+        for (k, v) in base.iter() {
+            let key: &str = k.get_ref();
+            let path = format!("base.{}", path_part(key));
+            match (&mut model, key) {
+                (ModelKind::Ishigami { a, .. }, "a") => *a = self.finite(&path, v)?,
+                (ModelKind::Ishigami { b, .. }, "b") => *b = self.finite(&path, v)?,
+                (ModelKind::SobolG { a }, "a") => {
+                    let DeValue::Array(items) = v.get_ref() else {
+                        return Err(self.err_at(v.span().start, path, format!("expected a list of numbers a_i >= 0, found {}", type_name(v.get_ref()))));
+                    };
+                    for item in items {
+                        let x = self.finite(&path, item)?;
+                        if x < 0.0 {
+                            return Err(self.err_at(item.span().start, path, format!("{x} is outside the allowed range [0, inf)")));
+                        }
+                        a.push(x);
+                    }
+                    if a.is_empty() || a.len() > 100 {
+                        return Err(self.err_at(v.span().start, path, format!("{} values: the list needs 1 to 100 values", a.len())));
+                    }
+                }
+                (m, other) => {
+                    let allowed: &[&str] = if matches!(m, ModelKind::Ishigami { .. }) { &["a", "b"] } else { &["a"] };
+                    return Err(self.err_at(k.span().start, path, format!("{} (model = {:?})", unknown_key_message(other, allowed), m.as_str())));
+                }
+            }
+        }
+        Ok(model)
+    }
+
+    /// A non-negative TOML integer (an integral float such as `1e3` too) in [lo, hi].
+    fn uint(&self, path: &str, v: &Spanned<DeValue<'_>>, lo: u64, hi: u64) -> Result<u64, SpecError> {
+        let x = self.finite(path, v)?;
+        if x.fract() != 0.0 || x < lo as f64 || x > hi as f64 {
+            return Err(self.err_at(v.span().start, path.to_string(), format!("{x} is outside the allowed range: an integer in [{lo}, {hi}]")));
+        }
+        Ok(x as u64)
+    }
+
+    /// `[sensitivity]` and `[factors]`.
+    fn sensitivity(
+        &self,
+        t: &DeTable<'_>,
+        header: usize,
+        factors: Option<(&DeTable<'_>, usize)>,
+        base: &[Setting],
+        oils: &OilCatalog,
+        model: &ModelKind,
+    ) -> Result<SensitivitySpec, SpecError> {
+        let get = |k: &str| t.iter().find(|(key, _)| key.get_ref() == k).map(|(key, v)| (key.span().start, v));
+        let Some((_, mv)) = get("method") else {
+            return Err(self.err_at(header, "sensitivity.method".to_string(), format!("missing: one of {}", METHODS.join(", "))));
+        };
+        let m = self.string("sensitivity.method", mv)?;
+        let allowed: &[&str] = match m.as_str() {
+            "sobol" => &["method", "n", "second_order", "seed"],
+            "morris" => &["method", "r", "levels", "seed"],
+            "local" => &["method", "factors", "step"],
+            other => {
+                let hint = suggest(other, METHODS.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
+                return Err(self.err_at(mv.span().start, "sensitivity.method".to_string(), format!("unknown method {other:?}{hint}; allowed: {}", METHODS.join(", "))));
+            }
+        };
+        for (k, _) in t.iter() {
+            let key: &str = k.get_ref();
+            if !allowed.contains(&key) {
+                return Err(self.err_at(k.span().start, format!("sensitivity.{}", path_part(key)), format!("{} (method = {m:?})", unknown_key_message(key, allowed))));
+            }
+        }
+        let seed = match get("seed") {
+            Some((_, v)) => self.uint("sensitivity.seed", v, 0, 1 << 53)?,
+            None => 0,
+        };
+        let method = match m.as_str() {
+            "sobol" => {
+                let Some((_, nv)) = get("n") else {
+                    return Err(self.err_at(header, "sensitivity.n".to_string(), "missing: the number of base samples, a power of 2 (e.g. n = 1024)"));
+                };
+                let n = self.uint("sensitivity.n", nv, 2, 1 << 30)?;
+                if !n.is_power_of_two() {
+                    return Err(self.err_at(nv.span().start, "sensitivity.n".to_string(), format!("{n} is not a power of 2 (allowed: 2, 4, 8, ..., 2^30): Sobol' prefixes are balanced only at powers of 2")));
+                }
+                let second_order = match get("second_order") {
+                    Some((_, v)) => self.boolean("sensitivity.second_order", v)?,
+                    None => true,
+                };
+                SaMethod::Sobol { n, second_order, seed }
+            }
+            "morris" => {
+                let Some((_, rv)) = get("r") else {
+                    return Err(self.err_at(header, "sensitivity.r".to_string(), "missing: the number of trajectories (e.g. r = 50)"));
+                };
+                let r = self.uint("sensitivity.r", rv, 2, 1 << 24)?;
+                let levels = match get("levels") {
+                    Some((_, v)) => {
+                        let l = self.uint("sensitivity.levels", v, 2, 1000)?;
+                        if l % 2 != 0 {
+                            return Err(self.err_at(v.span().start, "sensitivity.levels".to_string(), format!("{l} is odd: Morris levels must be even (Δ = p/(2(p−1)))")));
+                        }
+                        l as u32
+                    }
+                    None => 4,
+                };
+                SaMethod::Morris { r, levels, seed }
+            }
+            _ => {
+                let Some((_, fv)) = get("factors") else {
+                    return Err(self.err_at(header, "sensitivity.factors".to_string(), "missing: the factors to differentiate, e.g. factors = [\"H\", \"bore\"]"));
+                };
+                let DeValue::Array(items) = fv.get_ref() else {
+                    return Err(self.err_at(fv.span().start, "sensitivity.factors".to_string(), format!("expected a list of keys, found {}", type_name(fv.get_ref()))));
+                };
+                let mut names = Vec::new();
+                for item in items {
+                    let name = self.string("sensitivity.factors", item)?;
+                    let spec = key_spec(&name).map_err(|e| self.err_at(item.span().start, "sensitivity.factors".to_string(), unknown_param(e)))?;
+                    if spec.kind != KeyKind::Number {
+                        return Err(self.err_at(item.span().start, "sensitivity.factors".to_string(), format!("`{name}` is not numeric: a local derivative needs a number key")));
+                    }
+                    if names.contains(&name) {
+                        return Err(self.err_at(item.span().start, "sensitivity.factors".to_string(), format!("`{name}` is named twice")));
+                    }
+                    names.push(name);
+                }
+                if names.is_empty() {
+                    return Err(self.err_at(fv.span().start, "sensitivity.factors".to_string(), "empty: name at least one factor"));
+                }
+                let step = match get("step") {
+                    Some((_, v)) => {
+                        let x = self.finite("sensitivity.step", v)?;
+                        if !(x > 0.0 && x < 0.5) {
+                            return Err(self.err_at(v.span().start, "sensitivity.step".to_string(), format!("{x} is outside the allowed range (0, 0.5)")));
+                        }
+                        x
+                    }
+                    None => DEFAULT_LOCAL_STEP,
+                };
+                if model != &ModelKind::Cylinder {
+                    return Err(self.err_at(mv.span().start, "sensitivity.method".to_string(), format!("method = \"local\" is for the cylinder model, not model = {:?}", model.as_str())));
+                }
+                if let Some((_, at)) = factors {
+                    return Err(self.err_at(at, "factors".to_string(), "method = \"local\" takes its point from [base] and its factors from [sensitivity] factors = [...]; remove [factors]"));
+                }
+                let line = self.line(header);
+                let factors = names
+                    .iter()
+                    .map(|n| FactorSpec { key: n.clone(), factor: Factor::new(n.clone(), Dist::Uniform { a: 0.0, b: 1.0 }).expect("a valid placeholder"), line })
+                    .collect();
+                return Ok(SensitivitySpec { method: SaMethod::Local { factors: names, step }, factors, line });
+            }
+        };
+        let Some((ft, fat)) = factors else {
+            return Err(self.err_at(header, "factors".to_string(), "missing: a [factors] table with at least one factor, e.g. H = { uniform = [0.5, 9.5] }"));
+        };
+        let inputs = model.inputs();
+        let mut out = Vec::new();
+        for (k, v) in ft.iter() {
+            let key: &str = k.get_ref();
+            let path = format!("factors.{}", path_part(key));
+            let kind = if model == &ModelKind::Cylinder {
+                let spec = key_spec(key).map_err(|e| self.err_at(k.span().start, path.clone(), unknown_param(e)))?;
+                if let Some(b) = base.iter().find(|s| s.key == spec.key) {
+                    return Err(self.err_at(
+                        k.span().start,
+                        path,
+                        format!("`{key}` is also set in [base] (line {}); a key is either fixed in [base] or a factor, not both", b.line),
+                    ));
+                }
+                spec.kind
+            } else {
+                if !inputs.iter().any(|i| i == key) {
+                    return Err(self.err_at(k.span().start, path, format!("{} (model = {:?})", unknown_key_message(key, &inputs.iter().map(String::as_str).collect::<Vec<_>>()), model.as_str())));
+                }
+                KeyKind::Number
+            };
+            let factor = self.factor(&path, key, kind, v, oils)?;
+            out.push(FactorSpec { key: key.to_string(), factor, line: self.line(k.span().start) });
+        }
+        if out.is_empty() {
+            return Err(self.err_at(fat, "factors".to_string(), "empty: give at least one factor"));
+        }
+        if model != &ModelKind::Cylinder && out.len() != inputs.len() {
+            let missing: Vec<&String> = inputs.iter().filter(|i| !out.iter().any(|f| &f.key == *i)).collect();
+            return Err(self.err_at(fat, "factors".to_string(), format!("model = {:?} takes the factors {}: missing {}", model.as_str(), inputs.join(", "), missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "))));
+        }
+        Ok(SensitivitySpec { method, factors: out, line: self.line(header) })
+    }
+
+    /// One `[factors]` entry: `{ uniform = [a, b] }`, `{ loguniform = [a, b] }`,
+    /// `{ normal = [mu, sigma], truncate = [lo, hi] }`, `{ triangular = [a, mode, b] }`,
+    /// `{ choice = [...], weights = [...] }`.
+    fn factor(&self, path: &str, key: &str, kind: KeyKind, v: &Spanned<DeValue<'_>>, oils: &OilCatalog) -> Result<Factor, SpecError> {
+        let at = v.span().start;
+        let DeValue::Table(t) = v.get_ref() else {
+            return Err(self.err_at(at, path.to_string(), format!("expected a distribution such as {{ uniform = [a, b] }}, found {}; distributions: {}", type_name(v.get_ref()), DISTRIBUTIONS.join(", "))));
+        };
+        let nums = |name: &str, v: &Spanned<DeValue<'_>>, n: Option<usize>| -> Result<Vec<f64>, SpecError> {
+            let p = format!("{path}.{name}");
+            let DeValue::Array(items) = v.get_ref() else {
+                return Err(self.err_at(v.span().start, p, format!("expected a list of numbers, found {}", type_name(v.get_ref()))));
+            };
+            let xs = items.iter().map(|i| self.finite(&p, i)).collect::<Result<Vec<f64>, _>>()?;
+            if let Some(n) = n {
+                if xs.len() != n {
+                    return Err(self.err_at(v.span().start, p, format!("expected {n} numbers, found {}", xs.len())));
+                }
+            }
+            Ok(xs)
+        };
+        let mut dist: Option<(Dist, usize)> = None;
+        let mut truncate = None;
+        let mut weights = None;
+        for (k, fv) in t.iter() {
+            let name: &str = k.get_ref();
+            let d = match name {
+                "uniform" => {
+                    let x = nums(name, fv, Some(2))?;
+                    Dist::Uniform { a: x[0], b: x[1] }
+                }
+                "loguniform" => {
+                    let x = nums(name, fv, Some(2))?;
+                    Dist::LogUniform { a: x[0], b: x[1] }
+                }
+                "normal" => {
+                    let x = nums(name, fv, Some(2))?;
+                    Dist::Normal { mu: x[0], sigma: x[1], truncate: None }
+                }
+                "triangular" => {
+                    let x = nums(name, fv, Some(3))?;
+                    Dist::Triangular { a: x[0], mode: x[1], b: x[2] }
+                }
+                "choice" => {
+                    let p = format!("{path}.choice");
+                    let DeValue::Array(items) = fv.get_ref() else {
+                        return Err(self.err_at(fv.span().start, p, format!("expected a list of values, found {}", type_name(fv.get_ref()))));
+                    };
+                    let mut values = Vec::new();
+                    for item in items {
+                        let value = if kind == KeyKind::Number { Value::Num(self.finite(&p, item)?) } else { Value::Str(self.string(&p, item)?) };
+                        // A model key's value is checked as in [base] (an oil must exist).
+                        if let Ok(ks) = key_spec(key) {
+                            self.value(&p, ks.key, item, oils)?;
+                        }
+                        values.push(match value {
+                            Value::Num(x) => FactorValue::Number(x),
+                            Value::Str(s) => FactorValue::Text(s),
+                        });
+                    }
+                    Dist::Choice { values, weights: None }
+                }
+                "truncate" => {
+                    let x = nums(name, fv, Some(2))?;
+                    truncate = Some(((x[0], x[1]), k.span().start));
+                    continue;
+                }
+                "weights" => {
+                    weights = Some((nums(name, fv, None)?, k.span().start));
+                    continue;
+                }
+                other => return Err(self.err_at(k.span().start, format!("{path}.{}", path_part(other)), unknown_key_message(other, &[DISTRIBUTIONS, &["truncate", "weights"]].concat()))),
+            };
+            if let Some((_, first)) = &dist {
+                return Err(self.err_at(k.span().start, path.to_string(), format!("two distributions (line {} and this one): give exactly one of {}", self.line(*first), DISTRIBUTIONS.join(", "))));
+            }
+            dist = Some((d, k.span().start));
+        }
+        let Some((mut d, _)) = dist else {
+            return Err(self.err_at(at, path.to_string(), format!("no distribution: give one of {}", DISTRIBUTIONS.join(", "))));
+        };
+        match (&mut d, truncate) {
+            (Dist::Normal { truncate: t, .. }, Some((lohi, _))) => *t = Some(lohi),
+            (_, Some((_, tat))) => return Err(self.err_at(tat, format!("{path}.truncate"), "`truncate` goes only with `normal`")),
+            _ => {}
+        }
+        match (&mut d, weights) {
+            (Dist::Choice { weights: w, .. }, Some((ws, _))) => *w = Some(ws),
+            (_, Some((_, wat))) => return Err(self.err_at(wat, format!("{path}.weights"), "`weights` goes only with `choice`")),
+            _ => {}
+        }
+        if kind != KeyKind::Number && !matches!(d, Dist::Choice { .. }) {
+            return Err(self.err_at(at, path.to_string(), format!("`{key}` takes strings: use {{ choice = [...] }}")));
+        }
+        Factor::new(key.to_string(), d).map_err(|e| self.err_at(at, path.to_string(), e.to_string()))
     }
 
     fn solver(&self, t: &DeTable<'_>, header: usize) -> Result<SolverSettings, SpecError> {

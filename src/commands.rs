@@ -57,10 +57,13 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     let output = if args.timeseries.is_some() {
         let dt = args.sample_dt;
         let n = cylinder.inputs.t_end / dt;
-        if !(dt.is_finite() && dt > 0.0) || n > 1e8 {
+        if !(dt.is_finite() && dt > 0.0) || n + 1.0 > MAX_SAMPLES_PER_RUN {
             return Err(Error::flag(
                 "--sample-dt",
-                format!("{dt} is outside the allowed range (t_end/1e8 = {}, inf)", cylinder.inputs.t_end / 1e8),
+                format!(
+                    "{dt} is outside the allowed range [t_end/{MAX_SAMPLES_PER_RUN:e} = {}, inf) (at most {MAX_SAMPLES_PER_RUN:e} samples per run)",
+                    cylinder.inputs.t_end / MAX_SAMPLES_PER_RUN
+                ),
             ));
         }
         let mut sink = |t: f64, y: &[f64; 4]| ts.push(0, t, y);
@@ -205,17 +208,36 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
             human_seconds(total),
             if threads == 1 { "" } else { "s" }
         );
-        if plan.output().timeseries {
-            let samples: f64 = plan.params(ids[0]).t_end / plan.output().sample_dt;
-            let _ = writeln!(
-                text,
-                "time series: about {:.0} samples per run, {:.1} MB per 1000 runs before compression",
-                samples,
-                samples * 48.0 * 1000.0 / 1e6
-            );
-        }
+    }
+    // The dataset's size, from measured part files: the runs table takes about 125 bytes per
+    // run (zstd), a time series about 35 bytes per sample (sweeps/paper.toml: 0.52 MB per run
+    // of 15,001 samples).
+    let n = ids.len() as f64;
+    let mut bytes = 125.0 * n;
+    if plan.output().timeseries && plan.spec().model == ModelKind::Cylinder {
+        timeseries_chunk(&plan)?; // the same check as `run`: a too-fine sample_dt is refused here too
+        let samples: f64 = ids.iter().step_by((ids.len() / 1000).max(1)).map(|&id| plan.params(id).t_end / plan.output().sample_dt + 1.0).sum::<f64>()
+            / ids.iter().step_by((ids.len() / 1000).max(1)).count().max(1) as f64;
+        bytes += 35.0 * samples * n;
+        let _ = writeln!(text, "time series: about {samples:.0} samples per run");
+    }
+    let _ = writeln!(text, "dataset size: about {}", human_bytes(bytes));
+    if bytes > 4e9 {
+        let _ = writeln!(
+            text,
+            "warning: the dataset will take about {}; check the free space under --out (a larger sample_dt, or timeseries = false, makes it smaller)",
+            human_bytes(bytes)
+        );
     }
     Ok(text)
+}
+
+fn human_bytes(b: f64) -> String {
+    match b {
+        b if b < 1e6 => format!("{:.0} kB", b / 1e3),
+        b if b < 1e9 => format!("{:.1} MB", b / 1e6),
+        b => format!("{:.1} GB", b / 1e9),
+    }
 }
 
 fn human_seconds(s: f64) -> String {
@@ -333,6 +355,9 @@ pub struct StatusReport {
 
 /// `hydrosweep status`.
 pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
+    if !args.dir.is_dir() {
+        return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
+    }
     let s = runner::status(&args.dir)?;
     let mut text = String::new();
     let _ = writeln!(text, "dataset: {} (spec {}, sha256 {})", args.dir.display(), s.spec_name, s.spec_sha256);
@@ -342,5 +367,13 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
     }
     let (planned, done, failed) = s.shards.iter().fold((0, 0, 0), |a, sh| (a.0 + sh.planned, a.1 + sh.done, a.2 + sh.failed));
     let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "all", planned, done, failed, planned - done);
+    let stale = hydrosweep::dataset::layout::stale_tmp_dirs(&args.dir);
+    if !stale.is_empty() {
+        let _ = writeln!(
+            text,
+            "stale temporary directories of dead processes on this host: {} (`run --resume` removes them)",
+            stale.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        );
+    }
     Ok(StatusReport { text, planned, done, failed, missing: planned - done })
 }

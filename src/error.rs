@@ -10,7 +10,7 @@ pub use crate::ode::{IntegrateError, SolverOptionError};
 pub use crate::study::SpecError;
 
 /// Any error of a command. [`Error::exit_code`] is 2 for bad input, 1 for failures of the
-/// machine, 3 for an incomplete dataset.
+/// machine, 3 for an incomplete dataset, 130 for an interrupted run.
 #[derive(Debug, Error)]
 pub enum Error {
     /// A bad parameter.
@@ -39,12 +39,29 @@ pub enum Error {
     Dataset(#[from] DatasetError),
 
     /// An operating-system error on a path.
-    #[error("{path}: {source}")]
+    #[error("{path}: {err}")]
     Io {
         /// The path.
         path: std::path::PathBuf,
-        /// What the system said.
-        source: std::io::Error,
+        /// What the system said (not a `source`: the message already holds it, once).
+        err: std::io::Error,
+    },
+
+    /// `run` was interrupted (Ctrl-C, SIGTERM) and stopped cleanly.
+    #[error(
+        "interrupted: {runs_saved} runs saved in {parts} part file(s) under {}; resume with `hydrosweep run {spec} --out {} --resume`",
+        out.display(),
+        out.display()
+    )]
+    Interrupted {
+        /// Runs whose parts are in place.
+        runs_saved: u64,
+        /// Part files written by this invocation.
+        parts: usize,
+        /// The dataset directory.
+        out: std::path::PathBuf,
+        /// The spec file.
+        spec: String,
     },
 
     /// `status`: the dataset still misses runs.
@@ -63,12 +80,13 @@ impl Error {
             Error::Param(_) | Error::Solver(_) | Error::Flag { .. } | Error::Spec(_) => 2,
             Error::Io { .. } | Error::Dataset(_) => 1,
             Error::Incomplete { .. } => 3,
+            Error::Interrupted { .. } => 130,
         }
     }
 
     /// An I/O error on `path`.
     pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io { path: path.into(), err: source }
     }
 
     /// A bad value of command-line flag `flag`.

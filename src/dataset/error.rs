@@ -7,12 +7,12 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum DatasetError {
     /// An operating-system error on `path` (a full disk, a missing directory, permissions).
-    #[error("{path}: {source}")]
+    #[error("{path}: {err}")]
     Io {
         /// The file or directory.
         path: PathBuf,
-        /// What the system said.
-        source: std::io::Error,
+        /// What the system said (not a `source`: the message already holds it, once).
+        err: std::io::Error,
     },
 
     /// A file that is not what it should be (not Parquet, no `status` column, a bad manifest).
@@ -28,7 +28,7 @@ pub enum DatasetError {
 impl DatasetError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        DatasetError::Io { path: path.into(), source }
+        DatasetError::Io { path: path.into(), err: source }
     }
     /// A format error on `path`.
     pub fn format(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {

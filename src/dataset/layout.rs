@@ -45,11 +45,38 @@ pub fn done_chunks(out: &Path) -> Result<std::collections::BTreeSet<usize>, Data
 pub fn private_tmp(out: &Path) -> Result<tempfile::TempDir, DatasetError> {
     let shared = out.join(".tmp");
     std::fs::create_dir_all(&shared).map_err(|e| DatasetError::io(&shared, e))?;
-    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .ok()
-        .or_else(|| std::env::var("HOSTNAME").ok())
-        .unwrap_or_else(|| "host".into());
-    let prefix = format!("{}-{}-", host.trim().replace(['/', ' '], "_"), std::process::id());
+    let prefix = format!("{}-{}-", host_name(), std::process::id());
     tempfile::Builder::new().prefix(&prefix).tempdir_in(&shared).map_err(|e| DatasetError::io(&shared, e))
 }
 
+
+/// This host's name, as the private temporary directories carry it.
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "host".into())
+        .trim()
+        .replace(['/', ' '], "_")
+}
+
+/// Temporary directories under `out/.tmp` left by processes of THIS host that no longer run
+/// (killed, or interrupted before they could clean up). Directories of other hosts are never
+/// listed: their processes may still be writing.
+pub fn stale_tmp_dirs(out: &Path) -> Vec<std::path::PathBuf> {
+    let host = host_name();
+    let Ok(rd) = std::fs::read_dir(out.join(".tmp")) else { return Vec::new() };
+    let mut stale = Vec::new();
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let Some(rest) = name.strip_prefix(&format!("{host}-")) else { continue };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<i32>().ok()) else { continue };
+        // SAFETY: kill with signal 0 only checks whether the process exists.
+        let alive = pid == std::process::id() as i32 || unsafe { libc::kill(pid, 0) } == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH);
+        if !alive {
+            stale.push(e.path());
+        }
+    }
+    stale.sort();
+    stale
+}

@@ -8,6 +8,7 @@
 //! Results do not depend on the thread count: every run is computed independently and chunks
 //! are collected in order.
 
+pub mod interrupt;
 pub mod progress;
 pub mod shard;
 pub mod status;
@@ -102,6 +103,8 @@ pub struct Summary {
     pub seconds: f64,
     /// The dataset directory.
     pub out: PathBuf,
+    /// Whether the plan was split into shards.
+    pub sharded: bool,
 }
 
 impl Summary {
@@ -113,13 +116,24 @@ impl Summary {
 
 impl std::fmt::Display for Summary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let plural = |n: u64, one: &str, many: &str| if n == 1 { one.to_string() } else { many.to_string() };
+        let scope = if self.sharded { "in this shard's plan" } else { "in the plan" };
         writeln!(
             f,
-            "runs: {} done ({} already present, {} in this shard's plan), failures: {}",
-            self.runs_done, self.runs_skipped, self.runs_planned, self.failures
+            "runs: {} done ({} already present, {} {scope}), failures: {}",
+            self.runs_done,
+            self.runs_skipped,
+            self.runs_planned,
+            self.failures
         )?;
         writeln!(f, "wall time: {:.2} s, throughput: {:.0} runs/s", self.seconds, self.throughput())?;
-        write!(f, "dataset: {} ({} part files written)", self.out.join("runs").display(), self.chunks_written)
+        write!(
+            f,
+            "dataset: {} ({} part {} written)",
+            self.out.join("runs").display(),
+            self.chunks_written,
+            plural(self.chunks_written as u64, "file", "files")
+        )
     }
 }
 
@@ -237,6 +251,12 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
         let p = out.join(sub);
         std::fs::create_dir_all(&p).map_err(|e| Error::io(&p, e))?;
     }
+    if opts.resume {
+        // Leftovers of killed or interrupted processes of this host (never another host's).
+        for stale in crate::dataset::layout::stale_tmp_dirs(out) {
+            let _ = std::fs::remove_dir_all(&stale);
+        }
+    }
     let tmp = private_tmp(out)?;
     // Every shard of a dataset writes the same manifest; rewrite it only when it changes.
     let text = serde_json::to_string_pretty(manifest).expect("manifest serialises");
@@ -312,9 +332,10 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let planned: u64 = mine.iter().map(|&k| runs_of(k).len() as u64).sum();
     let todo_runs: u64 = todo.iter().map(|&k| runs_of(k).len() as u64).sum();
 
-    let failures = AtomicU64::new(0);
     let done_runs = AtomicU64::new(0);
-    let progress = ProgressShow::new(opts.progress, todo_runs);
+    let progress = std::sync::Arc::new(ProgressShow::new(opts.progress, todo_runs));
+    let saved_runs = std::sync::Arc::new(AtomicU64::new(0));
+    interrupt::install();
     let start = Instant::now();
     let (spec_toml, spec_sha) = (job.spec_toml.clone(), job.spec_sha256.clone());
     let inputs: Vec<String> = job.function.as_ref().map(|f| f.0.clone()).unwrap_or_default();
@@ -330,9 +351,14 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let fault_after_ts_rename: Option<usize> = std::env::var("HYDROSWEEP_FAULT")
         .ok()
         .and_then(|v| v.strip_prefix("after_timeseries_rename:").and_then(|k| k.parse().ok()));
+    let (progress_w, saved_w) = (progress.clone(), saved_runs.clone());
     let writer = std::thread::spawn(move || -> Result<usize, Error> {
         let mut written = 0;
         for c in rx {
+            let rows = match &c.rows {
+                Rows::Cylinder(r) => r.len(),
+                Rows::Function { ids, .. } => ids.len(),
+            } as u64;
             let name = part_name(c.index);
             if let Some(ts) = c.series {
                 let (tmp, dest) = (private.join(format!("timeseries-{name}")), out_dir.join("timeseries").join(&name));
@@ -355,30 +381,32 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
             let (tmp, dest) = (private.join(format!("runs-{name}")), out_dir.join("runs").join(&name));
             sink::write_parquet_via(&tmp, &dest, batch.schema(), &[batch], meta)?;
             written += 1;
+            let saved = saved_w.fetch_add(rows, Ordering::Relaxed) + rows;
+            progress_w.saved(saved);
         }
         Ok(written)
     });
 
     let count = |rec: &Record| {
         if rec.output.status == Status::Failed {
-            failures.fetch_add(1, Ordering::Relaxed);
+            progress.failed(1);
         }
-        let n = done_runs.fetch_add(1, Ordering::Relaxed) + 1;
-        progress.update(n, failures.load(Ordering::Relaxed));
+        done_runs.fetch_add(1, Ordering::Relaxed);
     };
     let mut send_failed = false;
+    let mut interrupted = false;
     for &k in &todo {
+        // Ctrl-C or SIGTERM: the chunk in flight has been handed to the writer; stop here.
+        if interrupt::requested() {
+            interrupted = true;
+            break;
+        }
         let ids = runs_of(k);
         let tags = job.tag.map(|tag| ids.iter().map(|&id| tag(id)).collect::<Vec<RowTag>>());
         if let Some((_, eval)) = &job.function {
             let (x, y): (Vec<Vec<f64>>, Vec<f64>) = pool.install(|| ids.par_iter().map(|&id| eval(id)).unzip());
-            for v in &y {
-                if !v.is_finite() {
-                    failures.fetch_add(1, Ordering::Relaxed);
-                }
-            }
-            let n = done_runs.fetch_add(ids.len() as u64, Ordering::Relaxed) + ids.len() as u64;
-            progress.update(n, failures.load(Ordering::Relaxed));
+            progress.failed(y.iter().filter(|v| !v.is_finite()).count() as u64);
+            done_runs.fetch_add(ids.len() as u64, Ordering::Relaxed);
             if tx.send(ChunkOut { index: k, rows: Rows::Function { ids: ids.to_vec(), x, y }, tags, series: None }).is_err() {
                 send_failed = true;
                 break;
@@ -419,18 +447,23 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     }
     drop(tx);
     let written = writer.join().expect("writer thread does not panic");
-    progress.finish(done_runs.load(Ordering::Relaxed), failures.load(Ordering::Relaxed));
+    let saved = saved_runs.load(Ordering::Relaxed);
+    progress.finish(saved);
     let written = written?;
     debug_assert!(!send_failed);
     drop(tmp_dir);
+    if interrupted {
+        return Err(Error::Interrupted { runs_saved: saved, parts: written, out: opts.out.clone(), spec: job.spec_file.clone() });
+    }
     Ok(Summary {
         runs_planned: planned,
         runs_done: done_runs.load(Ordering::Relaxed),
         runs_skipped: planned - todo_runs,
-        failures: failures.load(Ordering::Relaxed),
+        failures: progress.failures(),
         chunks_written: written,
         seconds: start.elapsed().as_secs_f64(),
         out: opts.out.clone(),
+        sharded: opts.shard.count > 1,
     })
 }
 

@@ -1,5 +1,10 @@
 //! Progress on the terminal: an indicatif bar on a TTY, plain lines every few seconds otherwise.
+//! The count is of runs SAVED (their part file is in place), so an interruption loses nothing
+//! the bar has shown; the rate is an exponentially weighted average, so it settles quickly. A
+//! line fits 80 columns.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// How progress is shown.
@@ -11,61 +16,90 @@ pub enum Progress {
     Auto,
 }
 
-/// Progress: an indicatif bar on a terminal, plain lines every few seconds otherwise.
+/// The rate estimate: an exponentially weighted average of the saving rate.
+struct Rate {
+    last: Instant,
+    last_saved: u64,
+    rate: f64,
+    printed: Instant,
+}
+
+/// Progress of one `run`.
 pub(crate) struct ProgressShow {
+    mode: Progress,
     bar: Option<indicatif::ProgressBar>,
-    plain: Option<std::sync::Mutex<(Instant, Instant)>>,
     total: u64,
+    failures: AtomicU64,
+    rate: Mutex<Rate>,
+}
+
+/// Weight of the newest interval in the rate average.
+const ALPHA: f64 = 0.3;
+
+fn eta_text(s: f64) -> String {
+    if !s.is_finite() {
+        "-".into()
+    } else if s < 60.0 {
+        format!("{s:.0}s")
+    } else if s < 3600.0 {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!("{}h{:02}m", (s / 3600.0) as u64, ((s % 3600.0) / 60.0) as u64)
+    }
 }
 
 impl ProgressShow {
     pub(crate) fn new(mode: Progress, total: u64) -> Self {
         use std::io::IsTerminal;
-        if mode == Progress::Quiet {
-            return ProgressShow { bar: None, plain: None, total };
-        }
-        if std::io::stderr().is_terminal() {
+        let now = Instant::now();
+        let rate = Mutex::new(Rate { last: now, last_saved: 0, rate: f64::NAN, printed: now });
+        let bar = (mode == Progress::Auto && std::io::stderr().is_terminal()).then(|| {
             let bar = indicatif::ProgressBar::new(total);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} runs  {rate}  ETA {eta}  {msg}")
-                    .expect("valid template")
-                    .with_key("rate", |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                        let _ = write!(w, "{:.0} runs/s", state.per_sec());
-                    }),
-            );
-            bar.set_message("failures: 0");
-            ProgressShow { bar: Some(bar), plain: None, total }
-        } else {
-            let now = Instant::now();
-            ProgressShow { bar: None, plain: Some(std::sync::Mutex::new((now, now))), total }
+            bar.set_style(indicatif::ProgressStyle::with_template("{bar:20} {pos}/{len} saved  {msg}").expect("valid template"));
+            bar
+        });
+        ProgressShow { mode, bar, total, failures: AtomicU64::new(0), rate }
+    }
+
+    /// A run failed (counted when computed).
+    pub(crate) fn failed(&self, n: u64) {
+        self.failures.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// Failures so far.
+    pub(crate) fn failures(&self) -> u64 {
+        self.failures.load(Ordering::Relaxed)
+    }
+
+    /// `saved` runs of this process are in part files now.
+    pub(crate) fn saved(&self, saved: u64) {
+        if self.mode == Progress::Quiet {
+            return;
+        }
+        let Ok(mut r) = self.rate.lock() else { return };
+        let now = Instant::now();
+        let dt = now.duration_since(r.last).as_secs_f64();
+        if dt > 0.0 {
+            let inst = (saved - r.last_saved) as f64 / dt;
+            r.rate = if r.rate.is_nan() { inst } else { ALPHA * inst + (1.0 - ALPHA) * r.rate };
+            r.last = now;
+            r.last_saved = saved;
+        }
+        let eta = self.total.saturating_sub(saved) as f64 / r.rate;
+        let msg = format!("{:.0} runs/s  ETA {}  failures {}", r.rate, eta_text(eta), self.failures());
+        if let Some(bar) = &self.bar {
+            bar.set_position(saved);
+            bar.set_message(msg);
+        } else if now.duration_since(r.printed) >= Duration::from_secs(5) {
+            r.printed = now;
+            eprintln!("progress: {saved}/{} saved  {msg}", self.total);
         }
     }
 
-    pub(crate) fn update(&self, done: u64, failures: u64) {
+    pub(crate) fn finish(&self, saved: u64) {
         if let Some(bar) = &self.bar {
-            bar.set_position(done);
-            if failures > 0 {
-                bar.set_message(format!("failures: {failures}"));
-            }
-        } else if let Some(m) = &self.plain {
-            if let Ok(mut g) = m.try_lock() {
-                let (start, last) = *g;
-                if last.elapsed() >= Duration::from_secs(5) {
-                    g.1 = Instant::now();
-                    let el = start.elapsed().as_secs_f64();
-                    let rate = done as f64 / el.max(1e-9);
-                    let eta = (self.total.saturating_sub(done)) as f64 / rate.max(1e-9);
-                    eprintln!("progress: {done}/{} runs, {rate:.0} runs/s, ETA {eta:.0} s, failures: {failures}", self.total);
-                }
-            }
-        }
-    }
-
-    pub(crate) fn finish(&self, done: u64, failures: u64) {
-        if let Some(bar) = &self.bar {
-            bar.set_position(done);
-            bar.finish_with_message(format!("failures: {failures}"));
+            bar.set_position(saved);
+            bar.finish_with_message(format!("failures {}", self.failures()));
         }
     }
 }
-

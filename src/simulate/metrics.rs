@@ -51,10 +51,21 @@ impl Tracker {
         let largest_max = maxima().map(|e| e.x).fold(f64::NEG_INFINITY, f64::max);
         let smallest_min = minima().map(|e| e.x).fold(f64::INFINITY, f64::min);
         let have_both = largest_max.is_finite() && smallest_min.is_finite();
-        let x_amplitude = if have_both { 0.5 * (largest_max - smallest_min) } else { 0.0 };
+        // No maximum or no minimum after the stop: there is no oscillation to measure, and a
+        // number here would read as a result (an amplitude of 0, a centre at x(t_end)).
+        let x_amplitude = if have_both { 0.5 * (largest_max - smallest_min) } else { f64::NAN };
         let x_center = match (maxima().last(), minima().last()) {
             (Some(a), Some(b)) => 0.5 * (a.x + b.x),
-            _ => self.x_end,
+            _ => f64::NAN,
+        };
+        let message = if have_both {
+            String::new()
+        } else {
+            format!(
+                "no oscillation after the stop ({} maxima, {} minima of x): x_amplitude, x_center, position_error and the frequencies are NaN",
+                n_max,
+                minima().count()
+            )
         };
 
         // t_settle: band = 5 % of the first post-stop half-swing |x_e1 − x_center|; the first
@@ -88,7 +99,7 @@ impl Tracker {
             p_upper_min: self.pu.0,
             cavitation: self.pl.0.min(self.pu.0) < p.p_cav,
             status: Status::Ok,
-            message: String::new(),
+            message,
             stats,
         }
     }

@@ -60,7 +60,6 @@ impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
 pub(crate) struct Tracker {
     pub(super) t_move: f64,
     pub(super) x_stop: f64,
-    pub(super) x_end: f64,
     pub(super) v_abs_max: f64,
     pub(super) pl: (f64, f64),
     pub(super) pu: (f64, f64),
@@ -68,7 +67,7 @@ pub(crate) struct Tracker {
 
 impl Tracker {
     pub(crate) fn new(t_move: f64, y0: &[f64; N_STATE]) -> Self {
-        let mut tr = Tracker { t_move, x_stop: f64::NAN, x_end: y0[X], v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY) };
+        let mut tr = Tracker { t_move, x_stop: f64::NAN, v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY) };
         tr.include(y0);
         tr
     }
@@ -89,7 +88,6 @@ impl Tracker {
         if d.t1 == self.t_move {
             self.x_stop = d.y1[X];
         }
-        self.x_end = d.y1[X];
 
         let cyl = step.cylinder();
         let post_stop = d.t0 >= self.t_move;

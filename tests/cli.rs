@@ -93,8 +93,8 @@ fn plan_describes_the_spec_and_estimates_the_time() {
         "output: timeseries = true, sample_dt = 0.001 s",
         "(calibrated on 18 runs)",
         "on 2 threads",
-        // 15 s at 1 ms, 48 bytes per sample (t, x, v, p_L, p_U, run_id).
-        "time series: about 15000 samples per run, 720.0 MB per 1000 runs before compression",
+        // 15 s at 1 ms: samples at 0, 1 ms, ..., 15 s.
+        "time series: about 15001 samples per run",
     ] {
         assert!(out.contains(needle), "missing {needle:?} in:\n{out}");
     }
@@ -102,6 +102,9 @@ fn plan_describes_the_spec_and_estimates_the_time() {
     assert_eq!(sha.len(), 64);
     let est: f64 = out.lines().find_map(|l| l.strip_prefix("estimate: ")).and_then(|l| l.split_whitespace().next()).unwrap().parse().unwrap();
     assert!(est > 0.0 && est < 1e3, "{est} ms per run");
+    // The size estimate: 18 runs x 15,001 samples x ~35 B (measured 9.4 MB on disk); within 2x.
+    let mb: f64 = out.lines().find_map(|l| l.strip_prefix("dataset size: about ")).and_then(|l| l.strip_suffix(" MB")).expect("size line").parse().unwrap();
+    assert!(mb > 4.7 && mb < 19.0, "{mb} MB");
     // Bad input: exit 2, nothing on stdout.
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");

@@ -111,6 +111,10 @@ pub struct CaseArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// A band of the structure's natural frequencies, Hz, as LO:HI (repeatable): adds
+    /// resonance_margin, resonance_band and resonant.
+    #[arg(long = "band", value_name = "LO:HI")]
+    pub band: Vec<String>,
     /// Write the sampled time series (t, x, v, p_lower, p_upper) to this Parquet file.
     #[arg(long, value_name = "FILE.parquet")]
     pub timeseries: Option<PathBuf>,

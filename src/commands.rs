@@ -7,7 +7,7 @@ use hydrosweep::dataset::{columns, Cell, Record};
 use hydrosweep::error::Error;
 use hydrosweep::model::{OilCatalog, Params, Value};
 use hydrosweep::runner::{self, Shard};
-use hydrosweep::simulate::{simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
+use hydrosweep::simulate::{resonance, simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
 use hydrosweep::study::sensitivity::SaDesign;
 use hydrosweep::study::spec::ModelKind;
 use hydrosweep::study::Plan;
@@ -52,6 +52,7 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         params.set_str(k.trim(), v.trim())?;
     }
     let settings = solver_settings(&args.solver)?;
+    let bands = args.band.iter().map(|b| parse_band(b)).collect::<Result<Vec<_>, _>>()?;
     let cylinder = params.resolve(&OilCatalog::default())?;
     let mut ts = TimeSeries::default();
     let output = if args.timeseries.is_some() {
@@ -76,7 +77,40 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         let meta = sink::file_metadata(None, None, TimeSeries::units_json());
         sink::write_parquet_atomic(path, TimeSeries::schema(), &[ts.batch()], meta)?;
     }
-    Ok(if args.json { record_json(&record) } else { record_table(&record) })
+    // Resonance against the structure's bands, after the output columns.
+    let mut extra: Vec<(&str, serde_json::Value, String)> = Vec::new();
+    if !bands.is_empty() {
+        let (d, i) = resonance::margin(record.output.linear.f_d_lin, record.output.f_sim, &bands);
+        let band = i.map(|i| resonance::band_name(bands[i]));
+        extra.push(("resonance_margin", serde_json::Number::from_f64(d).map(serde_json::Value::Number).unwrap_or(serde_json::Value::Null), format_f64(d)));
+        extra.push(("resonance_band", band.clone().map(serde_json::Value::String).unwrap_or(serde_json::Value::Null), band.unwrap_or_else(|| "-".into())));
+        extra.push(("resonant", serde_json::Value::Bool(d <= 0.0), (d <= 0.0).to_string()));
+    }
+    Ok(if args.json {
+        let mut v: serde_json::Value = serde_json::from_str(&record_json(&record)).expect("our own JSON");
+        for (k, j, _) in extra {
+            v.as_object_mut().expect("an object").insert(k.to_string(), j);
+        }
+        format!("{v}\n")
+    } else {
+        let mut t = record_table(&record);
+        let width = columns().iter().map(|c| c.name.len()).max().unwrap_or(0);
+        for (k, _, text) in extra {
+            let _ = writeln!(t, "{k:<width$}  {text:>22}");
+        }
+        t
+    })
+}
+
+/// `--band LO:HI` in Hz, 0 < LO < HI.
+fn parse_band(text: &str) -> Result<resonance::Band, Error> {
+    let bad = || Error::flag("--band", format!("{text:?} is not LO:HI in Hz with 0 < LO < HI (e.g. --band 3.0:4.5)"));
+    let (lo, hi) = text.split_once(':').ok_or_else(bad)?;
+    let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Err(bad());
+    }
+    Ok((lo, hi))
 }
 
 /// Every column of a record as a table: name, value, unit.
@@ -188,7 +222,8 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
     };
     // Calibration: up to 64 runs spread evenly over the plan, on one thread.
     let ids: Vec<u64> = plan.run_ids().collect();
-    let n_cal = ids.len().min(64);
+    // (A test function costs nothing to calibrate: it is evaluated, not simulated.)
+    let n_cal = if plan.spec().model == ModelKind::Cylinder { ids.len().min(64) } else { 0 };
     if n_cal > 0 {
         let mut ws = Workspace::default();
         let start = std::time::Instant::now();
@@ -329,6 +364,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         spec_name: spec.name.clone(),
         spec_file: spec.file.display().to_string(),
         chunk_runs,
+        bands: spec.resonance.clone(),
         tag: sa.map(|_| &tag as &(dyn Fn(u64) -> hydrosweep::study::design::RowTag + Sync)),
         function: test_function.then(|| (model.inputs(), &eval as &(dyn Fn(u64) -> (Vec<f64>, f64) + Sync))),
     };

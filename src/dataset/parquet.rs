@@ -219,6 +219,32 @@ pub fn with_design_columns(batch: RecordBatch, samples: &[u64], matrices: &[&str
     RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).expect("design columns match the batch")
 }
 
+/// The resonance columns of cylinder runs against structural bands, appended to a runs batch:
+/// `resonance_margin` (relative distance of f_d_lin and f_sim to the nearest band, negative
+/// inside), `resonance_band` (that band, e.g. `3-4.5 Hz`; null without a margin) and `resonant`
+/// (margin ≤ 0). See [`crate::simulate::resonance`].
+pub fn with_resonance_columns(batch: RecordBatch, records: &[Record], bands: &[crate::simulate::resonance::Band]) -> RecordBatch {
+    use crate::simulate::resonance::{band_name, margin};
+    let dict = DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8));
+    let mut fields: Vec<Field> = batch.schema().fields().iter().map(|f| f.as_ref().clone()).collect();
+    fields.push(field("resonance_margin", DataType::Float64, false, "-"));
+    fields.push(field("resonance_band", dict, true, "Hz"));
+    fields.push(field("resonant", DataType::Boolean, false, "-"));
+    let names: Vec<String> = bands.iter().map(|&b| band_name(b)).collect();
+    let (mut m, mut b, mut r) = (Float64Builder::with_capacity(records.len()), StringDictionaryBuilder::<Int32Type>::new(), BooleanBuilder::new());
+    for rec in records {
+        let (d, i) = margin(rec.output.linear.f_d_lin, rec.output.f_sim, bands);
+        m.append_value(d);
+        b.append_option(i.map(|i| names[i].as_str()));
+        r.append_value(d <= 0.0);
+    }
+    let mut columns = batch.columns().to_vec();
+    columns.push(Arc::new(m.finish()));
+    columns.push(Arc::new(b.finish()));
+    columns.push(Arc::new(r.finish()));
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).expect("resonance columns match the batch")
+}
+
 /// The runs batch of an analytic test function (`model = "ishigami"`, `"sobol_g"`): `run_id`,
 /// the inputs, `y`, `status` and `message`.
 pub fn function_batch(ids: &[u64], inputs: &[String], x: &[Vec<f64>], y: &[f64]) -> RecordBatch {

@@ -62,6 +62,8 @@ pub struct Job<'a> {
     pub spec_file: String,
     /// Runs per part file, if the spec sets it.
     pub chunk_runs: Option<usize>,
+    /// The structure's natural-frequency bands (the resonance columns); empty for none.
+    pub bands: Vec<crate::simulate::resonance::Band>,
     /// A sampling design's provenance of a run id (the `sa_*` columns); `None` for a grid.
     pub tag: Option<&'a (dyn Fn(u64) -> RowTag + Sync)>,
     /// An analytic test function instead of the cylinder: its input names, and the inputs and
@@ -339,6 +341,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let start = Instant::now();
     let (spec_toml, spec_sha) = (job.spec_toml.clone(), job.spec_sha256.clone());
     let inputs: Vec<String> = job.function.as_ref().map(|f| f.0.clone()).unwrap_or_default();
+    let bands = job.bands.clone();
     let meta_ts = sink::file_metadata(Some(&job.spec_toml), Some(&job.spec_sha256), TimeSeries::units_json());
 
     // The writer thread: parts are written while the next chunk computes (bounded: 2 in flight).
@@ -368,6 +371,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 }
             }
             let mut batch = match &c.rows {
+                Rows::Cylinder(records) if !bands.is_empty() => sink::with_resonance_columns(sink::runs_batch(records), records, &bands),
                 Rows::Cylinder(records) => sink::runs_batch(records),
                 Rows::Function { ids, x, y } => sink::function_batch(ids, &inputs, x, y),
             };

@@ -6,12 +6,14 @@
 //!   output);
 //! - [`metrics`]: the output columns from the tracked events;
 //! - [`batch`]: several transients at once in SIMD lanes;
+//! - [`resonance`]: margins of the hold frequencies to structural bands;
 //! - here: [`simulate_with`] (one run, optionally sampled) and [`simulate_group`] (many runs, the
 //!   single/batched dispatch written once).
 
 pub mod batch;
 pub mod metrics;
 pub mod output;
+pub mod resonance;
 pub mod settings;
 pub mod tracker;
 

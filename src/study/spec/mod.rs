@@ -240,6 +240,9 @@ pub struct Spec {
     /// `[sensitivity]` with `[factors]`, when the spec is a sensitivity study (then `grids` is
     /// empty).
     pub sensitivity: Option<SensitivitySpec>,
+    /// `[resonance] bands`: the structure's natural-frequency bands, Hz (empty: no resonance
+    /// columns).
+    pub resonance: Vec<(f64, f64)>,
 }
 
 /// What a spec simulates (`model = ...` at the top; default `"cylinder"`).
@@ -400,6 +403,7 @@ impl Spec {
         for o in &self.custom_oils {
             let _ = writeln!(c, "oil {o:?}");
         }
+        let _ = writeln!(c, "resonance {:?}", self.resonance);
         let _ = writeln!(c, "solver {:?}", self.solver);
         let _ = writeln!(c, "output {:?}", self.output);
         c

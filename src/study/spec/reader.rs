@@ -28,7 +28,7 @@ impl Lines {
     }
 }
 
-const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "base", "grid", "sensitivity", "factors", "oils", "solver", "output"];
+const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "base", "grid", "sensitivity", "factors", "resonance", "oils", "solver", "output"];
 const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
 const METHODS: &[&str] = &["sobol", "morris", "local"];
 const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
@@ -173,6 +173,7 @@ impl<'t> Parser<'t> {
         let mut model = None;
         let mut sensitivity = None;
         let mut factors = None;
+        let mut resonance = Vec::new();
         for (k, v) in root.iter() {
             let key: &str = k.get_ref();
             match key {
@@ -187,6 +188,7 @@ impl<'t> Parser<'t> {
                 "model" => model = Some((self.string(key, v)?, v.span().start)),
                 "sensitivity" => sensitivity = Some((self.table(key, v, "write [sensitivity]")?, v.span().start)),
                 "factors" => factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
+                "resonance" => resonance = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
                 other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
             }
         }
@@ -343,6 +345,7 @@ impl<'t> Parser<'t> {
             oil_lines,
             model,
             sensitivity,
+            resonance,
         })
     }
 
@@ -573,6 +576,38 @@ impl<'t> Parser<'t> {
             }
         }
         Ok(model)
+    }
+
+    /// `[resonance] bands = [[lo, hi], ...]`: the structure's natural-frequency bands, Hz.
+    fn resonance(&self, t: &DeTable<'_>, header: usize) -> Result<Vec<(f64, f64)>, SpecError> {
+        let mut bands = Vec::new();
+        for (k, v) in t.iter() {
+            let key: &str = k.get_ref();
+            if key != "bands" {
+                return Err(self.err_at(k.span().start, format!("resonance.{}", path_part(key)), unknown_key_message(key, &["bands"])));
+            }
+            let DeValue::Array(items) = v.get_ref() else {
+                return Err(self.err_at(v.span().start, "resonance.bands".to_string(), format!("expected a list of [lo, hi] pairs in Hz, found {}", type_name(v.get_ref()))));
+            };
+            for item in items {
+                let bad = |m: String| self.err_at(item.span().start, "resonance.bands".to_string(), m);
+                let DeValue::Array(pair) = item.get_ref() else {
+                    return Err(bad(format!("expected [lo, hi] in Hz, found {}", type_name(item.get_ref()))));
+                };
+                if pair.len() != 2 {
+                    return Err(bad(format!("expected [lo, hi] (2 numbers), found {} values", pair.len())));
+                }
+                let (lo, hi) = (self.finite("resonance.bands", &pair[0])?, self.finite("resonance.bands", &pair[1])?);
+                if !(lo > 0.0 && hi > lo) {
+                    return Err(bad(format!("[{lo}, {hi}] is not a band: allowed 0 < lo < hi (Hz)")));
+                }
+                bands.push((lo, hi));
+            }
+        }
+        if bands.is_empty() {
+            return Err(self.err_at(header, "resonance.bands".to_string(), "missing or empty: give bands = [[lo, hi], ...] in Hz"));
+        }
+        Ok(bands)
     }
 
     /// A non-negative TOML integer (an integral float such as `1e3` too) in [lo, hi].

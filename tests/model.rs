@@ -101,6 +101,7 @@ fn every_key_can_be_overridden() {
             hydrosweep::model::KeyKind::Number => "1.5",
             hydrosweep::model::KeyKind::Direction => "lower",
             hydrosweep::model::KeyKind::Oil => "Skydrol LD-4",
+            hydrosweep::model::KeyKind::Hold => "rod_vented",
         };
         p.set_str(k.key, v).unwrap();
         assert_ne!(p, Params::new(5.0, Direction::Hoist), "key {} had no effect", k.key);

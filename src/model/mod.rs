@@ -16,8 +16,8 @@ pub mod physics;
 pub use error::ParamError;
 pub use linear::{EigenError, Linear};
 pub use oil::{Oil, OilCatalog, BUILTIN_OILS};
-pub use params::{Direction, Inputs, KeyKind, KeySpec, KeyValue, Params, Value, KEYS};
-pub use physics::ValvePiece;
+pub use params::{Direction, Hold, Inputs, KeyKind, KeySpec, KeyValue, Params, Value, KEYS};
+pub use physics::{Terms, ValvePiece};
 
 use physics::{valve, Coeffs};
 use std::f64::consts::PI;
@@ -102,6 +102,31 @@ impl Cylinder {
             weight: derived.weight,
             damping: damping_c,
             inv_mass: derived.inv_mass,
+            terms: Terms {
+                air: p.air_fraction > 0.0,
+                wall: p.wall_compliance > 0.0,
+                leak: p.leak_internal > 0.0 || p.leak_external_lower > 0.0 || p.leak_external_upper > 0.0,
+                vent: p.hold == Hold::RodVented,
+                friction: p.friction_coulomb > 0.0 || p.friction_pressure > 0.0 || p.friction_viscous > 0.0,
+                stops: p.stop_stiffness > 0.0,
+            },
+            air_fraction: p.air_fraction,
+            inv_polytropic: 1.0 / p.polytropic_index,
+            p_atm: p.p_atm,
+            wall_compliance: p.wall_compliance,
+            leak_internal: p.leak_internal,
+            leak_external_lower: p.leak_external_lower,
+            leak_external_upper: p.leak_external_upper,
+            vent_conductance: p.vent_conductance,
+            p_tank: p.p_tank,
+            friction_coulomb: p.friction_coulomb,
+            friction_pressure: p.friction_pressure,
+            stribeck_gain: (2.0 * std::f64::consts::E).sqrt() * (p.friction_breakaway_ratio - 1.0),
+            inv_v_stribeck: 1.0 / (std::f64::consts::SQRT_2 * p.friction_v_breakaway),
+            inv_v_coulomb: 10.0 / p.friction_v_breakaway,
+            friction_viscous: p.friction_viscous,
+            stop_stiffness: p.stop_stiffness,
+            stop_damping: p.stop_damping,
         };
         Cylinder { inputs, derived, coeffs }
     }
@@ -137,10 +162,23 @@ impl Cylinder {
         [p.h, 0.0, (p.mass * p.g + p.p_back * d.area_upper) / d.area_lower, p.p_back]
     }
 
-    /// The right-hand side of Eq. (1)-(3) with the valve command `u` given ([`physics::rhs`]).
+    /// The extension terms that are on (none: the paper model).
+    #[inline]
+    pub fn terms(&self) -> Terms {
+        self.coeffs.terms
+    }
+
+    /// The right-hand side of Eq. (1)-(3) with the valve command `u` given, before the stop
+    /// (the vent of `hold = "rod_vented"` closed) ([`physics::rhs`]).
     #[inline(always)]
     pub fn rhs_with_valve(&self, u: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
-        physics::rhs(&self.coeffs, u, *y)
+        physics::rhs(&self.coeffs, u, false, *y)
+    }
+
+    /// The right-hand side on a smooth piece at time t ([`physics::rhs`]).
+    #[inline(always)]
+    pub fn rhs_on(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
+        physics::rhs(&self.coeffs, piece.at(t), piece.held, *y)
     }
 
     /// The valve command on the smooth piece between breakpoints `t0` and `t1`
@@ -149,10 +187,11 @@ impl Cylinder {
         ValvePiece::between(self.inputs.t_ramp, self.inputs.t_move, t0, t1)
     }
 
-    /// The right-hand side of Eq. (1)-(3) at time t (u from [`Cylinder::valve`]).
+    /// The right-hand side of Eq. (1)-(3) at time t (u from [`Cylinder::valve`]; the vent,
+    /// if any, open for t ≥ T).
     #[inline]
     pub fn rhs(&self, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
-        self.rhs_with_valve(self.valve(t), y)
+        physics::rhs(&self.coeffs, self.valve(t), t >= self.inputs.t_move, *y)
     }
 
     /// Commanded piston speed s·u·v_s: the velocity at which both pressures are stationary.
@@ -171,7 +210,7 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
 
     #[inline(always)]
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
-        self.rhs_with_valve(piece.at(t), y)
+        self.rhs_on(piece, t, y)
     }
     /// A step-size underflow with a chamber below 1 % of its dead volume is that chamber
     /// collapsing: its pressure E·ln(V) runs away as V → 0.
@@ -181,12 +220,18 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
             Some("lower chamber volume reached zero")
         } else if self.inputs.stroke - x + l0 < 0.01 * l0 {
             Some("upper chamber volume reached zero")
+        } else if self.coeffs.terms.air && y[PL] + self.inputs.p_atm < 1e-3 * self.inputs.p_atm {
+            Some("lower chamber absolute pressure reached zero (air)")
+        } else if self.coeffs.terms.air && y[PU] + self.inputs.p_atm < 1e-3 * self.inputs.p_atm {
+            Some("upper chamber absolute pressure reached zero (air)")
         } else {
             None
         }
     }
 
-    /// A chamber volume that reaches zero ends the run: the model has left its domain.
+    /// A chamber volume that reaches zero ends the run: the model has left its domain. So does,
+    /// with air in the oil (α > 0), an absolute chamber pressure p + p_a ≤ 0, where E_air is
+    /// undefined (MODEL-EXTENSIONS.md: such a trial step is rejected).
     #[inline]
     fn check(&self, _t: f64, y: &[f64; N_STATE]) -> Result<(), &'static str> {
         let x = y[X];
@@ -194,6 +239,15 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
             Err("lower chamber volume reached zero")
         } else if self.inputs.stroke - x + self.inputs.dead_length <= 0.0 {
             Err("upper chamber volume reached zero")
+        } else if self.coeffs.terms.air {
+            // `!(p > 0)` also rejects a NaN pressure.
+            if !(y[PL] + self.inputs.p_atm > 0.0) {
+                Err("lower chamber absolute pressure reached zero (air)")
+            } else if !(y[PU] + self.inputs.p_atm > 0.0) {
+                Err("upper chamber absolute pressure reached zero (air)")
+            } else {
+                Ok(())
+            }
         } else {
             Ok(())
         }

@@ -57,6 +57,44 @@ impl std::fmt::Display for Direction {
     }
 }
 
+/// What the valve does at the stop (MODEL-EXTENSIONS.md, `hold`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hold {
+    /// Both chambers are shut off (the paper's valve).
+    Locked,
+    /// The rod (upper) chamber is opened to the tank through the vent conductance G.
+    RodVented,
+}
+
+impl Hold {
+    /// `"locked"` or `"rod_vented"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Hold::Locked => "locked",
+            Hold::RodVented => "rod_vented",
+        }
+    }
+    /// Parse `"locked"` or `"rod_vented"`.
+    pub fn parse(s: &str) -> Result<Self, ParamError> {
+        match s.trim() {
+            "locked" => Ok(Hold::Locked),
+            "rod_vented" => Ok(Hold::RodVented),
+            other => Err(ParamError::BadValue {
+                key: "hold".into(),
+                value: other.to_string(),
+                allowed: "\"locked\" or \"rod_vented\"".into(),
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for Hold {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// What kind of value a key takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum KeyKind {
@@ -66,6 +104,8 @@ pub enum KeyKind {
     Direction,
     /// The name of an oil.
     Oil,
+    /// `"locked"` or `"rod_vented"`.
+    Hold,
 }
 
 /// The allowed range of a numeric key on its own (checks between keys, such as rod < bore, are
@@ -89,6 +129,14 @@ impl Range {
     pub const ANY: Range = Range { lo: f64::NEG_INFINITY, lo_open: true, hi: f64::INFINITY, hi_open: true, why: "" };
     /// (0, ∞).
     pub const POSITIVE: Range = Range { lo: 0.0, lo_open: true, hi: f64::INFINITY, hi_open: true, why: "must be positive" };
+    /// [lo, hi).
+    pub const fn half_open(lo: f64, hi: f64, why: &'static str) -> Range {
+        Range { lo, lo_open: false, hi, hi_open: true, why }
+    }
+    /// [lo, hi].
+    pub const fn closed(lo: f64, hi: f64, why: &'static str) -> Range {
+        Range { lo, lo_open: false, hi, hi_open: false, why }
+    }
     /// [lo, ∞).
     pub const fn at_least(lo: f64, why: &'static str) -> Range {
         Range { lo, lo_open: false, hi: f64::INFINITY, hi_open: true, why }
@@ -182,6 +230,19 @@ impl KeyType for Direction {
         match value {
             Value::Str(s) => Direction::parse(&s),
             v => Err(wrong_type(key, v, "a string, \"hoist\" or \"lower\"")),
+        }
+    }
+    fn key_value(&self) -> KeyValue<'_> {
+        KeyValue::Str(self.as_str())
+    }
+}
+
+impl KeyType for Hold {
+    const KIND: KeyKind = KeyKind::Hold;
+    fn from_value(key: &str, value: Value) -> Result<Self, ParamError> {
+        match value {
+            Value::Str(s) => Hold::parse(&s),
+            v => Err(wrong_type(key, v, "a string, \"locked\" or \"rod_vented\"")),
         }
     }
     fn key_value(&self) -> KeyValue<'_> {
@@ -285,6 +346,7 @@ macro_rules! key_table {
 }
 
 const POS: Range = Range::POSITIVE;
+const NONNEG: Range = Range::at_least(0.0, "must not be negative");
 
 key_table! {
 //  field   key             Params => Inputs       default              resolve   default text        unit      range    meaning
@@ -313,6 +375,40 @@ key_table! {
         "from the oil", "cSt", POS, "kinematic viscosity (overrides the oil's)";
     p_cav "p_cav": f64 => f64 = -1.0e5, given, "-1e5", "Pa", Range::ANY, "a chamber pressure below this flags cavitation";
     g "g": f64 => f64 = 9.81, given, "9.81", "m/s^2", POS, "gravity";
+    // MODEL-EXTENSIONS.md: every term is off by default (the paper model, bit-identical).
+    air_fraction "air_fraction": f64 => f64 = 0.0, given, "0", "-",
+        Range::half_open(0.0, 0.2, "the undissolved air fraction must lie in [0, 0.2)"),
+        "undissolved air volume per liquid volume, at atmospheric pressure";
+    polytropic_index "polytropic_index": f64 => f64 = 1.0, given, "1", "-",
+        Range::closed(1.0, 1.4, "1 is isothermal, 1.4 adiabatic"), "polytropic index n of the air";
+    p_atm "p_atm": f64 => f64 = 101_325.0, given, "101325", "Pa", POS, "atmospheric pressure (gauge to absolute)";
+    wall_compliance "wall_compliance": f64 => f64 = 0.0, given, "0", "1/Pa", NONNEG,
+        "1/beta of barrel, hoses and pipes together (0 = rigid)";
+    leak_internal "leak_internal": f64 => f64 = 0.0, given, "0", "m^3/(s*Pa)", NONNEG,
+        "laminar leakage across the piston, lower to upper";
+    leak_external_lower "leak_external_lower": f64 => f64 = 0.0, given, "0", "m^3/(s*Pa)", NONNEG,
+        "leakage from the lower chamber to tank";
+    leak_external_upper "leak_external_upper": f64 => f64 = 0.0, given, "0", "m^3/(s*Pa)", NONNEG,
+        "leakage from the upper chamber to tank (rod seal)";
+    friction_coulomb "friction_coulomb": f64 => f64 = 0.0, given, "0", "N", NONNEG,
+        "Coulomb force of the seals at zero pressure";
+    friction_pressure "friction_pressure": f64 => f64 = 0.0, given, "0", "N/Pa", NONNEG,
+        "growth of the Coulomb force with chamber pressure";
+    friction_breakaway_ratio "friction_breakaway_ratio": f64 => f64 = 1.0, given, "1", "-",
+        Range::at_least(1.0, "the breakaway force is at least the Coulomb force"),
+        "breakaway force over Coulomb force (1 = no Stribeck peak)";
+    friction_v_breakaway "friction_v_breakaway": f64 => f64 = 0.005, given, "0.005", "m/s", POS,
+        "velocity of the breakaway (Stribeck) peak";
+    friction_viscous "friction_viscous": f64 => f64 = 0.0, given, "0", "N*s/m", NONNEG,
+        "seal viscous friction, added to Eq. 13's c";
+    stop_stiffness "stop_stiffness": f64 => f64 = 0.0, given, "0", "N/m", NONNEG,
+        "end-stop contact stiffness at x = 0 and x = S (0 = no end stops)";
+    stop_damping "stop_damping": f64 => f64 = 0.0, given, "0", "N*s/m", NONNEG, "end-stop contact damping";
+    hold "hold": Hold => Hold = Hold::Locked, given, "locked", "-", Range::ANY,
+        "what the valve does at the stop: locked, or rod_vented (rod chamber to tank)";
+    vent_conductance "vent_conductance": f64 => f64 = 1e-8, given, "1e-8", "m^3/(s*Pa)", POS,
+        "rod chamber to tank conductance when hold = rod_vented";
+    p_tank "p_tank": f64 => f64 = 0.0, given, "0", "Pa", Range::ANY, "tank pressure (gauge) of the vent line";
 }
 
 /// Keys whose value, when not set, comes from the oil.
@@ -343,7 +439,7 @@ impl Params {
         Params { h: Some(h), direction: Some(direction), ..Params::default() }
     }
 
-    /// Set one key. Numbers must be finite; strings go to `direction` and `oil`.
+    /// Set one key. Numbers must be finite; strings go to `direction`, `oil` and `hold`.
     pub fn set(&mut self, key: &str, value: Value) -> Result<(), ParamError> {
         let spec = key_spec(key)?;
         self.put(spec.key, value)
@@ -398,6 +494,9 @@ impl Params {
         if p.t_end <= p.t_move {
             return Err(range("t_end", p.t_end, &format!("(t_move = {}, inf)", p.t_move), "the record must extend past the stop"));
         }
+        if p.p_tank < -p.p_atm {
+            return Err(range("p_tank", p.p_tank, &format!("[-p_atm = {}, inf)", -p.p_atm), "a gauge pressure cannot be below vacuum"));
+        }
         let x_nominal = p.h + p.direction.sign() * p.speed * (p.t_move - p.t_ramp);
         if !(0.0..=p.stroke).contains(&x_nominal) {
             return Err(ParamError::StopOutsideStroke { x_nominal, h: p.h, stroke: p.stroke });
@@ -408,7 +507,7 @@ impl Params {
 
 /// The keys a check between keys involves, for pointing at the right line of a spec.
 pub const CROSS_CHECKS: &[(&str, &[&str])] =
-    &[("rod", &["rod", "bore"]), ("H", &["H", "stroke"]), ("t_ramp", &["t_ramp", "t_move"]), ("t_end", &["t_end", "t_move"])];
+    &[("rod", &["rod", "bore"]), ("H", &["H", "stroke"]), ("t_ramp", &["t_ramp", "t_move"]), ("t_end", &["t_end", "t_move"]), ("p_tank", &["p_tank", "p_atm"])];
 
 fn range(key: &str, value: f64, allowed: &str, why: &str) -> ParamError {
     ParamError::OutOfRange { key: key.to_string(), value, allowed: allowed.to_string(), why: why.to_string() }

@@ -55,7 +55,7 @@ impl OdeSystem<NB> for Batch<'_> {
     #[inline(always)]
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; NB]) -> [f64; NB] {
         let q = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| y[k * LANES + l]));
-        let f = physics::rhs(&self.coeffs, piece.at(t), [q(0), q(1), q(2), q(3)]);
+        let f = physics::rhs(&self.coeffs, piece.at(t), piece.held, [q(0), q(1), q(2), q(3)]);
         std::array::from_fn(|i| f[i / LANES].0[i % LANES])
     }
 
@@ -178,10 +178,12 @@ pub struct LaneWorkspace {
     pub extrema: [Vec<Extremum>; LANES],
 }
 
-/// Whether two cases can share a batch: the same breakpoints and valve law.
+/// Whether two cases can share a batch: the same breakpoints and valve law, and the same
+/// extension terms on (the right-hand side branches on them once per batch, not per lane:
+/// `Coeffs::gather` takes them from lane 0).
 fn same_schedule(a: &Cylinder, b: &Cylinder) -> bool {
     let (p, q) = (&a.inputs, &b.inputs);
-    p.t_ramp == q.t_ramp && p.t_move == q.t_move && p.t_end == q.t_end
+    p.t_ramp == q.t_ramp && p.t_move == q.t_move && p.t_end == q.t_end && a.terms() == b.terms()
 }
 
 /// Simulate `cyls` in order, batching runs of `LANES` consecutive cases with the same schedule

@@ -121,7 +121,7 @@ impl Tracker {
         if d.f0[V] * d.f1[V] < 0.0 && self.could_extend(&d, V, (-self.v_abs_max, self.v_abs_max)) {
             let t = find_root(d.t0, d.t1, d.f0[V], d.f1[V], |t| {
                 let y = step.dense(t);
-                step.cylinder().rhs_with_valve(piece.at(t), &y)[V]
+                step.cylinder().rhs_on(&piece, t, &y)[V]
             });
             let y = step.dense(t);
             self.include(&y);

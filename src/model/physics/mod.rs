@@ -8,16 +8,75 @@
 //! - [`valve`]: the valve command u(t), its smooth pieces and breakpoints, the commanded speed.
 //! - [`chamber`]: the chamber lengths V/A and the pressure rates of Eq. (2)-(3).
 //! - [`piston`]: the force balance of Eq. (1).
+//! - MODEL-EXTENSIONS.md, each off by default: [`air`] (air in the oil, wall compliance: the
+//!   effective bulk modulus), [`leakage`] (internal and external leakage, the vented rod
+//!   chamber), [`friction`] (seal friction), [`stops`] (end stops).
 //!
-//! [`rhs`] composes them into dy/dt for y = (x, v, p_L, p_U).
+//! [`rhs`] composes them into dy/dt for y = (x, v, p_L, p_U). With every extension term off it
+//! takes the paper's path, operation for operation: the terms are branches not taken, never
+//! zeros multiplied, so the paper model stays bit-identical.
 
+pub mod air;
 pub mod chamber;
+pub mod friction;
+pub mod leakage;
 pub mod piston;
 pub mod real;
+pub mod stops;
 pub mod valve;
 
 pub use real::{Lanes, Real};
 pub use valve::ValvePiece;
+
+/// Which extension terms of MODEL-EXTENSIONS.md are on for a case. Cases batched in lanes share
+/// them (`crate::simulate::batch`), so they are plain booleans, not lanes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Terms {
+    /// α > 0: entrained air (E_air).
+    pub air: bool,
+    /// C_w > 0: wall compliance.
+    pub wall: bool,
+    /// C_i, C_eL or C_eU > 0: leakage.
+    pub leak: bool,
+    /// `hold = "rod_vented"`: the rod chamber vents to the tank after the stop.
+    pub vent: bool,
+    /// F_C0, f_p or f_v > 0: seal friction.
+    pub friction: bool,
+    /// K_s > 0: end stops.
+    pub stops: bool,
+}
+
+impl Terms {
+    /// Whether any extension term is on (else the model is the paper's).
+    #[inline(always)]
+    pub fn any(&self) -> bool {
+        self.air || self.wall || self.leak || self.vent || self.friction || self.stops
+    }
+    /// Whether the bulk modulus depends on the pressure (air or wall).
+    #[inline(always)]
+    pub fn compliance(&self) -> bool {
+        self.air || self.wall
+    }
+    /// Whether any flow other than the valve's enters or leaves a chamber (leakage or vent).
+    #[inline(always)]
+    pub fn flows(&self) -> bool {
+        self.leak || self.vent
+    }
+    /// The names of the terms that are on, e.g. `["air", "friction"]`.
+    pub fn names(&self) -> Vec<&'static str> {
+        [
+            (self.air, "air"),
+            (self.wall, "wall"),
+            (self.leak, "leakage"),
+            (self.vent, "vent"),
+            (self.friction, "friction"),
+            (self.stops, "stops"),
+        ]
+        .into_iter()
+        .filter_map(|(on, n)| on.then_some(n))
+        .collect()
+    }
+}
 
 /// The coefficients of the right-hand side of one case (`R = f64`) or of `L` cases lane by lane
 /// (`R = Lanes<L>`). Built once per case from its inputs and derived quantities.
@@ -43,10 +102,47 @@ pub struct Coeffs<R> {
     pub damping: R,
     /// 1/m, 1/kg.
     pub inv_mass: R,
+    /// Which extension terms are on; the fields below are read only by their own term.
+    pub terms: Terms,
+    /// α, undissolved air per liquid volume at p_a.
+    pub air_fraction: R,
+    /// 1/n, the inverse polytropic index.
+    pub inv_polytropic: R,
+    /// p_a, Pa.
+    pub p_atm: R,
+    /// C_w, 1/Pa.
+    pub wall_compliance: R,
+    /// C_i, m³/(s·Pa).
+    pub leak_internal: R,
+    /// C_eL, m³/(s·Pa).
+    pub leak_external_lower: R,
+    /// C_eU, m³/(s·Pa).
+    pub leak_external_upper: R,
+    /// G, m³/(s·Pa).
+    pub vent_conductance: R,
+    /// p_t, Pa (gauge).
+    pub p_tank: R,
+    /// F_C0, N.
+    pub friction_coulomb: R,
+    /// f_p, N/Pa.
+    pub friction_pressure: R,
+    /// √(2e)·(r_b − 1), the Stribeck peak's gain.
+    pub stribeck_gain: R,
+    /// 1/v_St = 1/(√2 v_brk), s/m.
+    pub inv_v_stribeck: R,
+    /// 1/v_Coul = 10/v_brk, s/m.
+    pub inv_v_coulomb: R,
+    /// f_v, N·s/m.
+    pub friction_viscous: R,
+    /// K_s, N/m.
+    pub stop_stiffness: R,
+    /// D_s, N·s/m.
+    pub stop_damping: R,
 }
 
 impl<const L: usize> Coeffs<Lanes<L>> {
-    /// The coefficients of `L` cases side by side, lane `l` from `cases[l]`.
+    /// The coefficients of `L` cases side by side, lane `l` from `cases[l]`. The cases must
+    /// share their [`Terms`] (the batcher groups them so); they are taken from lane 0.
     #[inline]
     pub fn gather(cases: [&Coeffs<f64>; L]) -> Self {
         let g = |f: fn(&Coeffs<f64>) -> f64| Lanes(std::array::from_fn(|l| f(cases[l])));
@@ -61,13 +157,36 @@ impl<const L: usize> Coeffs<Lanes<L>> {
             weight: g(|c| c.weight),
             damping: g(|c| c.damping),
             inv_mass: g(|c| c.inv_mass),
+            terms: cases[0].terms,
+            air_fraction: g(|c| c.air_fraction),
+            inv_polytropic: g(|c| c.inv_polytropic),
+            p_atm: g(|c| c.p_atm),
+            wall_compliance: g(|c| c.wall_compliance),
+            leak_internal: g(|c| c.leak_internal),
+            leak_external_lower: g(|c| c.leak_external_lower),
+            leak_external_upper: g(|c| c.leak_external_upper),
+            vent_conductance: g(|c| c.vent_conductance),
+            p_tank: g(|c| c.p_tank),
+            friction_coulomb: g(|c| c.friction_coulomb),
+            friction_pressure: g(|c| c.friction_pressure),
+            stribeck_gain: g(|c| c.stribeck_gain),
+            inv_v_stribeck: g(|c| c.inv_v_stribeck),
+            inv_v_coulomb: g(|c| c.inv_v_coulomb),
+            friction_viscous: g(|c| c.friction_viscous),
+            stop_stiffness: g(|c| c.stop_stiffness),
+            stop_damping: g(|c| c.stop_damping),
         }
     }
 }
 
-/// dy/dt of Eq. (1)-(3) for y = (x, v, p_L, p_U) with the valve command `u` given.
+/// dy/dt of Eq. (1)-(3) for y = (x, v, p_L, p_U) with the valve command `u` given; `held` is
+/// true after the stop (t ≥ T: the vent of `hold = "rod_vented"` is open). With every extension
+/// term off this is exactly the paper's right-hand side; otherwise [`rhs_extended`].
 #[inline(always)]
-pub fn rhs<R: Real>(c: &Coeffs<R>, u: f64, y: [R; 4]) -> [R; 4] {
+pub fn rhs<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
+    if c.terms.any() {
+        return rhs_extended(c, u, held, y);
+    }
     let [x, v, pl, pu] = y;
     let q = valve::commanded_speed(c, u);
     let (ll, lu) = chamber::lengths(c, x);
@@ -78,4 +197,14 @@ pub fn rhs<R: Real>(c: &Coeffs<R>, u: f64, y: [R; 4]) -> [R; 4] {
         dpl,                                 // Eq. (2)
         dpu,                                 // Eq. (3)
     ]
+}
+
+/// dy/dt of MODEL-EXTENSIONS.md's state equations, each term only if it is on.
+#[inline]
+pub fn rhs_extended<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
+    let [x, v, pl, pu] = y;
+    let q = valve::commanded_speed(c, u);
+    let (ll, lu) = chamber::lengths(c, x);
+    let (dpl, dpu) = chamber::pressure_rates_extended(c, held, ll, lu, q, v, pl, pu);
+    [v, piston::acceleration_extended(c, x, v, pl, pu), dpl, dpu]
 }

@@ -7,3 +7,17 @@ use super::{Coeffs, Real};
 pub fn acceleration<R: Real>(c: &Coeffs<R>, v: R, pl: R, pu: R) -> R {
     (pl * c.area_lower - pu * c.area_upper - c.weight - c.damping * v) * c.inv_mass
 }
+
+/// dv/dt with the extension terms (MODEL-EXTENSIONS.md, "State equations"):
+/// m dv/dt = p_L A_L − p_U A_U − m g − c v − F_f + F_s, each of F_f, F_s only if its term is on.
+#[inline(always)]
+pub fn acceleration_extended<R: Real>(c: &Coeffs<R>, x: R, v: R, pl: R, pu: R) -> R {
+    let mut f = pl * c.area_lower - pu * c.area_upper - c.weight - c.damping * v;
+    if c.terms.friction {
+        f = f - super::friction::force(c, v, pl, pu);
+    }
+    if c.terms.stops {
+        f = f + super::stops::force(c, x, v);
+    }
+    f * c.inv_mass
+}

@@ -39,6 +39,9 @@ pub struct ValvePiece {
     pub u0: f64,
     /// du/dt on the piece, 1/s.
     pub slope: f64,
+    /// The piece after the stop (t ≥ T): the valve is closed and, with `hold = "rod_vented"`,
+    /// the vent line is open.
+    pub held: bool,
 }
 
 impl ValvePiece {
@@ -48,13 +51,13 @@ impl ValvePiece {
     pub fn between(tau: f64, t_move: f64, t0: f64, t1: f64) -> ValvePiece {
         let tm = 0.5 * (t0 + t1);
         if tm >= t_move || tm < 0.0 {
-            ValvePiece { u0: 0.0, slope: 0.0 }
+            ValvePiece { u0: 0.0, slope: 0.0, held: tm >= t_move }
         } else if tau > 0.0 && tm < tau {
-            ValvePiece { u0: 0.0, slope: 1.0 / tau }
+            ValvePiece { u0: 0.0, slope: 1.0 / tau, held: false }
         } else if tau > 0.0 && tm > t_move - tau {
-            ValvePiece { u0: t_move / tau, slope: -1.0 / tau }
+            ValvePiece { u0: t_move / tau, slope: -1.0 / tau, held: false }
         } else {
-            ValvePiece { u0: 1.0, slope: 0.0 }
+            ValvePiece { u0: 1.0, slope: 0.0, held: false }
         }
     }
 

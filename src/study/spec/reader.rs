@@ -583,6 +583,7 @@ fn kind_name(kind: KeyKind) -> &'static str {
         KeyKind::Number => "number",
         KeyKind::Direction => "string, \"hoist\" or \"lower\",",
         KeyKind::Oil => "string naming an oil",
+        KeyKind::Hold => "string, \"locked\" or \"rod_vented\",",
     }
 }
 

@@ -18,7 +18,7 @@ pub mod tracker;
 pub use batch::{simulate_group, LaneWorkspace, LANES};
 pub use output::{RunOutput, Status};
 pub use settings::{MethodKind, SolverSettings};
-pub use tracker::Extremum;
+pub use tracker::{Extremum, CREEP_SPEED};
 
 use crate::model::linear;
 use crate::model::{Cylinder, N_STATE};

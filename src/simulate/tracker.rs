@@ -11,6 +11,11 @@ use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::events::{find_root, hermite_range};
 use crate::ode::{Method, StepData, StepView};
 
+/// With seal friction on, an x extremum is kept only if |v| rose above `CREEP_SPEED · v_Coul`
+/// (v_Coul = v_brk/10) since the last kept extremum; slower motion is creep of the stuck piston
+/// (the friction is then above 96 % of F_C), not a swing (MODEL.md, "Model extensions").
+pub const CREEP_SPEED: f64 = 2.0;
+
 /// An extremum of x in the post-stop window.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Extremum {
@@ -64,11 +69,13 @@ pub(crate) struct Tracker {
     pub(super) v_abs_max: f64,
     pub(super) pl: (f64, f64),
     pub(super) pu: (f64, f64),
+    /// Largest |v| at a post-stop step start since the last kept x extremum (creep filter).
+    pub(super) v_swing: f64,
 }
 
 impl Tracker {
     pub(crate) fn new(t_move: f64, y0: &[f64; N_STATE]) -> Self {
-        let mut tr = Tracker { t_move, x_stop: f64::NAN, x_end: y0[X], v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY) };
+        let mut tr = Tracker { t_move, x_stop: f64::NAN, x_end: y0[X], v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY), v_swing: 0.0 };
         tr.include(y0);
         tr
     }
@@ -91,10 +98,13 @@ impl Tracker {
         }
         self.x_end = d.y1[X];
 
-        let cyl = step.cylinder();
         let post_stop = d.t0 >= self.t_move;
         let (v0, v1) = (d.y0[V], d.y1[V]);
+        if post_stop {
+            self.v_swing = self.v_swing.max(v0.abs());
+        }
 
+        let terms = step.cylinder().terms();
         // x extrema in the post-stop window: v changes sign. With the valve closed the pressures
         // are stationary at the same instant (dp/dt ∝ −v), so this root serves them too.
         if post_stop {
@@ -103,10 +113,38 @@ impl Tracker {
             if is_max || is_min {
                 let t = if v1 == 0.0 { d.t1 } else { find_root(d.t0, d.t1, v0, v1, |t| step.dense_component(t, V)) };
                 let y = step.dense(t);
-                extrema.push(Extremum { t, x: y[X], is_max });
+                // With seal friction the piston sticks, and the smooth friction law lets it creep
+                // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no
+                // real swing. Such an extremum (|v| at the step ends since the last kept
+                // extremum never above CREEP_SPEED·v_Coul, or of the same kind as the last kept
+                // one because its partner was dropped) is not a turning point of the motion.
+                let creep = terms.friction
+                    && extrema.last().is_some_and(|last| {
+                        last.is_max == is_max || self.v_swing < CREEP_SPEED * 0.1 * step.cylinder().inputs.friction_v_breakaway
+                    });
+                if !creep {
+                    extrema.push(Extremum { t, x: y[X], is_max });
+                    self.v_swing = 0.0;
+                }
                 self.include(&y);
             }
-        } else {
+        }
+        if terms.flows() {
+            // With leakage or a vent the pressures are no longer stationary where v = s u v_s
+            // (nor at the x extrema): each pressure's extrema are the sign changes of its own
+            // derivative, over the whole record, located on the dense state.
+            for (i, range) in [(PL, self.pl), (PU, self.pu)] {
+                if d.f0[i] * d.f1[i] < 0.0 && self.could_extend(&d, i, range) {
+                    let t = find_root(d.t0, d.t1, d.f0[i], d.f1[i], |t| {
+                        let y = step.dense(t);
+                        step.cylinder().rhs_on(&piece, t, &y)[i]
+                    });
+                    let y = step.dense(t);
+                    self.include(&y);
+                }
+            }
+        } else if !post_stop {
+            let cyl = step.cylinder();
             // Pressure extrema before the stop: v = s u v_s inside the step (Eq. 2-3).
             let g0 = cyl.commanded_speed(&piece, d.t0) - v0;
             let g1 = cyl.commanded_speed(&piece, d.t1) - v1;

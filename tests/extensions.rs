@@ -1,0 +1,354 @@
+//! MODEL-EXTENSIONS.md: the checks with a closed form or a limit, one test each.
+
+use hydrosweep::model::linear::{analyse, hold_matrix};
+use hydrosweep::model::physics::{self, air, friction, stops, Lanes};
+use hydrosweep::model::{Cylinder, Direction, OilCatalog, Params, PL, PU, V, X};
+use hydrosweep::simulate::{simulate_with, Sampler, Workspace};
+use hydrosweep::{simulate, SolverSettings, Status};
+use std::f64::consts::PI;
+
+fn case(h: f64, dir: Direction, set: &[(&str, &str)]) -> Cylinder {
+    let mut p = Params::new(h, dir);
+    for (k, v) in set {
+        p.set_str(k, v).unwrap();
+    }
+    p.resolve(&OilCatalog::default()).unwrap()
+}
+
+/// The run's x extrema (t, x, is_max) in the post-stop window.
+fn extrema(c: &Cylinder) -> (hydrosweep::RunOutput, Vec<(f64, f64, bool)>) {
+    let mut ws = Workspace::default();
+    let o = simulate_with(c, &SolverSettings::default(), &mut ws, None);
+    (o, ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect())
+}
+
+/// A time series sampled every `dt`.
+fn series(c: &Cylinder, dt: f64) -> Vec<(f64, [f64; 4])> {
+    let mut out = Vec::new();
+    let mut sink = |t: f64, y: &[f64; 4]| out.push((t, *y));
+    let o = simulate_with(c, &SolverSettings::default(), &mut Workspace::default(), Some(Sampler { dt, sink: &mut sink }));
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    out
+}
+
+/// MODEL-EXTENSIONS.md's leakage eigenvalue to first order in C.
+fn eig3_first_order(c: &Cylinder) -> f64 {
+    let (p, d) = (&c.inputs, &c.derived);
+    let x = d.x_nominal;
+    let (al, au) = (d.area_lower, d.area_upper);
+    let (vl, vu) = (c.volume_lower(x), c.volume_upper(x));
+    -p.bulk_modulus * (p.leak_internal * (al - au).powi(2) + p.leak_external_lower * au * au + p.leak_external_upper * al * al)
+        / (vl * au * au + vu * al * al)
+}
+
+#[test]
+fn every_term_is_off_by_default() {
+    let c = case(5.0, Direction::Hoist, &[]);
+    assert!(!c.terms().any(), "{:?}", c.terms());
+    assert!(c.terms().names().is_empty());
+    for (k, v, name) in [
+        ("air_fraction", "0.005", "air"),
+        ("wall_compliance", "7e-11", "wall"),
+        ("leak_internal", "1e-12", "leakage"),
+        ("leak_external_lower", "1e-12", "leakage"),
+        ("leak_external_upper", "1e-12", "leakage"),
+        ("hold", "rod_vented", "vent"),
+        ("friction_coulomb", "5000", "friction"),
+        ("friction_pressure", "1e-4", "friction"),
+        ("friction_viscous", "100", "friction"),
+        ("stop_stiffness", "1e9", "stops"),
+    ] {
+        let c = case(5.0, Direction::Hoist, &[(k, v)]);
+        assert_eq!(c.terms().names(), vec![name], "{k}");
+    }
+    // Keys that only shape a term do not switch it on.
+    for (k, v) in [("polytropic_index", "1.4"), ("p_atm", "1e5"), ("friction_breakaway_ratio", "1.5"), ("friction_v_breakaway", "0.01"),
+        ("stop_damping", "1e6"), ("vent_conductance", "1e-6"), ("p_tank", "2e5")]
+    {
+        assert!(!case(5.0, Direction::Hoist, &[(k, v)]).terms().any(), "{k}");
+    }
+}
+
+/// With every term off the right-hand side is MODEL.md's equivalent form, operation for
+/// operation (the whole-output bit-identity is the sweep comparison of the report).
+#[test]
+fn paper_rhs_is_unchanged_with_every_term_off() {
+    let c = case(5.0, Direction::Hoist, &[]);
+    let (p, d) = (&c.inputs, &c.derived);
+    for (u, y) in [(1.0, [5.1, 0.03, 7.4e6, 1.1e6]), (0.0, [5.2, -0.01, 7.6e6, 0.9e6]), (0.3, [0.01, 0.2, -2e5, 3e6])] {
+        let (ll, lu) = (y[X] + p.dead_length, p.stroke - y[X] + p.dead_length);
+        let q = d.sign * u * p.speed;
+        let e_over = p.bulk_modulus / (ll * lu);
+        let expect = [
+            y[V],
+            (y[PL] * d.area_lower - y[PU] * d.area_upper - d.weight - d.damping_c * y[V]) * d.inv_mass,
+            e_over * lu * (q - y[V]),
+            e_over * ll * (y[V] - q),
+        ];
+        let got = c.rhs_with_valve(u, &y);
+        assert_eq!(got.map(f64::to_bits), expect.map(f64::to_bits), "u={u} y={y:?}");
+        // The held piece (the vent's switch) changes nothing without a vent.
+        let held = physics::rhs(&c.coeffs, u, true, y);
+        assert_eq!(held.map(f64::to_bits), expect.map(f64::to_bits));
+    }
+}
+
+/// A lane of a batch computes exactly the bits of the scalar right-hand side, with every term on.
+#[test]
+fn lanes_equal_scalar_with_every_term_on() {
+    let all = [
+        ("air_fraction", "0.01"), ("polytropic_index", "1.3"), ("wall_compliance", "7e-11"), ("leak_internal", "1e-12"),
+        ("leak_external_lower", "2e-13"), ("leak_external_upper", "3e-13"), ("friction_coulomb", "4000"), ("friction_pressure", "1e-4"),
+        ("friction_breakaway_ratio", "1.4"), ("friction_v_breakaway", "0.004"), ("friction_viscous", "300"), ("stop_stiffness", "1e9"),
+        ("stop_damping", "1e6"), ("hold", "rod_vented"), ("p_tank", "1e5"),
+    ];
+    let cyls: Vec<Cylinder> = [(0.5, Direction::Hoist), (5.0, Direction::Hoist), (9.0, Direction::Lower), (2.0, Direction::Lower)]
+        .iter()
+        .map(|&(h, d)| case(h, d, &all))
+        .collect();
+    let lanes = physics::Coeffs::<Lanes<4>>::gather(std::array::from_fn(|l| &cyls[l].coeffs));
+    let ys = [[-1e-4, -0.02, 7e6, 1e6], [5.1, 0.03, 7.4e6, -5e4], [10.0003, 0.001, 3e5, 2e7], [2.0, -0.03, 1e7, 2e6]];
+    for held in [false, true] {
+        let lane_y: [Lanes<4>; 4] = std::array::from_fn(|q| Lanes(std::array::from_fn(|l| ys[l][q])));
+        let f = physics::rhs(&lanes, 0.7, held, lane_y);
+        for l in 0..4 {
+            let scalar = physics::rhs(&cyls[l].coeffs, 0.7, held, ys[l]);
+            let lane: [f64; 4] = std::array::from_fn(|q| f[q].0[l]);
+            assert_eq!(lane.map(f64::to_bits), scalar.map(f64::to_bits), "lane {l} held {held}");
+            assert!(scalar.iter().all(|v| v.is_finite()));
+        }
+    }
+}
+
+#[test]
+fn air_modulus_is_the_mixture_modulus() {
+    for n in [1.0, 1.2, 1.4] {
+        let c = case(5.0, Direction::Hoist, &[("air_fraction", "0.005"), ("polytropic_index", &n.to_string())]);
+        let (e, alpha, pa) = (c.inputs.bulk_modulus, c.inputs.air_fraction, c.inputs.p_atm);
+        // V_mix(p) with the liquid compressing at E, for V_l0 = 1.
+        let v_mix = |p: f64| (1.0 - p / e) + alpha * (pa / (p + pa)).powf(1.0 / n);
+        for p in [-9.0e4, -5.0e4, 0.0, 1.0e5, 1.0e6, 1.0e7, 3.0e7] {
+            let h = 1e-4 * (p + pa);
+            let dv = (v_mix(p + h) - v_mix(p - h)) / (2.0 * h);
+            let v0 = 1.0 + alpha * (pa / (p + pa)).powf(1.0 / n); // V_mix's volume at p, liquid at V_l0
+            let expect = v0 / -dv;
+            let got = air::air_modulus(&c.coeffs, p);
+            assert!((got / expect - 1.0).abs() < 1e-7, "n={n} p={p}: {got} vs {expect}");
+            assert_eq!(air::effective_modulus(&c.coeffs, p), got);
+        }
+        // Limits: E as p → ∞, n·p_abs as p_abs → 0.
+        let big = air::air_modulus(&c.coeffs, 1e12);
+        assert!((big / e - 1.0).abs() < 1e-6, "{big}");
+        for p_abs in [1e-6, 1e-4] {
+            let small = air::air_modulus(&c.coeffs, p_abs - pa);
+            assert!((small / (n * p_abs) - 1.0).abs() < 1e-3, "n={n} p_abs={p_abs}: {small}");
+        }
+    }
+    // Wall compliance: 1/E_eff = 1/E_air + C_w (here with no air: 1/E + C_w).
+    let c = case(5.0, Direction::Hoist, &[("wall_compliance", "7e-11")]);
+    let got = air::effective_modulus(&c.coeffs, 1e6);
+    let expect = 1.0 / (1.0 / c.inputs.bulk_modulus + 7e-11);
+    assert!((got / expect - 1.0).abs() < 1e-14, "{got} {expect}");
+}
+
+/// The leakage eigenvalue against its first-order formula, for leakage conductances that make
+/// |eig3|/ω_n range from 1e-13 to 1e-3: the relative error is of first order in that ratio.
+#[test]
+fn leakage_eig3_first_order() {
+    for (h, dir) in [(5.0, Direction::Hoist), (2.0, Direction::Lower)] {
+        for mix in [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.5, 0.2)] {
+            // C such that the formula gives eig3 = −ε ω_n.
+            let unit = case(h, dir, &[("leak_internal", &mix.0.to_string()), ("leak_external_lower", &mix.1.to_string()), ("leak_external_upper", &mix.2.to_string())]);
+            let omega = analyse(&case(h, dir, &[])).unwrap().f_n_lin * 2.0 * PI;
+            let per_c = -eig3_first_order(&unit);
+            for k in 0..=10 {
+                let eps = 10f64.powi(-13 + k);
+                let scale = eps * omega / per_c;
+                let c = case(h, dir, &[
+                    ("leak_internal", &(mix.0 * scale).to_string()),
+                    ("leak_external_lower", &(mix.1 * scale).to_string()),
+                    ("leak_external_upper", &(mix.2 * scale).to_string()),
+                ]);
+                let lin = analyse(&c).unwrap();
+                let (got, expect) = (lin.eig[2], eig3_first_order(&c));
+                assert_eq!(got.im, 0.0);
+                let rel = (got.re / expect - 1.0).abs();
+                assert!(rel < 1e-6 + 3.0 * eps, "{dir} H={h} mix={mix:?} eps={eps:e}: eig3 {} vs {expect} ({rel:e})", got.re);
+                // The pair stays first, conjugate, positive imaginary part first.
+                assert!(lin.eig[0].im > 0.0 && lin.eig[1].im == -lin.eig[0].im);
+            }
+        }
+    }
+}
+
+/// Internal leakage alone: the pressures approach p_L = p_U = m g/(A_L − A_U) with the time
+/// constant −1/eig3.
+#[test]
+fn internal_leakage_drifts_to_equal_pressures() {
+    let c = case(5.0, Direction::Hoist, &[("leak_internal", "1e-10"), ("t_end", "105")]);
+    let lin = analyse(&c).unwrap();
+    let eig3 = lin.eig[2].re;
+    let p_eq = c.derived.weight / (c.derived.area_lower - c.derived.area_upper);
+    let ts = series(&c, 0.01);
+    let at = |t: f64| ts[(t / 0.01).round() as usize].1;
+    // Late in the record the oscillation (which decays ~6x faster) is gone: a pure exponential.
+    let (t1, t2) = (25.0, 55.0);
+    for i in [PL, PU] {
+        let rate = ((at(t2)[i] - p_eq) / (at(t1)[i] - p_eq)).ln() / (t2 - t1);
+        assert!((rate / eig3 - 1.0).abs() < 0.03, "p{i}: rate {rate} vs eig3 {eig3}");
+        let end = at(105.0)[i];
+        assert!((end / p_eq - 1.0).abs() < 2e-3, "p{i}: {end} vs {p_eq}");
+    }
+}
+
+/// Coulomb friction alone: maxima fall and minima rise by 4 F_C/k_hyd per cycle, and the motion
+/// stops at the first turning point where k_hyd·|x − centre| < F_brk.
+#[test]
+fn coulomb_decrement_and_stop() {
+    for (h, dir, fc) in [(5.0, Direction::Hoist, 2000.0), (5.0, Direction::Lower, 1000.0)] {
+        // c ≈ 0 (k_delta tiny) so that friction alone damps; v_brk small against v_s.
+        let c = case(h, dir, &[("friction_coulomb", &fc.to_string()), ("friction_v_breakaway", "1e-4"), ("k_delta", "1e-6")]);
+        let (o, ext) = extrema(&c);
+        assert_eq!(o.status, Status::Ok, "{}", o.message);
+        let k = analyse(&c).unwrap().k_hyd;
+        let dec = 4.0 * fc / k;
+        let maxima: Vec<f64> = ext.iter().filter(|e| e.2).map(|e| e.1).collect();
+        let minima: Vec<f64> = ext.iter().filter(|e| !e.2).map(|e| e.1).collect();
+        assert!(maxima.len() >= 3 && minima.len() >= 3, "{ext:?}");
+        for w in maxima.windows(2) {
+            assert!(((w[0] - w[1]) / dec - 1.0).abs() < 0.03, "{dir}: maxima {w:?}, 4F/k = {dec}");
+        }
+        for w in minima.windows(2) {
+            assert!(((w[1] - w[0]) / dec - 1.0).abs() < 0.03, "{dir}: minima {w:?}, 4F/k = {dec}");
+        }
+        // The centre: (max + next min)/2 = centre ± F_C/k_hyd, alternately.
+        let centre = 0.25 * (ext[0].1 + ext[1].1) + 0.25 * (ext[1].1 + ext[2].1);
+        let f_brk = fc; // r_b = 1
+        let (last, rest) = ext.split_last().unwrap();
+        for e in rest {
+            assert!(k * (e.1 - centre).abs() > f_brk, "{dir}: stuck at {e:?} but the motion went on");
+        }
+        // The last turning point sticks, or the half-swing from it ends short of the centre (its
+        // end point a − 2F_C/k_hyd on the same side, where k_hyd·distance < F_brk): the smooth
+        // friction law then turns the approach into creep, with no sign change of v.
+        let a = (last.1 - centre).abs();
+        assert!(k * a < f_brk || (a < 2.0 * fc / k && k * (2.0 * fc / k - a) < f_brk), "{dir}: the motion should stop after {last:?}");
+        assert!(last.0 < c.inputs.t_end - 2.0, "{dir}: the motion should stop early, last extremum at {}", last.0);
+    }
+}
+
+/// Seal friction with the default v_brk: the swing dies within a few cycles and the creep of the
+/// stuck piston makes no extrema.
+#[test]
+fn friction_stops_the_swing_without_creep_extrema() {
+    let c = case(5.0, Direction::Hoist, &[("friction_coulomb", "5000")]);
+    let (o, ext) = extrema(&c);
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    assert!(ext.len() <= 8, "{} extrema: {ext:?}", ext.len());
+    for w in ext.windows(2) {
+        assert_ne!(w[0].2, w[1].2, "extrema alternate");
+    }
+    assert!(ext.last().unwrap().0 < c.inputs.t_move + 2.0, "{ext:?}");
+}
+
+/// Rod vented with a large conductance: the rod chamber no longer stiffens the hold, and
+/// f_d_lin → √(E_L A_L²/(m V_L))/2π.
+#[test]
+fn vented_hold_frequency_with_large_conductance() {
+    for (h, dir) in [(5.0, Direction::Hoist), (8.0, Direction::Lower)] {
+        let base = case(h, dir, &[]);
+        let (d, p) = (&base.derived, &base.inputs);
+        let expect = (p.bulk_modulus * d.area_lower.powi(2) / (p.mass * base.volume_lower(d.x_nominal))).sqrt() / (2.0 * PI);
+        let mut last = f64::INFINITY;
+        for g in [1e-6, 1e-4, 1e-2] {
+            let c = case(h, dir, &[("hold", "rod_vented"), ("vent_conductance", &g.to_string())]);
+            let lin = analyse(&c).unwrap();
+            let rel = (lin.f_d_lin / expect - 1.0).abs();
+            assert!(rel <= last * 1.01 + 1e-9, "{dir} G={g}: converges ({rel:e} after {last:e})");
+            last = rel;
+            // The real (vent) eigenvalue is the largest in modulus and still eig3.
+            assert!(lin.eig[2].im == 0.0 && lin.eig[2].norm() > lin.eig[0].norm());
+        }
+        assert!(last < 1e-4, "{dir}: f_d_lin vs √(E A_L²/(m V_L))/2π: {last:e}");
+    }
+    // The spec's example: G = 1e-8 gives eig3 about −63 s⁻¹ against a pair of modulus about 19.
+    let lin = analyse(&case(5.0, Direction::Hoist, &[("hold", "rod_vented")])).unwrap();
+    assert!((lin.eig[2].re + 63.0).abs() < 1.0 && (lin.eig[0].norm() - 19.0).abs() < 0.5, "{:?}", lin.eig);
+}
+
+/// The vent opens only at the stop: before T the run equals the locked run bit for bit.
+#[test]
+fn vent_opens_at_the_stop() {
+    let locked = case(5.0, Direction::Hoist, &[("friction_viscous", "1e-30")]);
+    let vented = case(5.0, Direction::Hoist, &[("friction_viscous", "1e-30"), ("hold", "rod_vented"), ("vent_conductance", "1e-9")]);
+    let (a, b) = (series(&locked, 0.05), series(&vented, 0.05));
+    for ((ta, ya), (_, yb)) in a.iter().zip(&b) {
+        if *ta <= 4.9 {
+            assert_eq!(ya, yb, "t = {ta}");
+        }
+    }
+    // After it the rod chamber drains towards the tank.
+    let end = b.last().unwrap().1;
+    assert!(end[PU] < 0.5 * a.last().unwrap().1[PU], "{end:?}");
+}
+
+/// MODEL.md's valve ramp: during the move, after the ramp-up, v oscillates about s·v_s with
+/// amplitude v_s·|sin(ωτ/2)/(ωτ/2)|, ω = 2π f_n at the start position.
+#[test]
+fn valve_ramp_sinc_amplitude() {
+    for (h, dir) in [(5.0, Direction::Hoist), (5.0, Direction::Lower)] {
+        let base = case(h, dir, &[]);
+        let (d, p) = (&base.derived, &base.inputs);
+        let k0 = p.bulk_modulus * (d.area_lower.powi(2) / base.volume_lower(h) + d.area_upper.powi(2) / base.volume_upper(h));
+        let omega = (k0 / p.mass).sqrt();
+        for arg in [0.5, 1.0, 2.0, 4.0] {
+            let tau = 2.0 * arg / omega;
+            let c = case(h, dir, &[("t_ramp", &tau.to_string())]);
+            let ts = series(&c, 1e-3);
+            let window = ts.iter().filter(|(t, _)| *t > tau + 0.01 && *t < tau + 1.0);
+            let (lo, hi) = window.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, y)| (lo.min(y[V]), hi.max(y[V])));
+            let amp = 0.5 * (hi - lo);
+            let expect = p.speed * (arg.sin() / arg).abs();
+            assert!((amp / expect - 1.0).abs() < 0.03, "{dir} ωτ/2={arg}: amplitude {amp} vs {expect}");
+            assert!((0.5 * (hi + lo) / (d.sign * p.speed) - 1.0).abs() < 0.03);
+        }
+    }
+}
+
+/// The end-stop force law: pushes only, zero inside the stroke.
+#[test]
+fn end_stop_force_law() {
+    let c = case(5.0, Direction::Hoist, &[("stop_stiffness", "1e9"), ("stop_damping", "1e6")]);
+    let s = c.inputs.stroke;
+    assert_eq!(stops::force(&c.coeffs, 5.0, 1.0), 0.0);
+    assert_eq!(stops::force(&c.coeffs, -1e-4, 0.0), 1e5);
+    assert_eq!(stops::force(&c.coeffs, -1e-4, -0.1), 1e5 + 1e5);
+    assert_eq!(stops::force(&c.coeffs, -1e-4, 0.2), 0.0); // leaving fast: no pull
+    assert!((stops::force(&c.coeffs, s + 1e-4, 0.0) + 1e5).abs() < 1e-3);
+    assert_eq!(stops::force(&c.coeffs, s + 1e-4, -0.2), 0.0);
+    // Friction: odd in v, F_C tanh for r_b = 1, zero at rest.
+    let f = case(5.0, Direction::Hoist, &[("friction_coulomb", "1000"), ("friction_breakaway_ratio", "1.5")]);
+    assert_eq!(friction::force(&f.coeffs, 0.0, 1e6, 1e6), 0.0);
+    assert_eq!(friction::force(&f.coeffs, 0.01, 0.0, 0.0), -friction::force(&f.coeffs, -0.01, 0.0, 0.0));
+    // The Stribeck peak is at v = v_brk (v_St = √2 v_brk) and there the force is F_brk.
+    let peak = friction::force(&f.coeffs, 0.005, 0.0, 0.0);
+    assert!((peak / 1500.0 - 1.0).abs() < 1e-8, "{peak}");
+    assert!(friction::force(&f.coeffs, 0.0045, 0.0, 0.0) < peak && friction::force(&f.coeffs, 0.0055, 0.0, 0.0) < peak);
+}
+
+/// A run driven onto an end stop: with K_s set it is stopped there by the contact, and rests
+/// with the contact force balancing the load.
+#[test]
+fn end_stop_holds_the_piston() {
+    // Lowering from H = 0.1 m onto x = 0 (x_nom = 0): the post-stop swing reaches below 0.
+    let t_move = 0.1 / (2.0 / 60.0);
+    let c = case(0.1, Direction::Lower, &[("t_move", &t_move.to_string()), ("t_end", "8"), ("stop_stiffness", "5e9"), ("stop_damping", "2e7")]);
+    let o = simulate(&c, &SolverSettings::default());
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    let free = simulate(&case(0.1, Direction::Lower, &[("t_move", &t_move.to_string()), ("t_end", "8")]), &SolverSettings::default());
+    let ts = series(&c, 1e-3);
+    let min_x = ts.iter().map(|(_, y)| y[X]).fold(f64::INFINITY, f64::min);
+    let free_min = free.x_center - free.x_amplitude;
+    assert!(min_x > free_min, "the stop limits the swing: {min_x} vs free {free_min}");
+    assert!(min_x > -1e-3, "{min_x}");
+}

@@ -71,7 +71,14 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         let meta = sink::file_metadata(None, None, TimeSeries::units_json());
         sink::write_parquet_atomic(path, TimeSeries::schema(), &[ts.batch()], meta)?;
     }
-    Ok(if args.json { record_json(&record) } else { record_table(&record) })
+    Ok(if args.json {
+        record_json(&record)
+    } else {
+        // Which MODEL-EXTENSIONS.md terms are on, above the columns.
+        let names = record.cylinder.terms().names();
+        let terms = if names.is_empty() { "none (the paper model)".to_string() } else { names.join(", ") };
+        format!("terms: {terms}\n{}", record_table(&record))
+    })
 }
 
 /// Every column of a record as a table: name, value, unit.

@@ -352,3 +352,30 @@ fn end_stop_holds_the_piston() {
     assert!(min_x > free_min, "the stop limits the swing: {min_x} vs free {free_min}");
     assert!(min_x > -1e-3, "{min_x}");
 }
+
+/// With air in the oil an absolute pressure ≤ 0 is outside the domain: a trial state there is
+/// rejected (the integrator halves the step), so accepted states keep p_abs > 0, even in a
+/// violent stop that takes a chamber towards vacuum.
+#[test]
+fn air_keeps_the_absolute_pressure_positive() {
+    use hydrosweep::ode::OdeSystem;
+    let c = case(5.0, Direction::Hoist, &[("air_fraction", "0.005")]);
+    assert!(c.check(0.0, &[5.0, 0.0, -101_325.0, 1e5]).unwrap_err().contains("lower chamber absolute pressure"));
+    assert!(c.check(0.0, &[5.0, 0.0, 1e5, -2e5]).unwrap_err().contains("upper chamber absolute pressure"));
+    assert!(c.check(0.0, &[5.0, 0.0, 1e5, f64::NAN]).is_err());
+    assert!(c.check(0.0, &[5.0, 0.0, -1e5, -1e5]).is_ok());
+    // Without air the paper model has no such bound (gauge pressures below −p_atm are reported).
+    assert!(case(5.0, Direction::Hoist, &[]).check(0.0, &[5.0, 0.0, -2e5, -2e5]).is_ok());
+    for (h, dir, speed) in [(9.0, Direction::Lower, "0.5"), (1.0, Direction::Hoist, "0.5"), (5.0, Direction::Lower, "0.2")] {
+        let set = [("air_fraction", "0.002"), ("p_back", "0"), ("speed", speed), ("t_move", "2")];
+        let c = case(h, dir, &set);
+        let o = simulate(&c, &SolverSettings::default());
+        assert_eq!(o.status, Status::Ok, "{dir} H={h}: {}", o.message);
+        let pa = c.inputs.p_atm;
+        assert!(o.p_upper_min > -pa && o.p_lower_min > -pa, "{dir} H={h}: {} {}", o.p_lower_min, o.p_upper_min);
+        // The paper model, same case, goes below vacuum.
+        let paper = simulate(&case(h, dir, &set[1..]), &SolverSettings::default());
+        assert!(paper.p_lower_min.min(paper.p_upper_min) < -pa, "{dir} H={h}: the paper case should go below vacuum");
+        println!("{dir} H={h}: air p_min {:.0} {:.0} (rejected {}), paper {:.0} {:.0}", o.p_lower_min, o.p_upper_min, o.stats.n_rejected, paper.p_lower_min, paper.p_upper_min);
+    }
+}

@@ -336,21 +336,49 @@ fn end_stop_force_law() {
     assert!(friction::force(&f.coeffs, 0.0045, 0.0, 0.0) < peak && friction::force(&f.coeffs, 0.0055, 0.0, 0.0) < peak);
 }
 
-/// A run driven onto an end stop: with K_s set it is stopped there by the contact, and rests
-/// with the contact force balancing the load.
+/// A contact with a stop stiff against the oil rebounds with the restitution of the contact's
+/// spring and damper, exp(−ζπ/√(1−ζ²)), ζ = D_s/(2√(K_s m)): a fast lowering that stops 1 mm above
+/// the lower stop swings onto it (the hydraulic force changes little during the 0.2 ms contact).
 #[test]
-fn end_stop_holds_the_piston() {
-    // Lowering from H = 0.1 m onto x = 0 (x_nom = 0): the post-stop swing reaches below 0.
-    let t_move = 0.1 / (2.0 / 60.0);
-    let c = case(0.1, Direction::Lower, &[("t_move", &t_move.to_string()), ("t_end", "8"), ("stop_stiffness", "5e9"), ("stop_damping", "2e7")]);
+fn end_stop_restitution() {
+    let (k_s, zeta) = (1e13, 0.05);
+    let m = 50010.0;
+    let d_s = 2.0 * zeta * (k_s * m as f64).sqrt();
+    let c = case(0.2, Direction::Lower, &[("speed", "1"), ("t_move", "0.199"), ("t_end", "0.25"), ("stop_stiffness", &k_s.to_string()), ("stop_damping", &d_s.to_string())]);
+    let ts = series(&c, 1e-6);
+    // v where x crosses 0 downwards (in) and upwards (out), linearly interpolated.
+    let cross = |down: bool| {
+        ts.windows(2).find_map(|w| {
+            let (a, b) = (w[0].1, w[1].1);
+            let hit = if down { a[X] > 0.0 && b[X] <= 0.0 } else { a[X] < 0.0 && b[X] >= 0.0 };
+            hit.then(|| a[V] + (b[V] - a[V]) * a[X] / (a[X] - b[X]))
+        })
+    };
+    let (v_in, v_out) = (cross(true).expect("contact"), cross(false).expect("rebound"));
+    let e = -v_out / v_in;
+    let expect = (-zeta * PI / (1.0 - zeta * zeta).sqrt()).exp();
+    println!("restitution {e} vs {expect}, v_in {v_in}");
+    assert!((e / expect - 1.0).abs() < 0.03, "restitution {e} vs {expect} (v_in {v_in}, v_out {v_out})");
+    // The same run integrated by one step sequence in the batched lanes gives the same contact.
     let o = simulate(&c, &SolverSettings::default());
     assert_eq!(o.status, Status::Ok, "{}", o.message);
-    let free = simulate(&case(0.1, Direction::Lower, &[("t_move", &t_move.to_string()), ("t_end", "8")]), &SolverSettings::default());
-    let ts = series(&c, 1e-3);
-    let min_x = ts.iter().map(|(_, y)| y[X]).fold(f64::INFINITY, f64::min);
-    let free_min = free.x_center - free.x_amplitude;
-    assert!(min_x > free_min, "the stop limits the swing: {min_x} vs free {free_min}");
-    assert!(min_x > -1e-3, "{min_x}");
+    assert!(o.p_lower_min.is_finite());
+    println!("{:?}", o.stats);
+}
+
+/// External leakage lets the held piston sink onto the lower stop, where it comes to rest with the
+/// contact force carrying the load: penetration = (m g + p_U A_U − p_L A_L)/K_s.
+#[test]
+fn end_stop_carries_the_load_at_rest() {
+    let k_s = 1e9;
+    let d_s = 2.0 * 0.5 * (k_s * 50010.0f64).sqrt();
+    let c = case(0.2, Direction::Lower, &[("leak_external_lower", "1e-11"), ("t_end", "65"), ("stop_stiffness", &k_s.to_string()), ("stop_damping", &d_s.to_string())]);
+    let ts = series(&c, 0.01);
+    let (_, y) = *ts.last().unwrap();
+    let (d, _) = (&c.derived, &c.inputs);
+    let load = d.weight + y[PU] * d.area_upper - y[PL] * d.area_lower;
+    assert!(y[X] < 0.0 && y[V].abs() < 1e-6, "{y:?}");
+    assert!((-y[X] * k_s / load - 1.0).abs() < 1e-3, "penetration {} vs load/K_s {}", -y[X], load / k_s);
 }
 
 /// With air in the oil an absolute pressure ≤ 0 is outside the domain: a trial state there is
@@ -377,5 +405,30 @@ fn air_keeps_the_absolute_pressure_positive() {
         let paper = simulate(&case(h, dir, &set[1..]), &SolverSettings::default());
         assert!(paper.p_lower_min.min(paper.p_upper_min) < -pa, "{dir} H={h}: the paper case should go below vacuum");
         println!("{dir} H={h}: air p_min {:.0} {:.0} (rejected {}), paper {:.0} {:.0}", o.p_lower_min, o.p_upper_min, o.stats.n_rejected, paper.p_lower_min, paper.p_upper_min);
+    }
+}
+
+/// Cases with extension terms on run batched in SIMD lanes (terms shared by the batch; end-stop
+/// contacts in any lane cut the shared step) and agree with their single runs within tolerance.
+#[test]
+fn batched_lanes_with_terms_agree_with_single_runs() {
+    use hydrosweep::simulate::{simulate_group, LaneWorkspace};
+    let set = [("air_fraction", "0.005"), ("leak_internal", "1e-12"), ("friction_coulomb", "3000"), ("stop_stiffness", "1e12"), ("stop_damping", "1e7"), ("speed", "1"), ("t_move", "0.199"), ("t_end", "3")];
+    let cyls: Vec<Cylinder> = [0.2, 0.3, 0.25, 0.22].iter().map(|&h| case(h, Direction::Lower, &set)).collect();
+    let refs: Vec<&Cylinder> = cyls.iter().collect();
+    let batched = simulate_group(&refs, &SolverSettings::default(), &mut LaneWorkspace::default());
+    for (c, b) in cyls.iter().zip(&batched) {
+        let s = simulate(c, &SolverSettings::default());
+        assert_eq!(b.status, Status::Ok, "{}", b.message);
+        assert_eq!(s.status, Status::Ok, "{}", s.message);
+        for (name, x, y, scale) in [
+            ("x_stop", b.x_stop, s.x_stop, 1.0),
+            ("x_center", b.x_center, s.x_center, 1.0),
+            ("v_max", b.v_max, s.v_max, s.v_max),
+            ("p_lower_max", b.p_lower_max, s.p_lower_max, s.p_lower_max.abs()),
+            ("p_upper_min", b.p_upper_min, s.p_upper_min, s.p_upper_max.abs()),
+        ] {
+            assert!((x - y).abs() <= 1e-4 * scale, "H={}: {name} batched {x} single {y}", c.inputs.h);
+        }
     }
 }

@@ -212,6 +212,26 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
         self.rhs_on(piece, t, y)
     }
+    /// With end stops (MODEL-EXTENSIONS.md) the contact instants are state events: g_0 = x
+    /// (the lower stop) and g_1 = x − S (the upper one). None without.
+    #[inline]
+    fn switches(&self) -> usize {
+        if self.coeffs.terms.stops {
+            2
+        } else {
+            0
+        }
+    }
+
+    #[inline]
+    fn switch(&self, k: usize, y: &[f64; N_STATE]) -> f64 {
+        if k == 0 {
+            y[X]
+        } else {
+            y[X] - self.inputs.stroke
+        }
+    }
+
     /// A step-size underflow with a chamber below 1 % of its dead volume is that chamber
     /// collapsing: its pressure E·ln(V) runs away as V → 0.
     fn diagnose(&self, y: &[f64; N_STATE]) -> Option<&'static str> {

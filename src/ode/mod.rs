@@ -58,6 +58,20 @@ pub trait OdeSystem<const N: usize> {
         Ok(())
     }
 
+    /// State events: the number of switching functions g_k(y) whose zeros are non-smooth points
+    /// of the right-hand side inside a piece (for the cylinder with end stops: x = 0 and x = S).
+    /// 0, the default, means none, and the integrator then does no event work at all.
+    #[inline]
+    fn switches(&self) -> usize {
+        0
+    }
+
+    /// Switching function `k` < [`OdeSystem::switches`] at state `y`.
+    #[inline]
+    fn switch(&self, _k: usize, _y: &[f64; N]) -> f64 {
+        0.0
+    }
+
     /// When the step size underflows at state `y`, the model's reading of why (for the
     /// cylinder: a chamber volume collapsing, which drives its pressure to infinity).
     #[inline]
@@ -294,6 +308,11 @@ where
         let mut err_old = 1e-4_f64;
         let mut last_rejected = false;
         let scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
+        // State events (only for a system with switching functions): `event_at` is a located
+        // zero of a switching function, landed on like a breakpoint (then a restart on the same
+        // piece); `after_event` is (k, sign of g_k past its zero) for the step that starts there.
+        let mut event_at: Option<f64> = None;
+        let mut after_event: Option<(usize, f64)> = None;
         loop {
             if stats.n_steps + stats.n_rejected >= opts.max_steps {
                 return (Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }), stats);
@@ -307,11 +326,12 @@ where
             // Land exactly on the breakpoint; never leave a sliver: a remainder between one
             // and two steps is split into two equal steps.
             let h_unclipped = h;
-            let landing = t + 1.01 * h >= tb;
+            let target = event_at.unwrap_or(tb);
+            let landing = t + 1.01 * h >= target;
             if landing {
-                h = tb - t;
-            } else if t + 2.0 * h > tb {
-                h = 0.5 * (tb - t);
+                h = target - t;
+            } else if t + 2.0 * h > target {
+                h = 0.5 * (target - t);
             }
             let a = method.attempt(sys, &piece, t, &y, &f, h, opts, &mut stats.n_rhs);
             let err = a.err;
@@ -338,12 +358,24 @@ where
             }
             let fac11 = M::error_power(err);
             if err <= 1.0 {
+                let t_new = if landing { target } else { t + h };
+                let f_new = method.accept(sys, &piece, t_new, &a.y_new, &mut stats.n_rhs);
+                if sys.switches() > 0 && event_at.is_none() {
+                    // A switching function that changes sign inside the step: cut the step at
+                    // its first zero (located on the continuous output) and land there.
+                    let data = StepData { t0: t, t1: t_new, h, y0: y, y1: a.y_new, f0: f, f1: f_new };
+                    if let Some(t_ev) = first_switch(sys, &mut method, &piece, &data, after_event, &mut stats.n_rhs) {
+                        stats.n_rejected += 1;
+                        event_at = Some(t_ev.0);
+                        after_event = Some((t_ev.1, t_ev.2));
+                        h = t_ev.0 - t;
+                        continue;
+                    }
+                }
                 let memory = if M::BETA == 0.0 { 1.0 } else { err_old.powf(M::BETA) };
                 let fac = (fac11 / memory / 0.9).clamp(1.0 / M::FAC_MAX, 1.0 / M::FAC_MIN);
                 let mut h_new = h / fac;
                 err_old = err.max(1e-4);
-                let t_new = if landing { tb } else { t + h };
-                let f_new = method.accept(sys, &piece, t_new, &a.y_new, &mut stats.n_rhs);
                 stats.n_steps += 1;
                 let data = StepData { t0: t, t1: t_new, h, y0: y, y1: a.y_new, f0: f, f1: f_new };
                 {
@@ -366,6 +398,18 @@ where
                 y = a.y_new;
                 f = f_new;
                 t = t_new;
+                if event_at.is_some() && landing {
+                    // Landed on a state event: restart there as at a breakpoint, on the same
+                    // piece (f is f_new already; a fresh first step, PI memory cleared).
+                    event_at = None;
+                    err_old = 1e-4;
+                    last_rejected = false;
+                    h = initial_step::<S, N>(sys, &piece, t, &y, &f, opts, M::ORDER, h_max.min(tb - t), &mut stats.n_rhs).min(h_new.max(h_unclipped));
+                    continue;
+                }
+                if event_at.is_none() {
+                    after_event = None;
+                }
                 // A step shortened to land carries the unshortened proposal to the next piece.
                 h_prev = if landing { h_new.max(h_unclipped) } else { h_new };
                 if landing {
@@ -380,4 +424,43 @@ where
         }
     }
     (Ok(y), stats)
+}
+
+/// The first zero of a switching function inside the accepted trial step `st`: (time, k, sign of
+/// g_k after it). `after_event` overrides the sign of g_k at the step start when the step starts
+/// on a zero of g_k just landed on (its numerical value there is ±rounding). Zeros within 1e-6 of
+/// the step from either end are not cut at: the kink is then at a step end already.
+#[cold]
+fn first_switch<S: OdeSystem<N>, M: Method<N>, const N: usize>(
+    sys: &S,
+    method: &mut M,
+    piece: &S::Piece,
+    st: &StepData<N>,
+    after_event: Option<(usize, f64)>,
+    n_rhs: &mut u64,
+) -> Option<(f64, usize, f64)> {
+    let mut best: Option<(f64, usize, f64)> = None;
+    let mut dense_ready = false;
+    for k in 0..sys.switches() {
+        let g0 = sys.switch(k, &st.y0);
+        let g1 = sys.switch(k, &st.y1);
+        let side0 = match after_event {
+            Some((j, sign)) if j == k => sign,
+            _ => g0,
+        };
+        // A strict sign change, bracketed by the actual values too.
+        if !(side0 * g1 < 0.0 && g0 * g1 < 0.0) {
+            continue;
+        }
+        if !dense_ready {
+            method.prepare_dense(sys, piece, st, n_rhs);
+            dense_ready = true;
+        }
+        let t_ev = events::find_root(st.t0, st.t1, g0, g1, |t| sys.switch(k, &method.dense(st, (t - st.t0) / st.h)));
+        let margin = 1e-6 * (st.t1 - st.t0);
+        if t_ev - st.t0 > margin && st.t1 - t_ev > margin && best.map_or(true, |b| t_ev < b.0) {
+            best = Some((t_ev, k, g1.signum()));
+        }
+    }
+    best
 }

@@ -67,6 +67,19 @@ impl OdeSystem<NB> for Batch<'_> {
         Ok(())
     }
 
+    /// The lanes share their terms, so all have end stops or none: switching function
+    /// k = j·LANES + l is lane l's function j. A contact in any lane cuts the shared step.
+    #[inline]
+    fn switches(&self) -> usize {
+        self.cyls[0].switches() * LANES
+    }
+
+    #[inline]
+    fn switch(&self, k: usize, y: &[f64; NB]) -> f64 {
+        let l = k % LANES;
+        self.cyls[l].switch(k / LANES, &lane_of(y, l))
+    }
+
     fn diagnose(&self, y: &[f64; NB]) -> Option<&'static str> {
         (0..LANES).find_map(|l| self.cyls[l].diagnose(&lane_of(y, l)))
     }

@@ -18,7 +18,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// The version of the model the data comes from; bump it when results change meaning.
-pub const MODEL_VERSION: &str = "1";
+/// "2": the MODEL-EXTENSIONS.md keys (17 more input columns); the paper model's values unchanged.
+pub const MODEL_VERSION: &str = "2";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

@@ -91,6 +91,14 @@ impl Cylinder {
             weight: p.mass * p.g,
             inv_mass: 1.0 / p.mass,
         };
+        let terms = Terms {
+            air: p.air_fraction > 0.0,
+            wall: p.wall_compliance > 0.0,
+            leak: p.leak_internal > 0.0 || p.leak_external_lower > 0.0 || p.leak_external_upper > 0.0,
+            vent: p.hold == Hold::RodVented,
+            friction: p.friction_coulomb > 0.0 || p.friction_pressure > 0.0 || p.friction_viscous > 0.0,
+            stops: p.stop_stiffness > 0.0,
+        };
         let coeffs = Coeffs {
             sign,
             speed: p.speed,
@@ -102,14 +110,8 @@ impl Cylinder {
             weight: derived.weight,
             damping: damping_c,
             inv_mass: derived.inv_mass,
-            terms: Terms {
-                air: p.air_fraction > 0.0,
-                wall: p.wall_compliance > 0.0,
-                leak: p.leak_internal > 0.0 || p.leak_external_lower > 0.0 || p.leak_external_upper > 0.0,
-                vent: p.hold == Hold::RodVented,
-                friction: p.friction_coulomb > 0.0 || p.friction_pressure > 0.0 || p.friction_viscous > 0.0,
-                stops: p.stop_stiffness > 0.0,
-            },
+            terms,
+            extended: terms.any(),
             air_fraction: p.air_fraction,
             inv_polytropic: 1.0 / p.polytropic_index,
             p_atm: p.p_atm,

@@ -136,7 +136,7 @@ fn run_batch_body(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut
     let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
     let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
     let (bp, nbp) = cyls[0].breakpoints();
-    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l]));
+    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
     for e in ext.iter_mut() {
         e.clear();
     }

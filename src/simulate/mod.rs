@@ -108,7 +108,7 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
     let y0 = cyl.initial_state();
     let (bp, nbp) = cyl.breakpoints();
     ws.extrema.clear();
-    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0);
+    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0, cyl.terms());
     let extrema = &mut ws.extrema;
     let result = match sampler {
         None => ode::integrate::<Cylinder, M, _, N_STATE>(cyl, y0, &bp[..nbp], &opts, &mut |step| {

@@ -7,7 +7,7 @@
 //!   dp_U/dt = E/(S−x+L0)·(v − s u v_s), so both pressures are stationary where v = s u v_s.
 //! - **|v| extrema** (whole record): sign changes of the acceleration dv/dt, Eq. (1).
 
-use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
+use crate::model::{Cylinder, Terms, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::events::{find_root, hermite_range};
 use crate::ode::{Method, StepData, StepView};
 
@@ -71,11 +71,13 @@ pub(crate) struct Tracker {
     pub(super) pu: (f64, f64),
     /// Largest |v| at a post-stop step start since the last kept x extremum (creep filter).
     pub(super) v_swing: f64,
+    /// The extension terms of the case (read once here, not on every step).
+    pub(super) terms: Terms,
 }
 
 impl Tracker {
-    pub(crate) fn new(t_move: f64, y0: &[f64; N_STATE]) -> Self {
-        let mut tr = Tracker { t_move, x_stop: f64::NAN, x_end: y0[X], v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY), v_swing: 0.0 };
+    pub(crate) fn new(t_move: f64, y0: &[f64; N_STATE], terms: Terms) -> Self {
+        let mut tr = Tracker { t_move, x_stop: f64::NAN, x_end: y0[X], v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY), v_swing: 0.0, terms };
         tr.include(y0);
         tr
     }
@@ -100,11 +102,11 @@ impl Tracker {
 
         let post_stop = d.t0 >= self.t_move;
         let (v0, v1) = (d.y0[V], d.y1[V]);
-        if post_stop {
+
+        let terms = self.terms;
+        if post_stop && terms.friction {
             self.v_swing = self.v_swing.max(v0.abs());
         }
-
-        let terms = step.cylinder().terms();
         // x extrema in the post-stop window: v changes sign. With the valve closed the pressures
         // are stationary at the same instant (dp/dt ∝ −v), so this root serves them too.
         if post_stop {

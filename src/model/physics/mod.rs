@@ -104,6 +104,8 @@ pub struct Coeffs<R> {
     pub inv_mass: R,
     /// Which extension terms are on; the fields below are read only by their own term.
     pub terms: Terms,
+    /// `terms.any()`, cached: the one test the paper model's hot path makes per evaluation.
+    pub extended: bool,
     /// α, undissolved air per liquid volume at p_a.
     pub air_fraction: R,
     /// 1/n, the inverse polytropic index.
@@ -158,6 +160,7 @@ impl<const L: usize> Coeffs<Lanes<L>> {
             damping: g(|c| c.damping),
             inv_mass: g(|c| c.inv_mass),
             terms: cases[0].terms,
+            extended: cases[0].extended,
             air_fraction: g(|c| c.air_fraction),
             inv_polytropic: g(|c| c.inv_polytropic),
             p_atm: g(|c| c.p_atm),
@@ -184,7 +187,7 @@ impl<const L: usize> Coeffs<Lanes<L>> {
 /// term off this is exactly the paper's right-hand side; otherwise [`rhs_extended`].
 #[inline(always)]
 pub fn rhs<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
-    if c.terms.any() {
+    if c.extended {
         return rhs_extended(c, u, held, y);
     }
     let [x, v, pl, pu] = y;
@@ -199,8 +202,9 @@ pub fn rhs<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
     ]
 }
 
-/// dy/dt of MODEL-EXTENSIONS.md's state equations, each term only if it is on.
-#[inline]
+/// dy/dt of MODEL-EXTENSIONS.md's state equations, each term only if it is on. Not inlined,
+/// so that the paper model's hot loop stays as small as it was.
+#[inline(never)]
 pub fn rhs_extended<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
     let [x, v, pl, pu] = y;
     let q = valve::commanded_speed(c, u);

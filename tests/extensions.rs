@@ -244,6 +244,7 @@ fn friction_stops_the_swing_without_creep_extrema() {
     let c = case(5.0, Direction::Hoist, &[("friction_coulomb", "5000")]);
     let (o, ext) = extrema(&c);
     assert_eq!(o.status, Status::Ok, "{}", o.message);
+    println!("F_C0 = 5000 N: {} extrema, the last at t = {:.3} s: {ext:?}", ext.len(), ext.last().unwrap().0);
     assert!(ext.len() <= 8, "{} extrema: {ext:?}", ext.len());
     for w in ext.windows(2) {
         assert_ne!(w[0].2, w[1].2, "extrema alternate");
@@ -311,6 +312,13 @@ fn valve_ramp_sinc_amplitude() {
             let expect = p.speed * (arg.sin() / arg).abs();
             assert!((amp / expect - 1.0).abs() < 0.03, "{dir} ωτ/2={arg}: amplitude {amp} vs {expect}");
             assert!((0.5 * (hi + lo) / (d.sign * p.speed) - 1.0).abs() < 0.03);
+            // After the stop the start and stop transients superpose: the x amplitude lies
+            // between 0 and 2 (v_s/ω)|sinc(ωτ/2)|, ω = 2π f_n at the stop position.
+            let o = simulate(&c, &SolverSettings::default());
+            let w = 2.0 * PI * o.linear.f_n_lin;
+            let a = w * tau / 2.0;
+            let bound = 2.0 * p.speed / w * (a.sin() / a).abs();
+            assert!(o.x_amplitude <= 1.03 * bound, "{dir} ωτ/2={arg}: post-stop amplitude {} vs bound {bound}", o.x_amplitude);
         }
     }
 }

@@ -440,3 +440,58 @@ fn batched_lanes_with_terms_agree_with_single_runs() {
         }
     }
 }
+
+/// Each extension key is validated against its range, naming the key (exit 2 on the CLI).
+#[test]
+fn extension_keys_are_validated() {
+    for (k, v, fragment) in [
+        ("air_fraction", "0.2", "[0, 0.2)"),
+        ("air_fraction", "-0.01", "[0, 0.2)"),
+        ("polytropic_index", "0.9", "[1, 1.4]"),
+        ("polytropic_index", "1.5", "[1, 1.4]"),
+        ("p_atm", "0", "(0, inf)"),
+        ("wall_compliance", "-1e-12", "[0, inf)"),
+        ("leak_internal", "-1e-12", "[0, inf)"),
+        ("leak_external_lower", "-1", "[0, inf)"),
+        ("leak_external_upper", "-1", "[0, inf)"),
+        ("friction_coulomb", "-1", "[0, inf)"),
+        ("friction_pressure", "-1", "[0, inf)"),
+        ("friction_breakaway_ratio", "0.99", "[1, inf)"),
+        ("friction_v_breakaway", "0", "(0, inf)"),
+        ("friction_viscous", "-1", "[0, inf)"),
+        ("stop_stiffness", "-1", "[0, inf)"),
+        ("stop_damping", "-1", "[0, inf)"),
+        ("vent_conductance", "0", "(0, inf)"),
+        ("p_tank", "-101326", "-p_atm"),
+    ] {
+        let mut p = Params::new(5.0, Direction::Hoist);
+        p.set_str(k, v).unwrap();
+        let e = p.resolve(&OilCatalog::default()).unwrap_err().to_string();
+        assert!(e.contains(&format!("`{k}`")) && e.contains(fragment), "{k}={v}: {e}");
+    }
+    let mut p = Params::new(5.0, Direction::Hoist);
+    let e = p.set_str("hold", "open").unwrap_err().to_string();
+    assert!(e.contains("hold") && e.contains("rod_vented"), "{e}");
+    // p_tank's bound follows p_atm.
+    p.set_str("p_atm", "2e5").unwrap();
+    p.set_str("p_tank", "-1.5e5").unwrap();
+    assert!(p.resolve(&OilCatalog::default()).is_ok());
+}
+
+/// A term with no linear effect (Coulomb friction) takes the extended linear path, which gives
+/// the paper's linear columns to rounding.
+#[test]
+fn extended_linear_path_agrees_with_the_paper_one() {
+    for (h, dir) in [(0.0, Direction::Hoist), (5.0, Direction::Hoist), (10.0, Direction::Lower), (2.0, Direction::Lower)] {
+        let paper = analyse(&case(h, dir, &[])).unwrap();
+        let ext = analyse(&case(h, dir, &[("friction_coulomb", "1000")])).unwrap();
+        for (name, a, b) in [("f_n", paper.f_n_lin, ext.f_n_lin), ("f_d", paper.f_d_lin, ext.f_d_lin), ("zeta", paper.zeta_lin, ext.zeta_lin), ("k", paper.k_hyd, ext.k_hyd)] {
+            assert!((a / b - 1.0).abs() < 1e-9, "{dir} H={h}: {name} {a} vs {b}");
+        }
+        for i in 0..2 {
+            assert!((paper.eig[i] - ext.eig[i]).norm() < 1e-9 * paper.eig[0].norm(), "{dir} H={h}: eig{} {:?} vs {:?}", i + 1, paper.eig, ext.eig);
+        }
+        assert!(ext.eig[2].norm() < 1e-9 * paper.eig[0].norm());
+        assert_eq!(hold_matrix(&case(h, dir, &[("friction_coulomb", "1000")]))[0], hold_matrix(&case(h, dir, &[]))[0]);
+    }
+}

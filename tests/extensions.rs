@@ -495,3 +495,21 @@ fn extended_linear_path_agrees_with_the_paper_one() {
         assert_eq!(hold_matrix(&case(h, dir, &[("friction_coulomb", "1000")]))[0], hold_matrix(&case(h, dir, &[]))[0]);
     }
 }
+
+/// With leakage or a vent the pressure extrema come from each pressure's own derivative: they
+/// bound a finely sampled record and agree with its extremes.
+#[test]
+fn pressure_extrema_with_leakage_and_vent() {
+    for set in [vec![("leak_internal", "1e-10")], vec![("hold", "rod_vented"), ("vent_conductance", "1e-9")], vec![("leak_external_upper", "3e-10"), ("t_ramp", "0.5")]] {
+        let c = case(5.0, Direction::Hoist, &set);
+        let o = simulate(&c, &SolverSettings::default());
+        assert_eq!(o.status, Status::Ok, "{}", o.message);
+        let ts = series(&c, 1e-4);
+        for (i, (lo, hi)) in [(PL, (o.p_lower_min, o.p_lower_max)), (PU, (o.p_upper_min, o.p_upper_max))] {
+            let (slo, shi) = ts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| (a.min(y[i]), b.max(y[i])));
+            let scale = shi.abs().max(slo.abs());
+            assert!(lo <= slo + 1e-6 * scale && hi >= shi - 1e-6 * scale, "{set:?} p{i}: [{lo}, {hi}] vs sampled [{slo}, {shi}]");
+            assert!((lo - slo).abs() < 1e-4 * scale && (hi - shi).abs() < 1e-4 * scale, "{set:?} p{i}: [{lo}, {hi}] vs sampled [{slo}, {shi}]");
+        }
+    }
+}

@@ -7,8 +7,9 @@
 //!     else    F_s = 0
 //! ```
 //!
-//! The force is a smooth-in-time term of the right-hand side: the contact instants are not
-//! located as events (the step-size control resolves them by rejections).
+//! The force is not smooth at x = 0 and x = S: the contact instants are state events (the
+//! cylinder's switching functions x and x − S, `OdeSystem::switches`), located by the integrator,
+//! which lands on them and restarts there as at a breakpoint.
 
 use super::{Coeffs, Real};
 

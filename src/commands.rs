@@ -86,14 +86,19 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         extra.push(("resonance_band", band.clone().map(serde_json::Value::String).unwrap_or(serde_json::Value::Null), band.unwrap_or_else(|| "-".into())));
         extra.push(("resonant", serde_json::Value::Bool(d <= 0.0), (d <= 0.0).to_string()));
     }
-    Ok(if args.json {
+    Ok(if args.json && extra.is_empty() {
+        record_json(&record)
+    } else if args.json {
         let mut v: serde_json::Value = serde_json::from_str(&record_json(&record)).expect("our own JSON");
         for (k, j, _) in extra {
             v.as_object_mut().expect("an object").insert(k.to_string(), j);
         }
-        format!("{v}\n")
+        format!("{}\n", serde_json::to_string_pretty(&v).expect("JSON"))
     } else {
-        let mut t = record_table(&record);
+        // Which MODEL-EXTENSIONS.md terms are on, above the columns.
+        let names = record.cylinder.terms().names();
+        let terms = if names.is_empty() { "none (the paper model)".to_string() } else { names.join(", ") };
+        let mut t = format!("terms: {terms}\n{}", record_table(&record));
         let width = columns().iter().map(|c| c.name.len()).max().unwrap_or(0);
         for (k, _, text) in extra {
             let _ = writeln!(t, "{k:<width$}  {text:>22}");

@@ -9,7 +9,7 @@ use common::{run, text, write_spec};
 /// off; Rust's `str::parse` is exact).
 fn field(json: &str, key: &str) -> String {
     let start = json.find(&format!("\"{key}\":")).unwrap_or_else(|| panic!("no {key} in {json}")) + key.len() + 3;
-    json[start..].split([',', '}']).next().unwrap().to_string()
+    json[start..].split([',', '}', '\n']).next().unwrap().trim().to_string()
 }
 
 fn case(bands: &[&str]) -> String {

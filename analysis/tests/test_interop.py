@@ -125,7 +125,7 @@ _COL_RE = re.compile(r'col\("(\w+)", "([^"]*)", ColType::(\w+)\)')
 # A row of `key_table!` in src/model/params.rs: `field "key": Params type => Inputs type = default,
 # resolve, "default text", "unit", range, "meaning";` (rows may span lines; the unit is the quoted
 # string right before the range, which is POS or a Range:: expression).
-_KEY_RE = re.compile(r'(?m)^\s*\w+ "(\w+)": [^;]*?"[^"]*", "([^"]*)",\s*(?:POS\b|Range::)')
+_KEY_RE = re.compile(r'(?m)^\s*\w+ "(\w+)": [^;]*?=> (\w+) = [^;]*?"[^"]*", "([^"]*)",\s*(?:[A-Z][A-Z_]*\b|Range::)')
 
 
 def _rust_definitions(pattern: re.Pattern, what: str, min_count: int) -> tuple[Path, list]:
@@ -159,7 +159,8 @@ def test_contract_matches_columns_rs():
     out = [(n, u, kinds[k]) for n, u, k in out]
 
     out = [c for c in out if c[0] != "run_id"]
-    params = [(n, u, "dict" if n in ("oil", "direction") else "f64") for n, u in keys]
+    # Inputs type f64 is a float column; the string-valued keys (Direction, String, Hold) are dictionaries.
+    params = [(n, u, "f64" if t == "f64" else "dict") for n, t, u in keys]
     assert [("run_id", "-", "u64"), *params, *out] == RUN_COLUMNS, f"contract.py differs from {columns_rs} + {params_rs}"
 
 

@@ -55,7 +55,7 @@ impl OdeSystem<NB> for Batch<'_> {
     #[inline(always)]
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; NB]) -> [f64; NB] {
         let q = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| y[k * LANES + l]));
-        let f = physics::rhs(&self.coeffs, piece.at(t), [q(0), q(1), q(2), q(3)]);
+        let f = physics::rhs(&self.coeffs, piece.at(t), piece.held, [q(0), q(1), q(2), q(3)]);
         std::array::from_fn(|i| f[i / LANES].0[i % LANES])
     }
 
@@ -65,6 +65,19 @@ impl OdeSystem<NB> for Batch<'_> {
             self.cyls[l].check(t, &lane_of(y, l))?;
         }
         Ok(())
+    }
+
+    /// The lanes share their terms, so all have end stops or none: switching function
+    /// k = j·LANES + l is lane l's function j. A contact in any lane cuts the shared step.
+    #[inline]
+    fn switches(&self) -> usize {
+        self.cyls[0].switches() * LANES
+    }
+
+    #[inline]
+    fn switch(&self, k: usize, y: &[f64; NB]) -> f64 {
+        let l = k % LANES;
+        self.cyls[l].switch(k / LANES, &lane_of(y, l))
     }
 
     fn diagnose(&self, y: &[f64; NB]) -> Option<&'static str> {
@@ -123,7 +136,7 @@ fn run_batch_body(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut
     let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
     let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
     let (bp, nbp) = cyls[0].breakpoints();
-    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l]));
+    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
     for e in ext.iter_mut() {
         e.clear();
     }
@@ -178,10 +191,12 @@ pub struct LaneWorkspace {
     pub extrema: [Vec<Extremum>; LANES],
 }
 
-/// Whether two cases can share a batch: the same breakpoints and valve law.
+/// Whether two cases can share a batch: the same breakpoints and valve law, and the same
+/// extension terms on (the right-hand side branches on them once per batch, not per lane:
+/// `Coeffs::gather` takes them from lane 0).
 fn same_schedule(a: &Cylinder, b: &Cylinder) -> bool {
     let (p, q) = (&a.inputs, &b.inputs);
-    p.t_ramp == q.t_ramp && p.t_move == q.t_move && p.t_end == q.t_end
+    p.t_ramp == q.t_ramp && p.t_move == q.t_move && p.t_end == q.t_end && a.terms() == b.terms()
 }
 
 /// Simulate `cyls` in order, batching runs of `LANES` consecutive cases with the same schedule

@@ -20,7 +20,7 @@ pub mod tracker;
 pub use batch::{simulate_group, LaneWorkspace, LANES};
 pub use output::{RunOutput, Status};
 pub use settings::{MethodKind, SolverSettings};
-pub use tracker::Extremum;
+pub use tracker::{Extremum, CREEP_SPEED};
 
 use crate::model::linear;
 use crate::model::{Cylinder, N_STATE};
@@ -110,7 +110,7 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
     let y0 = cyl.initial_state();
     let (bp, nbp) = cyl.breakpoints();
     ws.extrema.clear();
-    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0);
+    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0, cyl.terms());
     let extrema = &mut ws.extrema;
     let result = match sampler {
         None => ode::integrate::<Cylinder, M, _, N_STATE>(cyl, y0, &bp[..nbp], &opts, &mut |step| {

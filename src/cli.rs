@@ -22,6 +22,30 @@ pub enum Command {
     Run(RunArgs),
     /// Report runs planned, done, failed and missing in a dataset, per shard.
     Status(StatusArgs),
+    /// Sensitivity indices of a Sobol', Morris or local dataset, into DIR/sensitivity/.
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// The dataset directory (the --out of `run` on a spec with [sensitivity]).
+    pub dir: PathBuf,
+    /// Bootstrap resamples for the confidence intervals (0: none).
+    #[arg(long, default_value_t = 1000)]
+    pub resamples: usize,
+    /// Confidence level of the intervals, in (0, 1).
+    #[arg(long, default_value_t = 0.95)]
+    pub conf: f64,
+    /// Bootstrap seed (default: the design's seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output columns to analyse, comma-separated (default: every measured and linear column,
+    /// or `y` for the test functions).
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub outputs: Option<Vec<String>>,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

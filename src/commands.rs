@@ -1,6 +1,6 @@
 //! The subcommands, as library functions: `main.rs` parses arguments and calls these.
 
-use crate::cli::{BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
+use crate::cli::{AnalyzeArgs, BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
 use hydrosweep::bench;
 use hydrosweep::dataset::parquet::{self as sink, TimeSeries};
 use hydrosweep::dataset::{columns, Cell, Record};
@@ -343,4 +343,26 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
     let (planned, done, failed) = s.shards.iter().fold((0, 0, 0), |a, sh| (a.0 + sh.planned, a.1 + sh.done, a.2 + sh.failed));
     let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "all", planned, done, failed, planned - done);
     Ok(StatusReport { text, planned, done, failed, missing: planned - done })
+}
+
+/// `hydrosweep analyze`: the report (warnings already on stderr), or the error of a bad flag
+/// naming it.
+pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error> {
+    use hydrosweep::analyze::{self, AnalyzeError};
+    if !(args.conf > 0.0 && args.conf < 1.0) {
+        return Err(Error::flag("--conf", format!("{} is outside the allowed range (0, 1)", args.conf)));
+    }
+    let outputs = args.outputs.as_ref().map(|v| v.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect::<Vec<_>>());
+    if outputs.as_ref().is_some_and(|v| v.is_empty()) {
+        return Err(Error::flag("--outputs", "no output named; give comma-separated column names"));
+    }
+    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true };
+    let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
+        Error::Analyze(AnalyzeError::BadOutput(m)) => Error::flag("--outputs", m),
+        other => other,
+    })?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(report)
 }

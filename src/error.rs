@@ -7,6 +7,7 @@ use thiserror::Error;
 pub use crate::dataset::DatasetError;
 pub use crate::model::{EigenError, ParamError};
 pub use crate::ode::{IntegrateError, SolverOptionError};
+pub use crate::analyze::AnalyzeError;
 pub use crate::study::SpecError;
 
 /// Any error of a command. [`Error::exit_code`] is 2 for bad input, 1 for failures of the
@@ -47,6 +48,10 @@ pub enum Error {
         source: std::io::Error,
     },
 
+    /// `analyze`: a dataset that cannot be analysed as asked.
+    #[error(transparent)]
+    Analyze(#[from] AnalyzeError),
+
     /// `status`: the dataset still misses runs.
     #[error("{missing} planned runs are missing")]
     Incomplete {
@@ -63,6 +68,7 @@ impl Error {
             Error::Param(_) | Error::Solver(_) | Error::Flag { .. } | Error::Spec(_) => 2,
             Error::Io { .. } | Error::Dataset(_) => 1,
             Error::Incomplete { .. } => 3,
+            Error::Analyze(e) => e.exit_code(),
         }
     }
 

@@ -12,7 +12,8 @@
 //! designs and estimators of global sensitivity, also independent) → [`model`] (parameters, oils,
 //! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`] (one run or a batch
 //! in SIMD lanes: events and metrics) → [`dataset`] (columns, layout, Parquet) and [`study`]
-//! (spec, designs, plan) → [`runner`] (rayon, chunks, resume, shards) and [`bench`]. The
+//! (spec, designs, plan) → [`runner`] (rayon, chunks, resume, shards), [`analyze`] (sensitivity
+//! indices of a dataset) and [`bench`]. The
 //! binary's `cli` and `commands` sit on top.
 //!
 //! ```
@@ -27,6 +28,7 @@
 
 #![warn(missing_docs)]
 
+pub mod analyze;
 pub mod bench;
 pub mod dataset;
 pub mod error;

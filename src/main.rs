@@ -26,6 +26,10 @@ fn main() -> ExitCode {
                 Ok(())
             }
         }),
+        Command::Analyze(args) => commands::analyze(args).and_then(|report| {
+            print!("{}", if args.json { report.json() } else { report.text() });
+            report.check().map_err(Into::into)
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

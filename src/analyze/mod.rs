@@ -1,0 +1,508 @@
+//! # Analysis of a sensitivity dataset (`hydrosweep analyze DIR`)
+//!
+//! Above [`crate::dataset`] and [`crate::study`]: rebuilds the plan from the dataset's
+//! manifest (as `status` does), reads the runs parts ([`load`]), estimates the indices of
+//! every output column in parallel ([`estimate`], the math is [`crate::sensitivity`]), and
+//! writes `DIR/sensitivity/indices.parquet` and `convergence.parquet` ([`table`]) with the
+//! dataset's provenance metadata, atomically.
+//!
+//! - **Outputs.** By default every measured and linear column of the cylinder model
+//!   ([`CYLINDER_OUTPUTS`]), or `y` for the test functions; `Options::outputs` names any
+//!   float64 column instead.
+//! - **Failed runs.** A row whose `status` is not `ok` counts as NaN in every output; a
+//!   base point (trajectory, local factor) with a NaN row is dropped for that output only;
+//!   `n_used` is reported per output, with a warning when more than 1 % is dropped.
+//! - **An output with nothing left** is reported in [`Report::failed`] and left out of the
+//!   files; the others are still analysed and written. [`Report::check`] turns that into an
+//!   error (exit 1) when the output was named explicitly (`--outputs`); among the default
+//!   outputs it stays a warning (a strongly damped study may have no `zeta_sim` anywhere).
+//!   When no output at all can be analysed nothing is written and the call fails.
+//! - **Local** studies also get, for `k_hyd`, `f_n_lin`, `f_d_lin` and `zeta_lin`, the exact
+//!   elasticity from the closed form of the linear hold ([`exact`]), index `derivative`.
+//! - **Convergence** (Sobol'): the indices on the prefixes N/8, N/4, N/2, N.
+//! - **Bootstrap** seed: `Options::seed`, else the design's own seed (0 for local designs);
+//!   results are identical for a seed whatever the number of threads.
+
+pub mod estimate;
+pub mod exact;
+pub mod load;
+pub mod table;
+
+pub use estimate::{ConvergenceRow, DesignRef, IndexRow, OutputIndices};
+
+use crate::dataset::{read_manifest, DatasetError, MANIFEST};
+use crate::error::Error;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The default outputs of a cylinder study: the linear and measured columns (not the inputs
+/// or the derived geometry).
+pub const CYLINDER_OUTPUTS: &[&str] = &[
+    "k_hyd", "f_n_lin", "f_d_lin", "zeta_lin", "eig1_re", "eig1_im", "eig2_re", "eig2_im", "eig3_re", "eig3_im",
+    "x_stop", "f_sim", "zeta_sim", "x_amplitude", "x_center", "position_error", "t_settle", "v_max",
+    "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min",
+];
+
+/// Share of dropped base points above which a warning is given.
+pub const WARN_DROPPED: f64 = 0.01;
+
+/// The sub-directory of a dataset the analysis writes to.
+pub const SENSITIVITY_DIR: &str = "sensitivity";
+
+/// Analysis options.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Options {
+    /// Bootstrap resamples (below 2: no intervals, NaN).
+    pub resamples: usize,
+    /// Confidence level in (0, 1).
+    pub conf_level: f64,
+    /// Bootstrap seed; `None` takes the design's seed.
+    pub seed: Option<u64>,
+    /// The outputs to analyse; `None` for the model's defaults.
+    pub outputs: Option<Vec<String>>,
+    /// Whether to compute the convergence table (Sobol').
+    pub convergence: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { resamples: 1000, conf_level: 0.95, seed: None, outputs: None, convergence: true }
+    }
+}
+
+/// What can go wrong in an analysis beyond reading files.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalyzeError {
+    /// The dataset's spec has no `[sensitivity]` design.
+    #[error("{dir}: not a sensitivity dataset (its spec has no [sensitivity] table); `analyze` needs a Sobol', Morris or local study")]
+    NotSensitivity {
+        /// The dataset.
+        dir: PathBuf,
+    },
+    /// Runs are missing.
+    #[error(
+        "{dir}: incomplete: {missing} of {planned} planned runs are missing (run_id {ids}); run `hydrosweep status {dir}` \
+         and finish it with `hydrosweep run SPEC --out {dir} --resume`"
+    )]
+    Incomplete {
+        /// The dataset.
+        dir: PathBuf,
+        /// Missing runs.
+        missing: u64,
+        /// Planned runs.
+        planned: u64,
+        /// The first missing run_ids, as ranges.
+        ids: String,
+    },
+    /// An unknown or non-numeric output was requested.
+    #[error("{0}")]
+    BadOutput(String),
+    /// An option out of range.
+    #[error("{name}: {reason}")]
+    BadOption {
+        /// The option.
+        name: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Outputs named explicitly could not be analysed (the others were written).
+    #[error("{}", .0.iter().map(|(_, m)| m.as_str()).collect::<Vec<_>>().join("; "))]
+    OutputsFailed(Vec<(String, String)>),
+}
+
+impl AnalyzeError {
+    /// 2 for bad input, 3 for an incomplete dataset, 1 when the data leave nothing to estimate.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            AnalyzeError::NotSensitivity { .. } | AnalyzeError::BadOutput(_) | AnalyzeError::BadOption { .. } => 2,
+            AnalyzeError::Incomplete { .. } => 3,
+            AnalyzeError::OutputsFailed(_) => 1,
+        }
+    }
+}
+
+/// The result of [`analyze`].
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The dataset directory.
+    pub dataset: PathBuf,
+    /// The spec's name.
+    pub spec_name: String,
+    /// `cylinder`, `ishigami` or `sobol_g`.
+    pub model: String,
+    /// `sobol`, `morris` or `local`.
+    pub method: &'static str,
+    /// Rows analysed.
+    pub runs: u64,
+    /// Rows whose status is not `ok`.
+    pub failed_runs: u64,
+    /// Factor names, in design order.
+    pub factors: Vec<String>,
+    /// The options used (`seed` resolved).
+    pub options: Options,
+    /// Estimates per output, in output order.
+    pub outputs: Vec<(String, OutputIndices)>,
+    /// Outputs that could not be analysed: (output, why).
+    pub failed: Vec<(String, String)>,
+    /// Warnings (dropped shares over 1 %, skipped outputs).
+    pub warnings: Vec<String>,
+    /// Whether the outputs were named explicitly.
+    pub explicit_outputs: bool,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+impl Report {
+    /// Err when an explicitly named output could not be analysed (exit 1).
+    pub fn check(&self) -> Result<(), AnalyzeError> {
+        if self.explicit_outputs && !self.failed.is_empty() {
+            return Err(AnalyzeError::OutputsFailed(self.failed.clone()));
+        }
+        Ok(())
+    }
+
+    /// The long-format rows of every analysed output.
+    pub fn index_rows(&self) -> Vec<IndexRow> {
+        self.outputs.iter().flat_map(|(o, r)| estimate::index_rows(o, r, &self.factors)).collect()
+    }
+
+    /// The report as JSON: the header, the indices in long format, failures and warnings.
+    pub fn json(&self) -> String {
+        let outputs: Vec<serde_json::Value> = self
+            .outputs
+            .iter()
+            .map(|(o, r)| {
+                let (used, n, unit) = r.usage();
+                serde_json::json!({
+                    "output": o, "n": n, "n_used": used, "counts": unit, "constant": r.constant(),
+                    "indices": estimate::index_rows(o, r, &self.factors),
+                })
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "dataset": self.dataset, "spec_name": self.spec_name, "model": self.model,
+            "method": self.method, "runs": self.runs, "failed_runs": self.failed_runs,
+            "factors": self.factors, "options": self.options, "outputs": outputs,
+            "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
+            "warnings": self.warnings, "files": self.files,
+        });
+        serde_json::to_string_pretty(&doc).expect("JSON of plain values") + "\n"
+    }
+
+    /// A readable table per output, factors ranked by ST (Sobol'), μ* (Morris) or
+    /// |elasticity| (local).
+    pub fn text(&self) -> String {
+        let mut s = String::new();
+        let o = &self.options;
+        let _ = writeln!(
+            s,
+            "dataset: {} (spec {}, model {}, {} study of {} factors, {} runs, {} failed)",
+            self.dataset.display(),
+            self.spec_name,
+            self.model,
+            self.method,
+            self.factors.len(),
+            self.runs,
+            self.failed_runs
+        );
+        if self.method != "local" {
+            let _ = writeln!(
+                s,
+                "bootstrap: {} resamples, {}% intervals (± is the normal half-width, [lo, hi] the percentile bounds), seed {}",
+                o.resamples,
+                o.conf_level * 100.0,
+                o.seed.unwrap_or(0)
+            );
+        }
+        let w = self.factors.iter().map(|f| f.len()).max().unwrap_or(6).max(6);
+        for (name, r) in &self.outputs {
+            let (used, n, unit) = r.usage();
+            let _ = writeln!(s);
+            let _ = writeln!(
+                s,
+                "== {name}: {used} of {n} {unit} used{}",
+                if r.constant() { " (constant output: every index is 0)" } else { "" }
+            );
+            match r {
+                OutputIndices::Sobol { indices, .. } => {
+                    let mut order: Vec<usize> = (0..self.factors.len()).collect();
+                    order.sort_by(|&a, &b| indices.st[b].value.total_cmp(&indices.st[a].value));
+                    let _ = writeln!(s, "{:<w$}  {:>34}  {:>34}", "factor", "S1 ± conf [lo, hi]", "ST ± conf [lo, hi]");
+                    for i in order {
+                        let _ = writeln!(s, "{:<w$}  {:>34}  {:>34}", self.factors[i], est(&indices.s1[i]), est(&indices.st[i]));
+                    }
+                    if !indices.s2.is_empty() {
+                        let mut pairs: Vec<_> = indices.s2.iter().collect();
+                        pairs.sort_by(|a, b| b.estimate.value.abs().total_cmp(&a.estimate.value.abs()));
+                        let _ = writeln!(s, "S2, largest first:");
+                        for p in pairs.iter().take(5) {
+                            let pair = format!("{} × {}", self.factors[p.i], self.factors[p.j]);
+                            let _ = writeln!(s, "  {:<width$}  {:>34}", pair, est(&p.estimate), width = 2 * w + 3);
+                        }
+                    }
+                }
+                OutputIndices::Morris { indices } => {
+                    let mut order: Vec<usize> = (0..self.factors.len()).collect();
+                    order.sort_by(|&a, &b| indices.mu_star[b].value.total_cmp(&indices.mu_star[a].value));
+                    let _ = writeln!(s, "{:<w$}  {:>32}  {:>12}  {:>12}", "factor", "mu_star ± conf [lo, hi]", "mu", "sigma");
+                    for i in order {
+                        let _ = writeln!(
+                            s,
+                            "{:<w$}  {:>32}  {:>12}  {:>12}",
+                            self.factors[i],
+                            est(&indices.mu_star[i]),
+                            num(indices.mu[i]),
+                            num(indices.sigma[i])
+                        );
+                    }
+                }
+                OutputIndices::Local { indices, exact } => {
+                    let _ = writeln!(s, "y0 = {}", num(indices.y0));
+                    let mut order: Vec<usize> = (0..self.factors.len()).collect();
+                    order.sort_by(|&a, &b| indices.elasticity[b].abs().total_cmp(&indices.elasticity[a].abs()));
+                    let _ = writeln!(s, "{:<w$}  {:>12}  {:>12}  {:>12}", "factor", "elasticity", "exact", "dy/dθ");
+                    for i in order {
+                        let ex = exact.as_ref().map(|e| num(e[i])).unwrap_or_else(|| "-".into());
+                        let _ = writeln!(
+                            s,
+                            "{:<w$}  {:>12}  {:>12}  {:>12}",
+                            self.factors[i],
+                            num(indices.elasticity[i]),
+                            ex,
+                            num(indices.derivative[i])
+                        );
+                    }
+                }
+            }
+        }
+        for (o, m) in &self.failed {
+            let _ = writeln!(s, "\n== {o}: not analysed: {m}");
+        }
+        if !self.files.is_empty() {
+            let _ = writeln!(s);
+            for f in &self.files {
+                let _ = writeln!(s, "wrote {}", f.display());
+            }
+        }
+        s
+    }
+}
+
+fn num(x: f64) -> String {
+    if x.is_nan() {
+        "NaN".into()
+    } else if x == 0.0 {
+        "0".into()
+    } else if x.abs() >= 1e-3 && x.abs() < 1e5 {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+fn est(e: &crate::sensitivity::Estimate) -> String {
+    if e.conf.is_nan() {
+        num(e.value)
+    } else {
+        format!("{} ± {} [{}, {}]", num(e.value), num(e.conf), num(e.lo), num(e.hi))
+    }
+}
+
+fn check_options(opts: &Options) -> Result<(), AnalyzeError> {
+    if !(opts.conf_level > 0.0 && opts.conf_level < 1.0) {
+        return Err(AnalyzeError::BadOption { name: "conf", reason: format!("{} is outside the allowed range (0, 1)", opts.conf_level) });
+    }
+    Ok(())
+}
+
+/// Which columns to analyse: the explicit list (checked against the float64 columns of the
+/// runs table) or the model's defaults present in it.
+fn choose_outputs(opts: &Options, schema: &[(String, arrow::datatypes::DataType)], model: &str) -> Result<Vec<String>, AnalyzeError> {
+    use arrow::datatypes::DataType;
+    let numeric: Vec<&str> = schema
+        .iter()
+        .filter(|(n, t)| *t == DataType::Float64 && !n.starts_with("sa_"))
+        .map(|(n, _)| n.as_str())
+        .collect();
+    match &opts.outputs {
+        Some(list) => {
+            if list.is_empty() {
+                return Err(AnalyzeError::BadOutput("no output named".into()));
+            }
+            for o in list {
+                if !numeric.contains(&o.as_str()) {
+                    let kind = schema.iter().find(|(n, _)| n == o).map(|(_, t)| format!(" is {t}, not a numeric (float64) column"));
+                    let hint = numeric
+                        .iter()
+                        .map(|c| (strsim::jaro_winkler(o, c), *c))
+                        .max_by(|a, b| a.0.total_cmp(&b.0))
+                        .filter(|(s, _)| *s > 0.8)
+                        .map(|(_, c)| format!("; did you mean `{c}`?"))
+                        .unwrap_or_default();
+                    return Err(AnalyzeError::BadOutput(format!(
+                        "`{o}`{}{hint} (numeric columns: {})",
+                        kind.unwrap_or_else(|| " is not a column of the runs table".into()),
+                        numeric.join(", ")
+                    )));
+                }
+            }
+            let mut seen = Vec::new();
+            for o in list {
+                if !seen.contains(o) {
+                    seen.push(o.clone());
+                }
+            }
+            Ok(seen)
+        }
+        None if model == "cylinder" => {
+            Ok(CYLINDER_OUTPUTS.iter().filter(|c| numeric.contains(c)).map(|c| c.to_string()).collect())
+        }
+        None => Ok(vec!["y".to_string()]),
+    }
+}
+
+/// Analyse the sensitivity dataset in `dir` and write `dir/sensitivity/*.parquet`.
+pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, Error> {
+    use crate::study::sensitivity::SaDesign;
+    use crate::study::spec::ModelKind;
+    check_options(opts)?;
+    let m = read_manifest(dir)?.ok_or_else(|| {
+        DatasetError::format(dir, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
+    })?;
+    let plan = crate::study::Plan::new(crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?, true)?;
+    let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
+    let factors = sens.factor_names();
+    let design = match sens.design() {
+        SaDesign::Sobol(d) => DesignRef::Sobol(d),
+        SaDesign::Morris(d) => DesignRef::Morris(d),
+        SaDesign::Local(d) => DesignRef::Local(d),
+    };
+    let model = match &plan.spec().model {
+        ModelKind::Cylinder => "cylinder",
+        ModelKind::Ishigami { .. } => "ishigami",
+        ModelKind::SobolG { .. } => "sobol_g",
+    };
+    let parts = load::part_files(dir)?;
+    let planned = design.len();
+    let first = parts.first().ok_or_else(|| AnalyzeError::Incomplete {
+        dir: dir.to_path_buf(),
+        missing: planned,
+        planned,
+        ids: load::id_ranges(&[0, planned.saturating_sub(1)], 2).replace(", ", ".."),
+    })?;
+    let schema = load::schema_columns(first)?;
+    let names = choose_outputs(opts, &schema, model)?;
+    let runs = load::read_runs(dir, &names)?;
+    load::check_complete(dir, &runs, planned)?;
+    check_provenance(dir, &runs, design, &factors)?;
+
+    let mut options = opts.clone();
+    options.seed = Some(opts.seed.unwrap_or(match design {
+        DesignRef::Sobol(d) => d.seed(),
+        DesignRef::Morris(d) => d.seed(),
+        DesignRef::Local(_) => 0,
+    }));
+    let base = match (design, model) {
+        (DesignRef::Local(_), "cylinder") => plan.case(0).ok(),
+        _ => None,
+    };
+    let exact = |output: &str, factor: &str| base.as_ref().and_then(|c| exact::exact_elasticity(c, output, factor));
+    let outputs: Vec<(String, Vec<f64>)> =
+        names.iter().map(|n| (n.clone(), runs.output(n).expect("read above"))).collect();
+    let results = estimate::estimate_all(design, &factors, &outputs, &options, &exact);
+
+    let mut report = Report {
+        dataset: dir.to_path_buf(),
+        spec_name: m.spec_name.clone(),
+        model: model.to_string(),
+        method: design.method(),
+        runs: runs.len() as u64,
+        failed_runs: runs.ok.iter().filter(|ok| !**ok).count() as u64,
+        factors: factors.clone(),
+        options,
+        outputs: Vec::new(),
+        failed: Vec::new(),
+        warnings: Vec::new(),
+        explicit_outputs: opts.outputs.is_some(),
+        files: Vec::new(),
+    };
+    // Outputs with the same dropped share (typically: every output loses the base points of
+    // the failed runs) share one warning line.
+    let mut dropped: Vec<((usize, usize, &'static str), Vec<String>)> = Vec::new();
+    for (name, r) in names.iter().zip(results) {
+        match r {
+            Ok(r) => {
+                let (used, n, unit) = r.usage();
+                if (n - used) as f64 / n as f64 > WARN_DROPPED {
+                    match dropped.iter_mut().find(|(k, _)| *k == (used, n, unit)) {
+                        Some((_, v)) => v.push(name.clone()),
+                        None => dropped.push(((used, n, unit), vec![name.clone()])),
+                    }
+                }
+                report.outputs.push((name.clone(), r));
+            }
+            Err(e) => {
+                if !report.explicit_outputs {
+                    report.warnings.push(format!("output `{name}` skipped: {e}"));
+                }
+                report.failed.push((name.clone(), e.to_string()));
+            }
+        }
+    }
+    for ((used, n, unit), outs) in dropped {
+        let which = if outs.len() == 1 { format!("output `{}`", outs[0]) } else { format!("outputs {}", outs.join(", ")) };
+        report.warnings.push(format!(
+            "{which}: {} of {n} {unit} ({:.1} %) dropped for failed or NaN runs; {used} used",
+            n - used,
+            (n - used) as f64 / n as f64 * 100.0
+        ));
+    }
+    if report.outputs.is_empty() {
+        return Err(AnalyzeError::OutputsFailed(report.failed).into());
+    }
+
+    let out = dir.join(SENSITIVITY_DIR);
+    std::fs::create_dir_all(&out).map_err(|e| DatasetError::io(&out, e))?;
+    let opts_json = serde_json::to_string(&report.options).expect("JSON of plain values");
+    let rows = report.index_rows();
+    let path = out.join("indices.parquet");
+    table::write_indices(&path, &rows, &m.spec_toml, &m.spec_sha256, &opts_json)?;
+    report.files.push(path);
+    if report.method == "sobol" && report.options.convergence {
+        let conv: Vec<ConvergenceRow> =
+            report.outputs.iter().flat_map(|(o, r)| estimate::convergence_rows(o, r, &report.factors)).collect();
+        let path = out.join("convergence.parquet");
+        table::write_convergence(&path, &conv, &m.spec_toml, &m.spec_sha256, &opts_json)?;
+        report.files.push(path);
+    }
+    Ok(report)
+}
+
+/// Every row's `sa_sample`, `sa_matrix` and `sa_factor` must be the design's: a dataset that
+/// does not match the spec in its manifest is an error, not silently wrong indices.
+fn check_provenance(dir: &Path, runs: &load::Runs, design: DesignRef<'_>, factors: &[String]) -> Result<(), Error> {
+    let (Some(sample), Some(matrix), Some(factor)) = (&runs.sa_sample, &runs.sa_matrix, &runs.sa_factor) else {
+        return Err(DatasetError::format(dir.join("runs"), "no sa_sample/sa_matrix/sa_factor columns: not written by a sensitivity run").into());
+    };
+    for (k, &id) in runs.run_id.iter().enumerate() {
+        let meta = design.meta(id).expect("run_id checked against the design length");
+        let want_factor = meta.factor.map(|i| factors[i].as_str());
+        if sample[k] != meta.sample || matrix[k] != meta.matrix.as_str() || factor[k].as_deref() != want_factor {
+            return Err(DatasetError::format(
+                dir.join("runs"),
+                format!(
+                    "run_id {id}: sa_sample/sa_matrix/sa_factor = {}/{}/{} but the design of the spec in {MANIFEST} has {}/{}/{}",
+                    sample[k],
+                    matrix[k],
+                    factor[k].as_deref().unwrap_or("null"),
+                    meta.sample,
+                    meta.matrix.as_str(),
+                    want_factor.unwrap_or("null")
+                ),
+            )
+            .into());
+        }
+    }
+    Ok(())
+}

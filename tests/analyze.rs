@@ -1,0 +1,253 @@
+//! `hydrosweep analyze` through the binary: plan → run → Parquet → analyze.
+
+mod common;
+
+use common::{run, text, write_spec};
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use serde_json::Value;
+use std::path::Path;
+
+fn run_spec(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
+    let spec = write_spec(dir, &format!("{name}.toml"), body);
+    let out = dir.join(name);
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "run {name}: {}", text(&o));
+    out
+}
+
+fn analyze_json(dir: &Path, extra: &[&str]) -> (Value, String) {
+    let mut args = vec!["analyze", dir.to_str().unwrap(), "--json"];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "analyze: {}", text(&o));
+    (serde_json::from_slice(&o.stdout).expect("JSON on stdout"), String::from_utf8_lossy(&o.stderr).into())
+}
+
+/// The index row (output, index, factor[, factor2]) of an analyze JSON report.
+fn index<'a>(v: &'a Value, output: &str, idx: &str, factor: &str, factor2: Option<&str>) -> &'a Value {
+    let out = v["outputs"].as_array().unwrap().iter().find(|o| o["output"] == output).unwrap_or_else(|| panic!("no output {output}"));
+    out["indices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["index"] == idx && r["factor"] == factor && r["factor2"].as_str() == factor2)
+        .unwrap_or_else(|| panic!("no {idx} {factor} {factor2:?} for {output}"))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+fn parquet_rows_and_meta(p: &Path) -> (i64, Vec<(String, String)>) {
+    let r = SerializedFileReader::new(std::fs::File::open(p).unwrap()).unwrap();
+    let md = r.metadata().file_metadata();
+    let kv = md.key_value_metadata().cloned().unwrap_or_default();
+    (md.num_rows(), kv.into_iter().map(|k| (k.key, k.value.unwrap_or_default())).collect())
+}
+
+const ISHIGAMI: &str = r#"
+name = "ishigami-check"
+model = "ishigami"
+
+[sensitivity]
+method = "sobol"
+n = 16384
+second_order = true
+seed = 7
+
+[factors]
+x1 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x2 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x3 = { uniform = [-3.141592653589793, 3.141592653589793] }
+"#;
+
+#[test]
+fn ishigami_through_the_whole_pipeline() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = run_spec(tmp.path(), "ishigami", ISHIGAMI);
+    // Seed 3 and 100 resamples: the bootstrap of tests/sensitivity.rs on the same rows.
+    let (v, _) = analyze_json(&ds, &["--seed", "3", "--resamples", "100"]);
+    assert_eq!(v["model"], "ishigami");
+    assert_eq!(v["method"], "sobol");
+    assert_eq!(v["runs"], 16384 * 8);
+    let s1 = [0.3139, 0.4424, 0.0];
+    let st = [0.5576, 0.4424, 0.2437];
+    for (i, x) in ["x1", "x2", "x3"].iter().enumerate() {
+        for (idx, want) in [("S1", s1[i]), ("ST", st[i])] {
+            let r = index(&v, "y", idx, x, None);
+            let (val, conf, lo, hi) = (f(&r["value"]), f(&r["conf"]), f(&r["conf_low"]), f(&r["conf_high"]));
+            eprintln!("{idx}[{x}] = {val:.4} ± {conf:.4} [{lo:.4}, {hi:.4}] (analytic {want})");
+            assert!((val - want).abs() < 0.01, "{idx}[{x}] = {val} vs {want}");
+            assert!((val - want).abs() <= conf + 1e-4 && lo <= want + 1e-4 && want - 1e-4 <= hi, "{idx}[{x}] CI {r}");
+            assert_eq!(r["n_used"], 16384);
+        }
+    }
+    let r = index(&v, "y", "S2", "x1", Some("x3"));
+    let (val, conf) = (f(&r["value"]), f(&r["conf"]));
+    assert!((val - 0.2437).abs() < 0.02 && (val - 0.2437).abs() <= conf, "S13 {r}");
+
+    // The files: long format, 3 S1 + 3 ST + 3 S2 rows; convergence at N/8, N/4, N/2, N; the
+    // dataset's provenance on both.
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(ds.join("hydrosweep.json")).unwrap()).unwrap();
+    for (file, rows) in [("indices.parquet", 9), ("convergence.parquet", 36)] {
+        let (n, kv) = parquet_rows_and_meta(&ds.join("sensitivity").join(file));
+        assert_eq!(n, rows, "{file}");
+        let get = |k: &str| kv.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
+        assert_eq!(get("hydrosweep.spec_sha256").as_deref(), manifest["spec_sha256"].as_str(), "{file}");
+        assert_eq!(get("hydrosweep.spec_toml").as_deref(), manifest["spec_toml"].as_str(), "{file}");
+        assert!(get("hydrosweep.version").is_some() && get("hydrosweep.analyze").unwrap().contains("\"seed\":3"));
+    }
+    // Deterministic for a seed, whatever the number of threads.
+    let o = common::bin()
+        .args(["analyze", ds.to_str().unwrap(), "--json", "--seed", "3", "--resamples", "100"])
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let v1: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v1["outputs"], v["outputs"]);
+    // The readable table ranks by ST.
+    let o = run(&["analyze", ds.to_str().unwrap(), "--resamples", "20"]);
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", text(&o));
+    let pos = |x: &str| t.find(&format!("\n{x} ")).unwrap_or_else(|| panic!("{x} in\n{t}"));
+    assert!(pos("x1") < pos("x2") && pos("x2") < pos("x3"), "{t}");
+    assert!(t.contains("S2, largest first") && t.contains("x1 × x3"), "{t}");
+}
+
+/// A cylinder Sobol' study where some runs fail (the step limit is low for the stiffest
+/// designs), in parts of 64 runs.
+const CYLINDER_FAILING: &str = r#"
+name = "cylinder-failing"
+
+[base]
+direction = "hoist"
+t_end = 8.0
+
+[sensitivity]
+method = "sobol"
+n = 64
+second_order = false
+seed = 11
+
+[factors]
+H = { uniform = [0.5, 9.5] }
+bore = { uniform = [0.25, 0.35] }
+k_delta = { loguniform = [2e3, 4e4] }
+bulk_modulus = { normal = [1.25e9, 5e7], truncate = [1.0e9, 1.5e9] }
+
+[solver]
+max_steps = MAX_STEPS
+
+[output]
+chunk_runs = 64
+"#;
+
+#[test]
+fn cylinder_with_failed_runs_reports_dropped_points() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = run_spec(tmp.path(), "cyl", &CYLINDER_FAILING.replace("MAX_STEPS", "560"));
+    let (v, stderr) = analyze_json(&ds, &["--resamples", "50"]);
+    let failed = v["failed_runs"].as_u64().unwrap();
+    assert!(failed > 0 && failed < 384, "failed runs: {failed}");
+    let out = v["outputs"].as_array().unwrap();
+    let x_stop = out.iter().find(|o| o["output"] == "x_stop").unwrap();
+    let (n, used) = (x_stop["n"].as_u64().unwrap(), x_stop["n_used"].as_u64().unwrap());
+    assert!(n == 64 && used < 64 && used > 0, "{x_stop}");
+    assert!(
+        stderr.lines().any(|l| l.starts_with("warning: output") && l.contains("x_stop") && l.contains("dropped for failed or NaN runs")),
+        "{stderr}"
+    );
+    // t_settle never settles here (ζ ≈ 1e-4): a default output with nothing left is skipped
+    // with a warning; named explicitly it is an error (exit 1) after the others are written.
+    assert!(stderr.contains("warning: output `t_settle` skipped"), "{stderr}");
+    assert!(v["failed"].as_array().unwrap().iter().any(|x| x["output"] == "t_settle"));
+    let o = run(&["analyze", ds.to_str().unwrap(), "--resamples", "10", "--outputs", "x_stop,t_settle"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`t_settle`") && String::from_utf8_lossy(&o.stdout).contains("== x_stop"), "{}", text(&o));
+    // Every default output that has data is there; no input columns.
+    for o in ["k_hyd", "f_n_lin", "x_stop", "p_lower_max", "v_max"] {
+        assert!(out.iter().any(|x| x["output"] == o), "{o}");
+    }
+    assert!(!out.iter().any(|x| x["output"] == "H" || x["output"] == "area_lower"));
+    let st = f(&index(&v, "x_stop", "ST", "H", None)["value"]);
+    assert!(st.is_finite(), "{st}");
+
+    // Named outputs only; bad flags exit 2 naming the flag.
+    let (v2, _) = analyze_json(&ds, &["--resamples", "10", "--outputs", "x_stop,k_hyd"]);
+    assert_eq!(v2["outputs"].as_array().unwrap().len(), 2);
+    for (args, flag) in [
+        (vec!["--outputs", "x_stpo"], "--outputs"),
+        (vec!["--outputs", "status"], "--outputs"),
+        (vec!["--conf", "1.5"], "--conf"),
+        (vec!["--resamples", "many"], "--resamples"),
+    ] {
+        let mut a = vec!["analyze", ds.to_str().unwrap()];
+        a.extend(args);
+        let o = run(&a);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {}", text(&o));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(flag), "{a:?}: {}", text(&o));
+    }
+    let o = run(&["analyze", ds.to_str().unwrap(), "--outputs", "x_stpo"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("did you mean `x_stop`"), "{}", text(&o));
+
+    // A missing part: incomplete, naming the runs and `hydrosweep status`.
+    std::fs::remove_file(ds.join("runs").join("part-000000002.parquet")).unwrap();
+    let o = run(&["analyze", ds.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    assert!(err.contains("incomplete") && err.contains("128..=191") && err.contains("hydrosweep status"), "{err}");
+}
+
+#[test]
+fn grid_dataset_is_not_a_sensitivity_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = run_spec(tmp.path(), "grid", "name = \"g\"\n[base]\ndirection = \"hoist\"\n[[grid]]\nH = [1.0, 2.0]\n");
+    let o = run(&["analyze", ds.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a sensitivity dataset"), "{}", text(&o));
+}
+
+const LOCAL: &str = r#"
+name = "local-h5-hoist"
+
+[base]
+H = 5.0
+direction = "hoist"
+bore = 0.3
+rod = 0.2
+k_delta = 2e4
+bulk_modulus = 1.25e9
+dead_length = 0.05
+mass = 50010.0
+t_end = 10.0
+
+[sensitivity]
+method = "local"
+factors = ["H", "bore", "rod", "k_delta", "bulk_modulus", "dead_length", "mass"]
+"#;
+
+#[test]
+fn local_exact_derivative_agrees_with_differences() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = run_spec(tmp.path(), "local", LOCAL);
+    let (v, _) = analyze_json(&ds, &[]);
+    assert_eq!(v["method"], "local");
+    let factors: Vec<String> = v["factors"].as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect();
+    assert_eq!(factors.len(), 7);
+    for o in ["k_hyd", "f_n_lin", "f_d_lin", "zeta_lin"] {
+        for fac in &factors {
+            let fd = f(&index(&v, o, "elasticity", fac, None)["value"]);
+            let ex = f(&index(&v, o, "derivative", fac, None)["value"]);
+            eprintln!("{o:>9} / {fac:<13} differences {fd:>+.8}  exact {ex:>+.8}");
+            assert!((fd - ex).abs() < 1e-5 * (1.0 + ex.abs()), "{o} w.r.t. {fac}: {fd} vs {ex}");
+        }
+    }
+    // Closed-form checks: k ∝ E, ω_n ∝ m^(-1/2), ζ ∝ k_δ.
+    assert!((f(&index(&v, "k_hyd", "derivative", "bulk_modulus", None)["value"]) - 1.0).abs() < 1e-12);
+    assert!((f(&index(&v, "f_n_lin", "derivative", "mass", None)["value"]) + 0.5).abs() < 1e-12);
+    assert!((f(&index(&v, "zeta_lin", "derivative", "k_delta", None)["value"]) - 1.0).abs() < 1e-12);
+    // Measured outputs get elasticities but no exact derivative.
+    let x = v["outputs"].as_array().unwrap().iter().find(|o| o["output"] == "x_stop").unwrap();
+    assert!(x["indices"].as_array().unwrap().iter().all(|r| r["index"] == "elasticity"));
+    assert!(ds.join("sensitivity/indices.parquet").is_file() && !ds.join("sensitivity/convergence.parquet").exists());
+}

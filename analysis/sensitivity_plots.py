@@ -85,7 +85,9 @@ def plot_sobol(df, output: str, out: Path) -> list[Path]:
         for i in range(len(names)):
             for j in range(len(names)):
                 if np.isfinite(m[i, j]):
-                    ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", fontsize=8)
+                    dark = abs(m[i, j]) > 0.6 * lim
+                    ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", fontsize=8,
+                            color="white" if dark else "black")
         fig.colorbar(im, ax=ax, label="S2")
         ax.set_title(f"{output}: second-order indices")
         fig.tight_layout()
@@ -131,11 +133,11 @@ def plot_morris(df, output: str, out: Path) -> list[Path]:
     ax.errorbar(x, y, xerr=xerr, fmt="o", capsize=3)
     for f, xi, yi in zip(ms.index, x, y):
         ax.annotate(f, (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    top = max(np.nanmax(x) if len(x) else 1.0, 1e-300) * 1.1
+    top = max(np.nanmax(x + xerr) if len(x) else 1.0, 1e-300) * 1.1
     for r, ls in ((1.0, "--"), (0.1, ":")):
         ax.plot([0, top], [0, r * top], color="grey", ls=ls, lw=0.8, label=f"σ/μ* = {r:g}")
     ax.set_xlim(0, top)
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(0, max(np.nanmax(y) if len(y) and np.isfinite(y).any() else 1.0, 1e-300) * 1.15)
     ax.set_xlabel("μ* (mean |elementary effect|)")
     ax.set_ylabel("σ")
     ax.set_title(f"{output}: Morris screening (r used = {int(ms['n_used'].iloc[0])})")

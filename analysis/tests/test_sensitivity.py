@@ -192,6 +192,8 @@ def test_sobol_ishigami_equals_salib(ishigami_ds):
 
 def test_convergence_table(sobol_ds):
     c = pq.read_table(sobol_ds / "sensitivity" / "convergence.parquet").to_pandas()
+    for col in ("output", "index", "factor", "factor2"):
+        c[col] = c[col].astype(object)
     assert sorted(set(c["n"])) == [8, 16, 32, 64]
     full = c[(c["n"] == 64) & (c["index"] == "ST")].set_index(["output", "factor"])["value"]
     ours = indices(sobol_ds)

@@ -4,7 +4,7 @@
 them and hydrosweep's indices; SALib recomputes the indices from the same rows. Point
 estimates must agree to 1e-10 (bootstrap intervals differ by construction: other RNG).
 
-Skipped unless SALib is importable (it is not in analysis/requirements.txt). The example
+Skipped unless SALib is importable (analysis/requirements.txt pins SALib==1.6.*). The example
 binary is target/release/examples/sa_dump, built by `cargo test --release --all-targets`
 (or set SA_DUMP_BIN); when missing it is built with cargo.
 """

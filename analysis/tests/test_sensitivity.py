@@ -71,6 +71,19 @@ k_l = { uniform = [0.5, 2.0] }
 dead_length = { uniform = [0.02, 0.2] }
 """
 
+LOCAL_SPEC = """\
+name = "py-cylinder-local"
+
+[base]
+H = 5.0
+direction = "hoist"
+t_end = 8.0
+
+[sensitivity]
+method = "local"
+factors = ["H", "bore", "rod", "bulk_modulus", "mass"]
+"""
+
 ISHIGAMI_SPEC = """\
 name = "py-ishigami"
 model = "ishigami"
@@ -112,6 +125,11 @@ def sobol_ds(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def morris_ds(tmp_path_factory) -> Path:
     return _study(tmp_path_factory, "sa_morris", MORRIS_SPEC)
+
+
+@pytest.fixture(scope="module")
+def local_ds(tmp_path_factory) -> Path:
+    return _study(tmp_path_factory, "sa_local", LOCAL_SPEC)
 
 
 @pytest.fixture(scope="module")
@@ -237,12 +255,23 @@ def _nontrivial_png(p: Path) -> None:
     assert flat.std() > 0.05, p
 
 
-def test_plots(sobol_ds, morris_ds, tmp_path):
+def test_local_exact_and_differences(local_ds):
+    df = indices(local_ds)
+    el = df[df["index"] == "elasticity"].set_index(["output", "factor"])["value"]
+    ex = df[df["index"] == "derivative"].set_index(["output", "factor"])["value"]
+    assert set(ex.index.get_level_values(0)) == {"k_hyd", "f_n_lin", "f_d_lin", "zeta_lin"}
+    for key, v in ex.items():
+        assert abs(v - el[key]) < 1e-5 * (1 + abs(v)), (key, v, el[key])
+
+
+def test_plots(sobol_ds, morris_ds, local_ds, tmp_path):
     out = tmp_path / "figs"
     cmd = [sys.executable, str(ANALYSIS / "sensitivity_plots.py")]
     _run(cmd + [str(sobol_ds), "--out", str(out), "--outputs", "x_stop,k_hyd"])
     _run(cmd + [str(morris_ds), "--out", str(out), "--outputs", "x_stop"])
-    expected = ["sobol_x_stop.png", "s2_x_stop.png", "convergence_x_stop.png", "sobol_k_hyd.png", "morris_x_stop.png"]
+    _run(cmd + [str(local_ds), "--out", str(out), "--outputs", "k_hyd"])
+    expected = ["sobol_x_stop.png", "s2_x_stop.png", "convergence_x_stop.png", "sobol_k_hyd.png", "morris_x_stop.png",
+                "local_k_hyd.png"]
     for name in expected:
         _nontrivial_png(out / name)
     bad = subprocess.run(cmd + [str(sobol_ds), "--out", str(out), "--outputs", "nope"], capture_output=True, text=True)

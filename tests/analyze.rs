@@ -251,3 +251,19 @@ fn local_exact_derivative_agrees_with_differences() {
     assert!(x["indices"].as_array().unwrap().iter().all(|r| r["index"] == "elasticity"));
     assert!(ds.join("sensitivity/indices.parquet").is_file() && !ds.join("sensitivity/convergence.parquet").exists());
 }
+
+#[test]
+fn sensitivity_sweeps_are_valid_plans() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/sensitivity");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let plan = hydrosweep::study::Plan::from_file(&p, false).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let sa = plan.sensitivity().unwrap_or_else(|| panic!("{}: not a sensitivity study", p.display()));
+            assert!(!sa.factor_names().is_empty());
+            n += 1;
+        }
+    }
+    assert_eq!(n, 5);
+}

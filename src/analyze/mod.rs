@@ -389,7 +389,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, Error> {
         dir: dir.to_path_buf(),
         missing: planned,
         planned,
-        ids: load::id_ranges(&[0, planned.saturating_sub(1)], 2).replace(", ", ".."),
+        ids: format!("0..={} (no part file)", planned.saturating_sub(1)),
     })?;
     let schema = load::schema_columns(first)?;
     let names = choose_outputs(opts, &schema, model)?;

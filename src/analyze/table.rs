@@ -2,7 +2,7 @@
 //! writes, with the dataset's provenance metadata.
 
 use super::estimate::{ConvergenceRow, IndexRow};
-use crate::dataset::parquet::{file_metadata, write_parquet_atomic};
+use crate::dataset::parquet::{file_metadata, write_parquet_via};
 use crate::dataset::DatasetError;
 use arrow::array::{ArrayRef, Float64Array, StringDictionaryBuilder, UInt64Array};
 use arrow::datatypes::{DataType, Field, Int32Type, Schema, SchemaRef};
@@ -93,7 +93,7 @@ pub fn write_indices(path: &Path, rows: &[IndexRow], spec_toml: &str, spec_sha25
     ];
     let batch = RecordBatch::try_new(schema.clone(), arrays).expect("indices batch matches its schema");
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
-    write_parquet_atomic(path, schema.clone(), &[batch], metadata(spec_toml, spec_sha256, &names, options_json))
+    write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json))
 }
 
 /// Write `rows` as `path`, atomically.
@@ -111,5 +111,14 @@ pub fn write_convergence(path: &Path, rows: &[ConvergenceRow], spec_toml: &str, 
     ];
     let batch = RecordBatch::try_new(schema.clone(), arrays).expect("convergence batch matches its schema");
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
-    write_parquet_atomic(path, schema.clone(), &[batch], metadata(spec_toml, spec_sha256, &names, options_json))
+    write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json))
+}
+
+/// Write through a private temporary directory beside `path` (two `analyze` processes on the
+/// same dataset never share a temporary file; the last rename wins, whole).
+fn write_atomic(path: &Path, schema: SchemaRef, batch: RecordBatch, metadata: Vec<KeyValue>) -> Result<(), DatasetError> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let tmp = tempfile::Builder::new().prefix(".analyze-").tempdir_in(dir).map_err(|e| DatasetError::io(dir, e))?;
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    write_parquet_via(&tmp.path().join(name), path, schema, &[batch], metadata)
 }

@@ -205,6 +205,9 @@ fn grid_dataset_is_not_a_sensitivity_study() {
     let o = run(&["analyze", ds.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a sensitivity dataset"), "{}", text(&o));
+    let o = run(&["analyze", tmp.path().join("nowhere").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not a directory"), "{}", text(&o));
 }
 
 const LOCAL: &str = r#"

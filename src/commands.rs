@@ -1,6 +1,6 @@
 //! The subcommands, as library functions: `main.rs` parses arguments and calls these.
 
-use crate::cli::{BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
+use crate::cli::{AnalyzeArgs, BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
 use hydrosweep::bench;
 use hydrosweep::dataset::parquet::{self as sink, TimeSeries};
 use hydrosweep::dataset::{columns, Cell, Record};
@@ -417,4 +417,29 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
         );
     }
     Ok(StatusReport { text, planned, done, failed, missing: planned - done })
+}
+
+/// `hydrosweep analyze`: the report (warnings already on stderr), or the error of a bad flag
+/// naming it.
+pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error> {
+    use hydrosweep::analyze::{self, AnalyzeError};
+    if !args.dir.is_dir() {
+        return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
+    }
+    if !(args.conf > 0.0 && args.conf < 1.0) {
+        return Err(Error::flag("--conf", format!("{} is outside the allowed range (0, 1)", args.conf)));
+    }
+    let outputs = args.outputs.as_ref().map(|v| v.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect::<Vec<_>>());
+    if outputs.as_ref().is_some_and(|v| v.is_empty()) {
+        return Err(Error::flag("--outputs", "no output named; give comma-separated column names"));
+    }
+    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true };
+    let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
+        Error::Analyze(AnalyzeError::BadOutput(m)) => Error::flag("--outputs", m),
+        other => other,
+    })?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(report)
 }

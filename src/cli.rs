@@ -55,6 +55,10 @@ pub struct PlanArgs {
     /// Accept a plan of more than 100,000,000 runs.
     #[arg(long)]
     pub yes: bool,
+    /// Accept values outside a key's plausible range (e.g. bore = 300 m), as
+    /// `allow_implausible = true` in the spec does.
+    #[arg(long)]
+    pub allow_implausible: bool,
     /// Threads assumed for the wall-time estimate (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -90,6 +94,10 @@ pub struct RunArgs {
     /// Accept a plan of more than 100,000,000 runs.
     #[arg(long)]
     pub yes: bool,
+    /// Accept values outside a key's plausible range (e.g. bore = 300 m), as
+    /// `allow_implausible = true` in the spec does.
+    #[arg(long)]
+    pub allow_implausible: bool,
 }
 
 #[derive(Debug, Args)]
@@ -135,6 +143,11 @@ pub struct CaseArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Accept values outside a key's plausible range (e.g. bore = 300 m), as
+    /// `allow_implausible = true` in the spec does.
+    #[arg(long)]
+    pub allow_implausible: bool,
+
     /// A band of the structure's natural frequencies, Hz, as LO:HI (repeatable): adds
     /// resonance_margin, resonance_band and resonant.
     #[arg(long = "band", value_name = "LO:HI")]

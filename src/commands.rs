@@ -54,6 +54,9 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     let settings = solver_settings(&args.solver)?;
     let bands = args.band.iter().map(|b| parse_band(b)).collect::<Result<Vec<_>, _>>()?;
     let cylinder = params.resolve(&OilCatalog::default())?;
+    if !args.allow_implausible {
+        cylinder.inputs.check_plausible()?;
+    }
     let mut ts = TimeSeries::default();
     let output = if args.timeseries.is_some() {
         let dt = args.sample_dt;
@@ -218,7 +221,7 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
 
 /// `hydrosweep plan`: validate, describe, and estimate the wall time from a short calibration.
 pub fn plan(args: &PlanArgs) -> Result<String, Error> {
-    let plan = Plan::from_file(&args.spec, args.yes)?;
+    let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
     let mut text = plan.describe();
     let threads = match args.threads {
         Some(0) => return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)")),
@@ -333,7 +336,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)"));
     }
     let shard = Shard::from_args(args.shard.as_deref(), args.shards, |k| std::env::var(k).ok())?;
-    let plan = Plan::from_file(&args.spec, args.yes)?;
+    let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
     let spec = plan.spec();
     let chunk_runs = match plan.output().chunk_runs {
         Some(n) => Some(n),

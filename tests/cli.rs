@@ -148,7 +148,7 @@ fn bench_reports_both_passes_with_the_same_work() {
 }
 
 /// 101,000,000 points (rod × k_l), all but 101 of them invalid (rod ≥ bore) and skipped.
-const HUGE_SPEC: &str = "name = \"huge\"\nskip_invalid = true\n[base]\nH = 5.0\ndirection = \"hoist\"\nt_end = 6.0\n[[grid]]\nrod = { linspace = [0.2999, 10000.0, 1000000] }\nk_l = { linspace = [0.5, 1.5, 101] }\n";
+const HUGE_SPEC: &str = "name = \"huge\"\nskip_invalid = true\nallow_implausible = true\n[base]\nH = 5.0\ndirection = \"hoist\"\nt_end = 6.0\n[[grid]]\nrod = { linspace = [0.2999, 10000.0, 1000000] }\nk_l = { linspace = [0.5, 1.5, 101] }\n";
 
 #[test]
 fn plans_over_the_limit_are_refused_without_yes() {

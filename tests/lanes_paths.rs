@@ -16,7 +16,8 @@ fn f(row: &[String], name: &str) -> f64 {
 /// may be 1 ulp off), NaN for null.
 fn single(h: f64, sets: &[&str], env: &[(&str, &str)]) -> Single {
     let h = h.to_string();
-    let mut args = vec!["case", "--H", &h, "--direction", "hoist", "--json"];
+    // The collapsing case needs a soft oil (1 MPa) outside the plausible range.
+    let mut args = vec!["case", "--H", &h, "--direction", "hoist", "--json", "--allow-implausible"];
     for s in sets {
         args.extend(["--set", s]);
     }
@@ -48,7 +49,7 @@ fn j(s: &Single, name: &str) -> f64 {
 /// Four runs with one valve schedule, so the runner puts them in one batch (MODEL.md, "Batched
 /// runs"): hoists from H = 2, `second`, 5 and 7 m.
 fn four_runs(second: &str) -> String {
-    format!("name = \"one-batch\"\n[base]\ndirection = \"hoist\"\n[[grid]]\nH = [2.0]\n{second}\n[[grid]]\nH = [5.0, 7.0]\n")
+    format!("name = \"one-batch\"\nallow_implausible = true\n[base]\ndirection = \"hoist\"\n[[grid]]\nH = [2.0]\n{second}\n[[grid]]\nH = [5.0, 7.0]\n")
 }
 
 /// A fast hoist stopping 1 cm below the top on a soft oil (E = 1 MPa) collapses the upper

@@ -175,6 +175,8 @@ fn failing_runs_become_rows_and_the_sweep_goes_on() {
         "f.toml",
         r#"
 name = "failures"
+# a collapsing chamber needs a soft oil (1 MPa, far below any real one)
+allow_implausible = true
 [base]
 direction = "hoist"
 [[grid]]

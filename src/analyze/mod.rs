@@ -370,7 +370,9 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, Error> {
     let m = read_manifest(dir)?.ok_or_else(|| {
         DatasetError::format(dir, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
     })?;
-    let plan = crate::study::Plan::new(crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?, true)?;
+    let mut spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
+    spec.allow_implausible = true; // accepted when the dataset was written
+    let plan = crate::study::Plan::new(spec, true)?;
     let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
     let factors = sens.factor_names();
     let design = match sens.design() {

@@ -65,6 +65,28 @@ pub enum ParamError {
         allowed: String,
     },
 
+    /// A value that is allowed but no real hoist cylinder has: almost surely a unit mistake.
+    #[error(
+        "parameter `{key}` = {value} {unit} is outside the plausible range [{}, {}] {unit}{hint}; \
+         if it is intended, set `allow_implausible = true` at the top of the spec (or pass --allow-implausible)",
+        short(*lo),
+        short(*hi)
+    )]
+    Implausible {
+        /// The key.
+        key: String,
+        /// The value.
+        value: f64,
+        /// Its unit.
+        unit: String,
+        /// The plausible range.
+        lo: f64,
+        /// The plausible range.
+        hi: f64,
+        /// A guess at the mistake, e.g. ": did you mean millimetres?", or empty.
+        hint: String,
+    },
+
     /// The nominal stop position falls outside the stroke.
     #[error(
         "parameter `H` = {h}: the nominal stop position x_nominal = H + s*speed*(t_move - t_ramp) = {x_nominal} \
@@ -89,6 +111,15 @@ pub enum ParamError {
     },
 }
 
+/// A number as people write it: 0.01, 5, 1e7.
+fn short(x: f64) -> String {
+    if x != 0.0 && (x.abs() >= 1e5 || x.abs() < 1e-3) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 impl ParamError {
     /// The parameter this error is about.
     pub fn key(&self) -> &str {
@@ -97,7 +128,8 @@ impl ParamError {
             | ParamError::WrongType { key, .. }
             | ParamError::NonFinite { key, .. }
             | ParamError::OutOfRange { key, .. }
-            | ParamError::BadValue { key, .. } => key,
+            | ParamError::BadValue { key, .. }
+            | ParamError::Implausible { key, .. } => key,
             ParamError::Missing { key } => key,
             ParamError::StopOutsideStroke { .. } => "H",
             ParamError::UnknownOil { .. } => "oil",

@@ -167,6 +167,11 @@ pub struct KeySpec {
     pub range: Range,
     /// What it means.
     pub meaning: &'static str,
+    /// The range of values a real hoist cylinder has (lo, hi). Outside it the value is almost
+    /// surely a unit mistake (mm typed for m, bar for Pa): refused with a hint unless the study
+    /// says `allow_implausible = true` (`--allow-implausible`). `None`: any allowed value is
+    /// plausible.
+    pub plausible: Option<(f64, f64)>,
 }
 
 /// A value given to a key: from the CLI (`--set key=value`) or a TOML spec.
@@ -294,10 +299,12 @@ fn oil_name(_: &String, oil: &Oil, _: &'static str) -> Result<String, ParamError
 }
 
 macro_rules! key_table {
-    ($( $field:ident $key:literal : $pty:ty => $ity:ty = $default:expr, $resolve:expr, $dtext:literal, $unit:literal, $range:expr, $doc:literal; )*) => {
+    (@plausible) => { None };
+    (@plausible $lo:expr, $hi:expr) => { Some(($lo, $hi)) };
+    ($( $field:ident $key:literal : $pty:ty => $ity:ty = $default:expr, $resolve:expr, $dtext:literal, $unit:literal, $range:expr, $doc:literal $(, plausible($plo:expr, $phi:expr))? ; )*) => {
         /// Every parameter key, in MODEL.md order.
         pub const KEYS: &[KeySpec] = &[$(
-            KeySpec { key: $key, unit: $unit, kind: <$ity as KeyType>::KIND, default: $dtext, range: $range, meaning: $doc },
+            KeySpec { key: $key, unit: $unit, kind: <$ity as KeyType>::KIND, default: $dtext, range: $range, meaning: $doc, plausible: key_table!(@plausible $($plo, $phi)?) },
         )*];
 
         /// The parameters of one run, as a user sets them. `None` in `h` or `direction` means
@@ -350,65 +357,99 @@ const NONNEG: Range = Range::at_least(0.0, "must not be negative");
 
 key_table! {
 //  field   key             Params => Inputs       default              resolve   default text        unit      range    meaning
-    mass "mass": f64 => f64 = 50010.0, given, "50010", "kg", POS, "equivalent mass: piston, rod, load";
-    stroke "stroke": f64 => f64 = 10.0, given, "10", "m", POS, "cylinder stroke";
-    bore "bore": f64 => f64 = 0.3, given, "0.3", "m", POS, "cylinder bore diameter";
-    rod "rod": f64 => f64 = 0.2, given, "0.2", "m", POS, "piston rod diameter";
-    speed "speed": f64 => f64 = 2.0 / 60.0, given, "2/60", "m/s", POS, "hoisting/lowering speed";
+    mass "mass": f64 => f64 = 50010.0, given, "50010", "kg", POS, "equivalent mass: piston, rod, load", plausible(100.0, 1e7);
+    stroke "stroke": f64 => f64 = 10.0, given, "10", "m", POS, "cylinder stroke", plausible(0.05, 50.0);
+    bore "bore": f64 => f64 = 0.3, given, "0.3", "m", POS, "cylinder bore diameter", plausible(0.01, 5.0);
+    rod "rod": f64 => f64 = 0.2, given, "0.2", "m", POS, "piston rod diameter", plausible(0.01, 5.0);
+    speed "speed": f64 => f64 = 2.0 / 60.0, given, "2/60", "m/s", POS, "hoisting/lowering speed", plausible(1e-4, 2.0);
     h "H": Option<f64> => f64 = None, required, "required", "m", Range::ANY, "start position: piston distance from the lower bottom";
     direction "direction": Option<Direction> => Direction = None, required, "required", "-", Range::ANY, "hoist (s=+1) or lower (s=-1)";
     oil "oil": String => String = "ISO VG32".to_string(), oil_name, "ISO VG32", "-", Range::ANY, "a named oil (built in or user-defined)";
-    k_delta "k_delta": f64 => f64 = 2.0e4, given, "2e4", "-", POS, "bore over annular gap, d/delta (Eq. 12)";
-    k_l "k_l": f64 => f64 = 1.0, given, "1", "-", POS, "piston length over bore, l/d (Eq. 12)";
-    t_move "t_move": f64 => f64 = 5.0, given, "5", "s", POS, "time at which the valve closes";
-    t_end "t_end": f64 => f64 = 15.0, given, "15", "s", Range::ANY, "end of the simulated record";
-    t_ramp "t_ramp": f64 => f64 = 0.0, given, "0", "s", Range::ANY, "valve ramp time at start and at stop (0 = step)";
-    dead_length "dead_length": f64 => f64 = 0.05, given, "0.05", "m", POS, "dead volume of each chamber as a length of its own area";
+    k_delta "k_delta": f64 => f64 = 2.0e4, given, "2e4", "-", POS, "bore over annular gap, d/delta (Eq. 12)", plausible(10.0, 1e6);
+    k_l "k_l": f64 => f64 = 1.0, given, "1", "-", POS, "piston length over bore, l/d (Eq. 12)", plausible(0.01, 100.0);
+    t_move "t_move": f64 => f64 = 5.0, given, "5", "s", POS, "time at which the valve closes", plausible(0.01, 1e4);
+    t_end "t_end": f64 => f64 = 15.0, given, "15", "s", Range::ANY, "end of the simulated record", plausible(0.01, 1e5);
+    t_ramp "t_ramp": f64 => f64 = 0.0, given, "0", "s", Range::ANY, "valve ramp time at start and at stop (0 = step)", plausible(0.0, 100.0);
+    dead_length "dead_length": f64 => f64 = 0.05, given, "0.05", "m", POS, "dead volume of each chamber as a length of its own area", plausible(1e-4, 5.0);
     p_back "p_back": f64 => f64 = 1.0e6, given, "1e6", "Pa",
         Range::at_least(-101_325.0, "a gauge pressure cannot be below vacuum"),
-        "initial (gauge) pressure of the upper, rod-side chamber";
+        "initial (gauge) pressure of the upper, rod-side chamber", plausible(-101_325.0, 1e8);
     bulk_modulus "bulk_modulus": Option<f64> => f64 = None, |v: &Option<f64>, o: &Oil, _| Ok(v.unwrap_or(o.bulk_modulus)),
-        "from the oil", "Pa", POS, "effective bulk modulus (overrides the oil's)";
+        "from the oil", "Pa", POS, "effective bulk modulus (overrides the oil's)", plausible(1e7, 1e10);
     density "density": Option<f64> => f64 = None, |v: &Option<f64>, o: &Oil, _| Ok(v.unwrap_or(o.density)),
-        "from the oil", "kg/m^3", POS, "oil density (overrides the oil's)";
+        "from the oil", "kg/m^3", POS, "oil density (overrides the oil's)", plausible(100.0, 3000.0);
     viscosity_cst "viscosity_cst": Option<f64> => f64 = None, |v: &Option<f64>, o: &Oil, _| Ok(v.unwrap_or(o.viscosity_cst)),
-        "from the oil", "cSt", POS, "kinematic viscosity (overrides the oil's)";
+        "from the oil", "cSt", POS, "kinematic viscosity (overrides the oil's)", plausible(0.1, 1e5);
     p_cav "p_cav": f64 => f64 = -1.0e5, given, "-1e5", "Pa", Range::ANY, "a chamber pressure below this flags cavitation";
-    g "g": f64 => f64 = 9.81, given, "9.81", "m/s^2", POS, "gravity";
+    g "g": f64 => f64 = 9.81, given, "9.81", "m/s^2", POS, "gravity", plausible(1.0, 30.0);
     // MODEL-EXTENSIONS.md: every term is off by default (the paper model, bit-identical).
     air_fraction "air_fraction": f64 => f64 = 0.0, given, "0", "-",
         Range::half_open(0.0, 0.2, "the undissolved air fraction must lie in [0, 0.2)"),
         "undissolved air volume per liquid volume, at atmospheric pressure";
     polytropic_index "polytropic_index": f64 => f64 = 1.0, given, "1", "-",
         Range::closed(1.0, 1.4, "1 is isothermal, 1.4 adiabatic"), "polytropic index n of the air";
-    p_atm "p_atm": f64 => f64 = 101_325.0, given, "101325", "Pa", POS, "atmospheric pressure (gauge to absolute)";
+    p_atm "p_atm": f64 => f64 = 101_325.0, given, "101325", "Pa", POS, "atmospheric pressure (gauge to absolute)", plausible(5e4, 2e5);
     wall_compliance "wall_compliance": f64 => f64 = 0.0, given, "0", "1/Pa", NONNEG,
-        "1/beta of barrel, hoses and pipes together (0 = rigid)";
+        "1/beta of barrel, hoses and pipes together (0 = rigid)", plausible(0.0, 1e-8);
     leak_internal "leak_internal": f64 => f64 = 0.0, given, "0", "m^3/(s*Pa)", NONNEG,
-        "laminar leakage across the piston, lower to upper";
+        "laminar leakage across the piston, lower to upper", plausible(0.0, 1e-8);
     leak_external_lower "leak_external_lower": f64 => f64 = 0.0, given, "0", "m^3/(s*Pa)", NONNEG,
-        "leakage from the lower chamber to tank";
+        "leakage from the lower chamber to tank", plausible(0.0, 1e-8);
     leak_external_upper "leak_external_upper": f64 => f64 = 0.0, given, "0", "m^3/(s*Pa)", NONNEG,
-        "leakage from the upper chamber to tank (rod seal)";
+        "leakage from the upper chamber to tank (rod seal)", plausible(0.0, 1e-8);
     friction_coulomb "friction_coulomb": f64 => f64 = 0.0, given, "0", "N", NONNEG,
-        "Coulomb force of the seals at zero pressure";
+        "Coulomb force of the seals at zero pressure", plausible(0.0, 1e7);
     friction_pressure "friction_pressure": f64 => f64 = 0.0, given, "0", "N/Pa", NONNEG,
-        "growth of the Coulomb force with chamber pressure";
+        "growth of the Coulomb force with chamber pressure", plausible(0.0, 1.0);
     friction_breakaway_ratio "friction_breakaway_ratio": f64 => f64 = 1.0, given, "1", "-",
         Range::at_least(1.0, "the breakaway force is at least the Coulomb force"),
         "breakaway force over Coulomb force (1 = no Stribeck peak)";
     friction_v_breakaway "friction_v_breakaway": f64 => f64 = 0.005, given, "0.005", "m/s", POS,
-        "velocity of the breakaway (Stribeck) peak";
+        "velocity of the breakaway (Stribeck) peak", plausible(1e-5, 1.0);
     friction_viscous "friction_viscous": f64 => f64 = 0.0, given, "0", "N*s/m", NONNEG,
-        "seal viscous friction, added to Eq. 13's c";
+        "seal viscous friction, added to Eq. 13's c", plausible(0.0, 1e8);
     stop_stiffness "stop_stiffness": f64 => f64 = 0.0, given, "0", "N/m", NONNEG,
-        "end-stop contact stiffness at x = 0 and x = S (0 = no end stops)";
-    stop_damping "stop_damping": f64 => f64 = 0.0, given, "0", "N*s/m", NONNEG, "end-stop contact damping";
+        "end-stop contact stiffness at x = 0 and x = S (0 = no end stops)", plausible(0.0, 1e13);
+    stop_damping "stop_damping": f64 => f64 = 0.0, given, "0", "N*s/m", NONNEG, "end-stop contact damping", plausible(0.0, 1e10);
     hold "hold": Hold => Hold = Hold::Locked, given, "locked", "-", Range::ANY,
         "what the valve does at the stop: locked, or rod_vented (rod chamber to tank)";
     vent_conductance "vent_conductance": f64 => f64 = 1e-8, given, "1e-8", "m^3/(s*Pa)", POS,
-        "rod chamber to tank conductance when hold = rod_vented";
-    p_tank "p_tank": f64 => f64 = 0.0, given, "0", "Pa", Range::ANY, "tank pressure (gauge) of the vent line";
+        "rod chamber to tank conductance when hold = rod_vented", plausible(1e-14, 1e-4);
+    p_tank "p_tank": f64 => f64 = 0.0, given, "0", "Pa", Range::ANY, "tank pressure (gauge) of the vent line", plausible(-101_325.0, 1e7);
+}
+
+/// Check `value` of key `spec` against its plausible range (a no-op for keys without one).
+pub fn check_plausible(spec: &KeySpec, value: f64) -> Result<(), ParamError> {
+    let Some((lo, hi)) = spec.plausible else { return Ok(()) };
+    if (lo..=hi).contains(&value) {
+        return Ok(());
+    }
+    let within = |x: f64| (lo..=hi).contains(&x) && x != 0.0;
+    // The usual slips: millimetres for metres, bar or MPa for pascals, tonnes for kilograms,
+    // mm/s or m/min for m/s.
+    let hint = match spec.unit {
+        "m" if within(value * 1e-3) => ": did you mean millimetres? (give metres: 300 mm = 0.3 m)".to_string(),
+        "m" if within(value * 1e-2) => ": did you mean centimetres? (give metres)".to_string(),
+        "Pa" if within(value * 1e5) => ": did you mean bar? (give pascals: 1 bar = 1e5 Pa)".to_string(),
+        "Pa" if within(value * 1e6) => ": did you mean MPa? (give pascals: 1 MPa = 1e6 Pa)".to_string(),
+        "kg" if value < lo && within(value * 1e3) => ": did you mean tonnes? (give kilograms: 50 t = 50000 kg)".to_string(),
+        "m/s" if within(value * 1e-3) => ": did you mean mm/s? (give m/s)".to_string(),
+        "m/s" if within(value / 60.0) => ": did you mean m/min? (give m/s: 2 m/min = 0.0333 m/s)".to_string(),
+        _ => String::new(),
+    };
+    Err(ParamError::Implausible { key: spec.key.to_string(), value, unit: spec.unit.to_string(), lo, hi, hint })
+}
+
+impl Inputs {
+    /// Every numeric input against its plausible range ([`check_plausible`]).
+    pub fn check_plausible(&self) -> Result<(), ParamError> {
+        for k in KEYS {
+            if let Some(KeyValue::Num(x)) = self.get(k.key) {
+                check_plausible(k, x)?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Keys whose value, when not set, comes from the oil.

@@ -33,7 +33,10 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
     let m = read_manifest(out)?.ok_or_else(|| {
         DatasetError::format(out, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
     })?;
-    let spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
+    let mut spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
+    // The dataset exists: its values were accepted when it was written (perhaps with
+    // --allow-implausible), so they are not judged again here.
+    spec.allow_implausible = true;
     let plan = crate::study::Plan::new(spec, true)?;
     let n = plan.len() as usize;
     let bad = |message: String| DatasetError::format(out.join(MANIFEST), message);

@@ -21,9 +21,18 @@ impl Plan {
         Plan::new(Spec::from_file(path)?, yes)
     }
 
+    /// [`Plan::from_file`], with `allow_implausible` (the `--allow-implausible` flag) over the
+    /// spec's own setting.
+    pub fn from_file_allowing(path: impl AsRef<std::path::Path>, yes: bool, allow_implausible: bool) -> Result<Plan, SpecError> {
+        let mut spec = Spec::from_file(path)?;
+        spec.allow_implausible |= allow_implausible;
+        Plan::new(spec, yes)
+    }
+
     /// Build the plan of `spec` and check every point. `yes` lifts the
     /// [`MAX_RUNS`](super::grid::MAX_RUNS) limit.
     pub fn new(spec: Spec, yes: bool) -> Result<Plan, SpecError> {
+        spec.check_plausible()?;
         let design: Box<dyn Design> = match spec.sensitivity {
             Some(_) => Box::new(SensitivityDesign::new(&spec, yes)?),
             None => Box::new(GridDesign::new(&spec, yes)?),

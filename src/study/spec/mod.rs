@@ -243,6 +243,8 @@ pub struct Spec {
     /// `[resonance] bands`: the structure's natural-frequency bands, Hz (empty: no resonance
     /// columns).
     pub resonance: Vec<(f64, f64)>,
+    /// `allow_implausible = true`: values outside a key's plausible range are intended.
+    pub allow_implausible: bool,
 }
 
 /// What a spec simulates (`model = ...` at the top; default `"cylinder"`).
@@ -421,6 +423,63 @@ impl Spec {
             Some(SaMethod::Sobol { n, .. }) => Some(*n),
             _ => None,
         }
+    }
+
+    /// Every value the spec writes, against its key's plausible range (the key table): the
+    /// `[base]` values, every grid value, the custom oils' properties, and the ends of every
+    /// factor's support. The first implausible one is an error at its line, with a hint at the
+    /// unit mistake. A no-op with `allow_implausible` or for a test-function model.
+    pub fn check_plausible(&self) -> Result<(), SpecError> {
+        use crate::model::params::{check_plausible, key_spec};
+        if self.allow_implausible || self.model != ModelKind::Cylinder {
+            return Ok(());
+        }
+        let check = |key: &str, x: f64, line: usize, path: String| -> Result<(), SpecError> {
+            match key_spec(key) {
+                Ok(k) => check_plausible(k, x).map_err(|e| self.error(line, Some(path), e.to_string())),
+                Err(_) => Ok(()),
+            }
+        };
+        for b in &self.base {
+            if let Value::Num(x) = b.value {
+                check(b.key, x, b.line, format!("base.{}", b.key))?;
+            }
+        }
+        for g in &self.grids {
+            for a in &g.axes {
+                for v in &a.values {
+                    if let Value::Num(x) = v {
+                        check(a.key, *x, a.line, format!("grid[{}].{}", g.index, a.key))?;
+                    }
+                }
+            }
+        }
+        for (o, &line) in self.custom_oils.iter().zip(&self.oil_lines) {
+            for (k, x) in [("bulk_modulus", o.bulk_modulus), ("density", o.density), ("viscosity_cst", o.viscosity_cst)] {
+                check(k, x, line, format!("oils.{:?}.{k}", o.name))?;
+            }
+        }
+        if let Some(sa) = &self.sensitivity {
+            if matches!(sa.method, SaMethod::Local { .. }) {
+                return Ok(());
+            }
+            for f in &sa.factors {
+                let path = format!("factors.{}", f.key);
+                match f.factor.support() {
+                    crate::sensitivity::Support::Interval { lo, hi } => {
+                        for x in [lo, hi].into_iter().filter(|x| x.is_finite()) {
+                            check(&f.key, x, f.line, path.clone())?;
+                        }
+                    }
+                    crate::sensitivity::Support::Set(values) => {
+                        for x in values.iter().filter_map(|v| v.as_f64()) {
+                            check(&f.key, x, f.line, path.clone())?;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The `[base]` setting of `key`, if any.

@@ -28,7 +28,7 @@ impl Lines {
     }
 }
 
-const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "base", "grid", "sensitivity", "factors", "resonance", "oils", "solver", "output"];
+const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "allow_implausible", "base", "grid", "sensitivity", "factors", "resonance", "oils", "solver", "output"];
 const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
 const METHODS: &[&str] = &["sobol", "morris", "local"];
 const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
@@ -165,6 +165,7 @@ impl<'t> Parser<'t> {
         let mut name = None;
         let mut description = None;
         let mut skip_invalid = false;
+        let mut allow_implausible = false;
         let mut base = None;
         let mut grid = None;
         let mut oils = None;
@@ -180,6 +181,7 @@ impl<'t> Parser<'t> {
                 "name" => name = Some((self.string(key, v)?, v.span().start)),
                 "description" => description = Some(self.string(key, v)?),
                 "skip_invalid" => skip_invalid = self.boolean(key, v)?,
+                "allow_implausible" => allow_implausible = self.boolean(key, v)?,
                 "base" => base = Some(self.table(key, v, "write [base]")?),
                 "grid" => grid = Some(v),
                 "oils" => oils = Some(self.table(key, v, "write [oils.NAME] tables")?),
@@ -346,6 +348,7 @@ impl<'t> Parser<'t> {
             model,
             sensitivity,
             resonance,
+            allow_implausible,
         })
     }
 

@@ -77,6 +77,8 @@ def display_unit(col: str, unit: str) -> tuple[str, float]:
         return "cm²", 1e4
     if unit == "m^3":
         return "L", 1e3
+    if unit == "Pa*s/m^3":
+        return "Pa·s/m³", 1.0
     if unit == "kg/m^3":
         return "kg/m³", 1.0
     if unit == "m/s^2":
@@ -132,6 +134,14 @@ class Study:
     @property
     def name(self) -> str:
         return str(self.spec.get("name") or self.meta.get("hydrosweep.spec_name") or self.path.name)
+
+    @property
+    def design_keys(self) -> list[str]:
+        """The varying inputs, without the oil's properties when they only follow the oil."""
+        if "oil" not in self.varying:
+            return list(self.varying)
+        per = self.runs.group_by("oil").agg(pl.col(k).n_unique() for k in OIL_PROPERTIES if k in self.varying)
+        return [k for k in self.varying if not (k in OIL_PROPERTIES and int(per[k].max()) == 1)]
 
     @property
     def has_timeseries(self) -> bool:
@@ -318,7 +328,7 @@ def values_of(df: pl.DataFrame, col: str) -> list:
         return vals
 
 
-def facet_panels(df: pl.DataFrame, facets: list[str]) -> tuple[list[list[tuple[str, pl.DataFrame]]], int, int]:
+def facet_panels(df: pl.DataFrame, facets: list[str], rows: bool = False) -> tuple[list[list[tuple[str, pl.DataFrame]]], int, int]:
     """Rows x columns of (title, subset): rows = values of facets[0], columns = the rest (product)."""
     if not facets:
         return [[("", df)]], 1, 1
@@ -339,7 +349,7 @@ def facet_panels(df: pl.DataFrame, facets: list[str]) -> tuple[list[list[tuple[s
 
     if len(facets) == 1:
         vals = values_of(df, facets[0])
-        ncols = min(len(vals), 3)
+        ncols = 1 if rows else min(len(vals), 3)
         nrows = math.ceil(len(vals) / ncols)
         flat = [(title(facets, (v,)), sub(facets, (v,))) for v in vals]
         grid = [flat[i * ncols:(i + 1) * ncols] for i in range(nrows)]
@@ -430,7 +440,10 @@ def is_scattered(df: pl.DataFrame, x: str, y: str) -> bool:
 
 def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None = None,
                where: list[str] | None = None, agg: str | None = None, scale: str = "auto",
-               cmap: str | None = None, title: str | None = None):
+               cmap: str | None = None, title: str | None = None, fig=None, df: pl.DataFrame | None = None,
+               subtitle: bool = True, facet_rows: bool = False):
+    """The map figure; with `fig` (a Figure or SubFigure) it draws into it. `df` replaces the runs
+    table (a pre-selected subset); the varying-key check applies to it."""
     facet = list(facet or [])
     check_columns(study, [x, y, color, *facet], "column")
     for c, w in ((x, "--x"), (y, "--y"), (color, "--color")):
@@ -440,7 +453,7 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
         raise UsageError("--x, --y and --facet must name different columns")
     if agg is not None and agg not in AGGS:
         raise UsageError(f"--agg {agg}: one of {', '.join(AGGS)}")
-    df = apply_where(study, study.runs, where)
+    df = apply_where(study, study.runs if df is None else df, where)
     vary = varying_in_cells(study, df, [x, y, *facet])
     if vary and agg is None:
         desc = "; ".join(f"{k} ({df[k].n_unique()} values: {', '.join(fmt(v, k, study.units) for v in values_of(df, k)[:4])}"
@@ -450,7 +463,7 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
             f"Facet them (--facet {','.join(facet + vary[:2])}), filter them (--where \"{vary[0]} == "
             f"{values_of(df, vary[0])[0]!r}\"), or aggregate explicitly (--agg mean|median|min|max)"
             .replace("'", "" if study.runs.schema[vary[0]].is_numeric() else "'"))
-    grid, nrows, ncols = facet_panels(df, facet)
+    grid, nrows, ncols = facet_panels(df, facet, rows=facet_rows)
     scattered = is_scattered(df, x, y)
     cells = {}
     allv = []
@@ -463,14 +476,19 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
             allv.append(c["v"].cast(pl.Float64).fill_null(np.nan).to_numpy())
     allv = np.concatenate(allv) if allv else np.array([np.nan])
     norm, used, extend = choose_norm(allv, scale, study.units.get(color, "-"))
-    cmap = cmap or ("viridis" if color.startswith("f_") else "magma" if "ampl" in color else "cividis")
+    share = df.schema[color] == pl.Boolean  # a flag: the map shows the share of flagged runs per cell
+    cmap = cmap or ("Reds" if share else "viridis" if color.startswith("f_") else "magma" if "ampl" in color else "cividis")
+    if share:
+        norm, used, extend = Normalize(0, 1), "linear", "neither"
     _, fx = display_unit(x, study.units.get(x, "-"))
     _, fy = display_unit(y, study.units.get(y, "-"))
     _, fc = display_unit(color, study.units.get(color, "-"))
     if fc != 1.0:
         norm = type(norm)(norm.vmin * fc, norm.vmax * fc)
     w, h = min(5.2 * ncols, 18), min(4.2 * nrows, 16)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(w + 1.4, h + 1.2), layout="constrained", squeeze=False)
+    if fig is None:
+        fig = plt.figure(figsize=(w + 1.4, h + 1.2), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False)
     mappable = None
     n_cav = n_cells = n_failed = n_nan = 0
     for i, row in enumerate(grid):
@@ -491,7 +509,7 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
             xs = c["_x"].to_numpy() * fx
             ys = c["_y"].to_numpy() * fy
             v = c["v"].cast(pl.Float64).fill_null(np.nan).to_numpy() * fc
-            cav = c["cav"].to_numpy()
+            cav = c["cav"].to_numpy() & (not share)
             n_cav += int(cav.sum())
             n_cells += len(c)
             n_nan += int((~np.isfinite(v)).sum())
@@ -529,7 +547,10 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
         if used == "log":
             plain_ticks(cb)
         agg_word = f"{agg} of " if (vary and agg) else ""
-        cb.set_label(agg_word + label(color, study.units) + (" (log scale)" if used == "log" else ""))
+        if share:
+            cb.set_label(f"share of runs with {color}" if (vary and agg) else f"{color} (1 = yes)")
+        else:
+            cb.set_label(agg_word + label(color, study.units) + (" (log scale)" if used == "log" else ""))
     handles, labels = [], []
     if n_cav:
         handles.append(CAV_HANDLE if not scattered else plt.Line2D([], [], marker="s", ls="", mfc="none", mec="k"))
@@ -546,7 +567,7 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
     if scattered:
         how.append("each marker one run")
     fig.suptitle((title or f"{color} over {x} × {y}") + (f"  ({'; '.join(how)})" if how else "")
-                 + f"\n{version_line(study)}", fontsize=11)
+                 + (f"\n{version_line(study)}" if subtitle else ""), fontsize=11)
     return fig
 
 
@@ -752,7 +773,7 @@ def timeseries_figure(study: Study, run_ids: list[int], zoom: float | None = Non
             dx_lim = max(dx_lim, float(np.abs(post).max()))
         for ax, col in ((ax_pl_z, "p_lower"), (ax_pu_z, "p_upper")):
             ax.plot(tz, z[col].to_numpy() * fp, color=c, lw=1.1, ls=ls, zorder=3 + k)
-        shown = [k for k in study.varying if k in run and not (k in OIL_PROPERTIES and "oil" in study.varying)]
+        shown = [k for k in study.design_keys if k in run]
         desc = [f"run {rid}"] + [f"{key} = {fmt(run[key], key, study.units)}" for key in shown]
         metrics = []
         for key in ("f_d_lin", "f_sim", "x_amplitude"):

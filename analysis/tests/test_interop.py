@@ -525,7 +525,7 @@ def test_paper_figures_without_timeseries_exits_2(plain_dataset, tmp_path):
     assert not list(tmp_path.glob("figs/*.png"))
 
 
-def test_paper_figures_missing_case_exits_2(paper_dataset, tmp_path):
+def test_paper_figures_missing_case(paper_dataset, tmp_path):
     """A copy of the paper dataset without "lower from H = 2 m": a clear error, exit 2."""
     src = parts(paper_dataset, "runs")
     table = pa.concat_tables([pq.read_table(f) for f in src])
@@ -534,9 +534,15 @@ def test_paper_figures_missing_case_exits_2(paper_dataset, tmp_path):
     (tmp_path / "ds/runs").mkdir(parents=True)
     pq.write_table(table.filter(keep), tmp_path / "ds/runs/part-000000.parquet", compression="zstd")
     shutil.copytree(paper_dataset.path / "timeseries", tmp_path / "ds/timeseries")
-    proc = run_script("paper_figures.py", tmp_path / "ds", "--out", tmp_path / "figs")
+    proc = run_script("paper_figures.py", tmp_path / "ds", "--out", tmp_path / "figs", "--strict")
     assert proc.returncode == 2, proc.stderr
     assert "lower from H = 2 m" in proc.stderr and "Fig. 10" in proc.stderr
+    assert not list(tmp_path.glob("figs/*.png"))
+    # Without --strict the five cases found are drawn and the missing one is named.
+    proc = run_script("paper_figures.py", tmp_path / "ds", "--out", tmp_path / "figs")
+    assert proc.returncode == 0, proc.stderr
+    assert "lower from H = 2 m" in proc.stderr
+    assert sorted(p.name for p in tmp_path.glob("figs/*.png")) == PAPER_FIGURES[:5]
 
 
 def test_design_maps_on_missing_dataset_exits_2(tmp_path):

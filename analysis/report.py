@@ -1,0 +1,572 @@
+#!/usr/bin/env python3
+"""One self-contained HTML report for any hydrosweep dataset.
+
+    python analysis/report.py DATASET_DIR --out report.html
+
+The page has no external resources (plots are embedded as base64 PNG, the CSS is inline) so it can
+be mailed or archived as one file. It holds: a summary; the study's provenance (spec text, its
+sha256 checked against the text, versions, part files); the inputs that vary; the range of every
+output; the worst designs (largest swing x_amplitude, lowest chamber pressure, least
+resonance_margin when that column exists); the cavitating share overall and per category; design
+maps on axes chosen from the varying inputs; the worst runs' time series when the dataset has them;
+and the sensitivity ranking when DATASET_DIR/sensitivity/indices.parquet exists.
+
+Exit code 2 with a message when DATASET_DIR is not a dataset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import datetime as dt
+import hashlib
+import html
+import io
+import json
+import math
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import polars as pl  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import plot  # noqa: E402
+from hsdata import DatasetError, part_files  # noqa: E402
+from plot import Study, fmt, label, load_study  # noqa: E402
+
+MEANING = {
+    "x_amplitude": "oscillation amplitude after the stop",
+    "f_d_lin": "damped natural frequency of the linearised hold",
+    "f_n_lin": "undamped natural frequency (linear)",
+    "f_sim": "simulated oscillation frequency",
+    "zeta_lin": "damping ratio (linear)",
+    "zeta_sim": "damping ratio (simulated)",
+    "k_hyd": "hydraulic stiffness at x_nominal",
+    "x_stop": "position at the stop",
+    "x_center": "centre of the hold oscillation",
+    "x_nominal": "nominal stop position",
+    "position_error": "x_center − x_nominal",
+    "t_settle": "settling time after the stop (5 % band)",
+    "v_max": "largest |velocity|",
+    "p_lower_max": "highest lower-chamber pressure",
+    "p_lower_min": "lowest lower-chamber pressure",
+    "p_upper_max": "highest upper-chamber pressure",
+    "p_upper_min": "lowest upper-chamber pressure",
+    "damping_c": "viscous damping of the gap (Eq. 13)",
+    "area_lower": "lower chamber area",
+    "area_upper": "upper chamber area",
+    "resonance_margin": "distance from the resonance band",
+}
+CSS = """
+:root { --ink:#1d2733; --mute:#5b6878; --line:#dde3ea; --bg:#f6f8fa; --accent:#0b5cad; --bad:#b42318; --warn:#b54708; --good:#067647; }
+* { box-sizing: border-box; }
+body { margin:0; font: 15px/1.5 system-ui, -apple-system, "Segoe UI", Roboto, "Liberation Sans", "DejaVu Sans", sans-serif; color:var(--ink); background:#fff; }
+header { background: linear-gradient(90deg,#0b3d6e,#0b5cad); color:#fff; padding:28px 0 22px; }
+.wrap { max-width: 1180px; margin: 0 auto; padding: 0 28px; }
+header h1 { margin:0 0 4px; font-size:28px; font-weight:650; letter-spacing:.2px; }
+header p { margin:2px 0; opacity:.92; }
+header .meta { font-size:13px; opacity:.8; }
+nav { background:var(--bg); border-bottom:1px solid var(--line); font-size:14px; }
+nav a { color:var(--accent); text-decoration:none; margin-right:18px; line-height:40px; }
+h2 { font-size:21px; margin:38px 0 10px; padding-bottom:6px; border-bottom:2px solid var(--line); }
+h3 { font-size:16px; margin:22px 0 8px; }
+p.note, .note { color:var(--mute); font-size:13.5px; }
+.cards { display:grid; grid-template-columns: repeat(auto-fill, minmax(200px,1fr)); gap:12px; margin:22px 0 6px; }
+.card { border:1px solid var(--line); border-radius:10px; padding:12px 14px; background:#fff; box-shadow:0 1px 2px rgba(16,24,40,.05); }
+.card .k { font-size:12px; text-transform:uppercase; letter-spacing:.6px; color:var(--mute); }
+.card .v { font-size:22px; font-weight:650; margin-top:2px; }
+.card .s { font-size:12.5px; color:var(--mute); }
+.card.bad .v { color:var(--bad); } .card.warn .v { color:var(--warn); } .card.good .v { color:var(--good); }
+ul.findings { margin:10px 0 0; padding-left:20px; } ul.findings li { margin:3px 0; }
+table { border-collapse:collapse; width:100%; font-size:13.5px; margin:8px 0 4px; }
+th, td { padding:6px 10px; border-bottom:1px solid var(--line); text-align:left; vertical-align:top; }
+th { background:var(--bg); font-weight:600; white-space:nowrap; }
+tbody tr:nth-child(even) { background:#fbfcfd; }
+td.n, th.n { text-align:right; font-variant-numeric: tabular-nums; white-space:nowrap; }
+code, pre, .mono { font-family: ui-monospace, "DejaVu Sans Mono", Menlo, Consolas, monospace; font-size:12.5px; }
+pre { background:var(--bg); border:1px solid var(--line); border-radius:8px; padding:12px 14px; overflow:auto; max-height:420px; }
+.tag { display:inline-block; padding:0 7px; border-radius:9px; font-size:12px; font-weight:600; }
+.tag.bad { background:#fee4e2; color:var(--bad); } .tag.ok { background:#dcfae6; color:var(--good); } .tag.warn { background:#fef0c7; color:var(--warn); }
+figure { margin:14px 0 22px; } figure img { max-width:100%; border:1px solid var(--line); border-radius:8px; }
+figcaption { color:var(--mute); font-size:13px; margin-top:4px; }
+.bar { display:inline-block; height:10px; background:var(--accent); border-radius:3px; vertical-align:middle; }
+footer { margin:40px 0 30px; color:var(--mute); font-size:12.5px; border-top:1px solid var(--line); padding-top:12px; }
+details summary { cursor:pointer; color:var(--accent); }
+"""
+
+
+def esc(s) -> str:
+    return html.escape(str(s))
+
+
+def png(fig, dpi: int = 80) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def figure(fig, caption: str, alt: str) -> str:
+    return (f'<figure><img alt="{esc(alt)}" src="data:image/png;base64,{png(fig)}">'
+            f"<figcaption>{caption}</figcaption></figure>")
+
+
+def table(head: list[str], rows: list[list], numeric: set[int] | None = None) -> str:
+    numeric = numeric or set()
+    h = "".join(f'<th class="n">{esc(c)}</th>' if i in numeric else f"<th>{esc(c)}</th>" for i, c in enumerate(head))
+    body = "".join("<tr>" + "".join(f'<td class="n">{c}</td>' if i in numeric else f"<td>{c}</td>"
+                                    for i, c in enumerate(r)) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def card(k: str, v: str, s: str = "", cls: str = "") -> str:
+    return f'<div class="card {cls}"><div class="k">{esc(k)}</div><div class="v">{v}</div><div class="s">{s}</div></div>'
+
+
+def design_of(study: Study, row: dict, limit: int | None = None) -> str:
+    keys = study.design_keys
+    parts = [f"{k} = {esc(fmt(row[k], k, study.units))}" for k in keys[:limit]]
+    if limit is not None and len(keys) > limit:
+        parts.append("…")
+    return ", ".join(parts) or "the base design"
+
+
+# --- sections ---------------------------------------------------------------------------------
+
+def provenance(study: Study) -> tuple[str, dict]:
+    meta = study.meta
+    spec = meta.get("hydrosweep.spec_toml", "")
+    stated = meta.get("hydrosweep.spec_sha256", "")
+    computed = hashlib.sha256(spec.encode()).hexdigest()
+    files = part_files(study.path, "runs")
+    shas = set()
+    for f in files:
+        from hsdata import file_metadata
+        shas.add(file_metadata(f).get("hydrosweep.spec_sha256"))
+    manifest = {}
+    mpath = study.path / "hydrosweep.json"
+    if mpath.is_file():
+        try:
+            manifest = json.loads(mpath.read_text())
+        except json.JSONDecodeError:
+            manifest = {}
+    ok_sha = stated == computed
+    rows = [
+        ["study", esc(study.name)],
+        ["description", esc(study.spec.get("description", "–"))],
+        ["spec file", f"<code>{esc(manifest.get('spec_file', '–'))}</code>"],
+        ["spec sha256", f'<code>{esc(stated)}</code> ' + ('<span class="tag ok">matches the text</span>' if ok_sha
+                                                           else f'<span class="tag bad">text hashes to {esc(computed[:16])}…</span>')],
+        ["parts", f"{len(files)} runs part file(s)" + (", all from this spec" if len(shas) == 1 else
+                                                        f' <span class="tag bad">{len(shas)} different spec hashes</span>')],
+        ["hydrosweep", esc(meta.get("hydrosweep.version", "?"))],
+        ["model version", esc(meta.get("hydrosweep.model_version", "?"))],
+        ["time series", "yes" if study.has_timeseries else "no"],
+        ["dataset", f"<code>{esc(study.path.resolve())}</code>"],
+    ]
+    if manifest.get("plan_sha256"):
+        rows.insert(4, ["plan sha256", f"<code>{esc(manifest['plan_sha256'])}</code>"])
+    sa = study.spec.get("sensitivity")
+    if sa:
+        rows.insert(2, ["design", esc(f"sensitivity: {sa.get('method', '?')}"
+                                      + "".join(f", {k} = {v}" for k, v in sa.items() if k != "method"))])
+    out = table(["", ""], rows).replace("<thead><tr><th></th><th></th></tr></thead>", "")
+    out += f"<details{' open' if len(spec.splitlines()) <= 30 else ''}><summary>spec text ({len(spec.splitlines())} lines)</summary><pre>{esc(spec)}</pre></details>"
+    return out, {"sha_ok": ok_sha}
+
+
+def inputs_section(study: Study) -> str:
+    rows = []
+    df = study.runs
+    for k in study.inputs:
+        n = df[k].n_unique()
+        if k not in study.varying:
+            continue
+        if df.schema[k].is_numeric():
+            vals = plot.values_of(df, k)
+            shown = (", ".join(fmt(v, k, study.units) for v in vals) if n <= 6
+                     else f"{fmt(vals[0], k, study.units)} … {fmt(vals[-1], k, study.units)}")
+        else:
+            shown = ", ".join(map(str, plot.values_of(df, k)))
+        rows.append([f"<code>{esc(k)}</code>", esc(plot.display_unit(k, study.units.get(k, '-'))[0]), str(n), esc(shown)])
+    fixed = [f"<code>{esc(k)}</code> = {esc(fmt(df[k][0], k, study.units))}" for k in study.inputs if k not in study.varying]
+    out = table(["input", "unit", "values", "range"], rows, {2}) if rows else '<p class="note">No input varies.</p>'
+    if fixed:
+        out += f'<p class="note">Fixed: {"; ".join(fixed)}.</p>'
+    return out
+
+
+SIMULATED_FIRST = ("x_amplitude", "f_sim", "f_d_lin", "zeta_sim", "t_settle", "position_error", "x_stop", "x_center",
+                   "v_max", "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min", "resonance_margin")
+
+
+def outputs_section(study: Study) -> str:
+    main = [c for c in SIMULATED_FIRST if c in study.outputs] + [c for c in study.outputs if c not in SIMULATED_FIRST
+                                                                 and c not in plot.PARAM_KEYS and study.spec.get("model")]
+    rest = [c for c in study.outputs if c not in main]
+    if not main:
+        main, rest = rest, []
+    out = output_table(study, main, flags=True)
+    if rest:
+        out += (f"<details><summary>derived and linear columns ({len(rest)})</summary>"
+                f"{output_table(study, rest, flags=False)}</details>")
+    return out
+
+
+def output_table(study: Study, cols: list[str], flags: bool) -> str:
+    ok = study.ok()
+    rows = []
+    for c in cols:
+        v = ok[c].cast(pl.Float64)
+        nan = int(v.is_nan().sum() + v.is_null().sum())
+        f = v.fill_nan(None).drop_nulls()
+        if f.is_empty():
+            rows.append([f"<code>{esc(c)}</code>", esc(MEANING.get(c, "")), "–", "–", "–", str(nan)])
+            continue
+        rows.append([f"<code>{esc(c)}</code>", esc(MEANING.get(c, "")), esc(fmt(f.min(), c, study.units)),
+                     esc(fmt(f.median(), c, study.units)), esc(fmt(f.max(), c, study.units)), f"{nan:,}" if nan else ""])
+    for c in ("cavitation", "resonant") if flags else ():
+        if c in ok.columns and ok.schema[c] == pl.Boolean:
+            share = float(ok[c].mean()) if ok.height else float("nan")
+            rows.append([f"<code>{esc(c)}</code>", "share of ok runs flagged", "", esc(f"{100 * share:.1f} %"), "", ""])
+    return table(["output", "meaning", "min", "median", "max", "NaN"], rows, {2, 3, 4, 5})
+
+
+def worst_section(study: Study) -> tuple[str, list[str], list[str]]:
+    """Tables of the worst designs; also summary cards and findings."""
+    ok = study.ok()
+    out, cards, findings = [], [], []
+    if ok.is_empty():
+        return '<p class="note">No ok run.</p>', cards, findings
+
+    def top(df, col, desc, n=5, extra=()):
+        s = df.filter(pl.col(col).is_not_nan()).sort(col, descending=desc).head(n)
+        rows = []
+        for r in s.iter_rows(named=True):
+            cav = '<span class="tag bad">cavitation</span>' if r.get("cavitation") else ""
+            rows.append([str(r["run_id"]), design_of(study, r), esc(fmt(r[col], col, study.units))]
+                        + [esc(fmt(r[e], e, study.units)) for e in extra] + [cav])
+        return s, rows
+
+    if "x_amplitude" in ok.columns:
+        s, rows = top(ok, "x_amplitude", True, extra=[c for c in ("f_d_lin",) if c in ok.columns])
+        out.append("<h3>Largest swing after the stop (x_amplitude)</h3>" + table(
+            ["run", "design", "x_amplitude"] + (["f_d_lin"] if "f_d_lin" in ok.columns else []) + [""], rows, {0, 2, 3}))
+        w = s.row(0, named=True)
+        cards.append(card("largest swing", esc(fmt(w["x_amplitude"], "x_amplitude", study.units)),
+                          f"run {w['run_id']}: {design_of(study, w, 3)}", "warn"))
+        findings.append(f"The largest swing after the stop is <b>{esc(fmt(w['x_amplitude'], 'x_amplitude', study.units))}</b> "
+                        f"(run {w['run_id']}: {design_of(study, w)}); the median is "
+                        f"{esc(fmt(ok['x_amplitude'].median(), 'x_amplitude', study.units))}.")
+    if "p_lower_min" in ok.columns and "p_upper_min" in ok.columns:
+        pm = ok.with_columns(pl.min_horizontal("p_lower_min", "p_upper_min").alias("p_min"),
+                             pl.when(pl.col("p_lower_min") <= pl.col("p_upper_min")).then(pl.lit("lower"))
+                             .otherwise(pl.lit("upper")).alias("chamber"))
+        units = dict(study.units, p_min="Pa")
+        s = pm.sort("p_min").head(5)
+        rows = []
+        for r in s.iter_rows(named=True):
+            phys = ('<span class="tag bad">below vacuum: not physical</span>' if r["p_min"] < -plot.P_ATM
+                    else '<span class="tag warn">cavitation</span>' if r.get("cavitation") else "")
+            rows.append([str(r["run_id"]), design_of(study, r), esc(fmt(r["p_min"], "p_min", units)), r["chamber"], phys])
+        out.append("<h3>Lowest chamber pressure (gauge)</h3>" + table(["run", "design", "lowest p", "chamber", ""], rows, {0, 2}))
+        w = s.row(0, named=True)
+        cards.append(card("lowest pressure", esc(fmt(w["p_min"], "p_min", units)),
+                          f"{w['chamber']} chamber, run {w['run_id']}", "bad" if w["p_min"] < -plot.P_ATM else ""))
+        n_vac = int((pm["p_min"] < -plot.P_ATM).sum())
+        if n_vac:
+            findings.append(f"<b>{n_vac:,}</b> of {ok.height:,} ok runs compute a chamber pressure below −1 atm gauge "
+                            "(absolute vacuum). The model has no cavitation physics, so those pressures are not physical: "
+                            "these designs would cavitate.")
+    if "resonance_margin" in ok.columns:
+        extra = [c for c in ("resonance_band",) if c in ok.columns]
+        s, rows = top(ok, "resonance_margin", False, extra=extra)
+        out.append("<h3>Least resonance margin</h3>" + table(["run", "design", "resonance_margin"] + extra + [""], rows, {0, 2}))
+        w = s.row(0, named=True)
+        cards.append(card("least resonance margin", esc(fmt(w["resonance_margin"], "resonance_margin", study.units)),
+                          f"run {w['run_id']}", "bad" if (w["resonance_margin"] or 0) <= 0 else "warn"))
+    if "resonant" in ok.columns and ok.schema["resonant"] == pl.Boolean:
+        n = int(ok["resonant"].sum())
+        findings.append(f"{n:,} of {ok.height:,} ok runs are flagged <code>resonant</code>.")
+    if not out:
+        return '<p class="note">This dataset has none of the columns x_amplitude, p_*_min, resonance_margin.</p>', cards, findings
+    return "".join(out), cards, findings
+
+
+def cavitation_section(study: Study) -> tuple[str, str | None, str | None]:
+    ok = study.ok()
+    if "cavitation" not in ok.columns or ok.is_empty():
+        return '<p class="note">No <code>cavitation</code> column.</p>', None, None
+    share = float(ok["cavitation"].mean())
+    rows = [["all ok runs", f"{ok.height:,}", f"{int(ok['cavitation'].sum()):,}", f"{100 * share:.1f} %", bar(share)]]
+    flat = []
+    for k in study.design_keys:
+        if ok.schema[k] in (pl.String,) or ok[k].n_unique() <= 6:
+            g = ok.group_by(k).agg(pl.len().alias("n"), pl.col("cavitation").sum().alias("c")).sort(k)
+            shares = (g["c"] / g["n"]).to_numpy()
+            if shares.max() - shares.min() <= 0.01:
+                flat.append(k)
+                continue
+            for r in g.iter_rows(named=True):
+                rows.append([f"{esc(k)} = {esc(fmt(r[k], k, study.units))}", f"{r['n']:,}", f"{r['c']:,}",
+                             f"{100 * r['c'] / r['n']:.1f} %", bar(r["c"] / r["n"])])
+    note = (f'<p class="note">No effect on the share (within 1 point): {", ".join(f"<code>{esc(k)}</code>" for k in flat)}.</p>'
+            if flat else "")
+    card_html = card("cavitating share", f"{100 * share:.1f} %", f"{int(ok['cavitation'].sum()):,} of {ok.height:,} ok runs "
+                     f"go below p_cav", "bad" if share > 0 else "good")
+    finding = (f"<b>{100 * share:.1f} %</b> of the ok runs take a chamber below p_cav (cavitation flagged)."
+               if share > 0 else "No run takes a chamber below p_cav.")
+    return table(["runs", "n", "cavitating", "share", ""], rows, {1, 2, 3}) + note, card_html, finding
+
+
+def bar(frac: float) -> str:
+    return f'<span class="bar" style="width:{max(1, round(120 * frac))}px"></span>' if frac > 0 else ""
+
+
+def map_axes(study: Study) -> tuple[str | None, str | None, list[str], list[str]]:
+    """(x, y, facets, aggregated): the two numeric varying inputs with the most values (H and bore
+    first), the categorical varying inputs as facets (at most 6 panels), the rest aggregated."""
+    df = study.runs
+    num = [k for k in study.varying if df.schema[k].is_numeric() and not (k in plot.OIL_PROPERTIES and "oil" in study.varying)]
+    cat = [k for k in study.varying if not df.schema[k].is_numeric()]
+    pref = {"H": 0, "bore": 1}
+    num.sort(key=lambda k: (pref.get(k, 2), -df[k].n_unique()))
+    if len(num) < 2:
+        return (num[0] if num else None), None, cat, []
+    x, y = num[0], num[1]
+    facets, panels = [], 1
+    for k in sorted(cat, key=lambda k: ({"direction": 0, "oil": 1}.get(k, 2))):
+        if panels * df[k].n_unique() <= 6:
+            facets.append(k)
+            panels *= df[k].n_unique()
+    agg = [k for k in plot.varying_in_cells(study, df, [x, y, *facets])]
+    return x, y, facets, agg
+
+
+def maps_section(study: Study) -> str:
+    x, y, facets, agg = map_axes(study)
+    if x is None:
+        return '<p class="note">No numeric input varies: no map.</p>'
+    out = []
+    if y is None:
+        for col in [c for c in ("x_amplitude", "f_d_lin", "p_upper_min") if c in study.outputs][:3] or study.outputs[:2]:
+            fig = plot.scatter_figure(study, x, col, color=facets[0] if facets else None)
+            out.append(figure(fig, f"{esc(col)} against {esc(x)}, one marker per run.", f"scatter {col} vs {x}"))
+        return "".join(out)
+    note = ""
+    if agg:
+        note = (f"Other inputs vary inside each cell ({', '.join(f'<code>{esc(k)}</code>' for k in agg)}): "
+                "each map states how they are aggregated (the worst case of each quantity).")
+    specs = [("x_amplitude", "max", "largest swing over the aggregated inputs"),
+             ("f_d_lin", "min", "lowest natural frequency over the aggregated inputs"),
+             ("cavitation", "mean", "share of cavitating runs per cell")]
+    specs = [s for s in specs if s[0] in study.runs.columns]
+    if plot.is_scattered(study.runs, x, y):  # sampled points: the flag is already marked on every map
+        specs = [s for s in specs if s[0] != "cavitation"]
+    if not specs:
+        specs = [(c, "mean", "") for c in study.outputs[:2]]
+    for col, how, what in specs:
+        try:
+            fig = plot.map_figure(study, x, y, col, facets, None, how if agg else None,
+                                  title=f"{col} over {x} × {y}")
+        except plot.UsageError as e:
+            out.append(f'<p class="note">{esc(col)}: {esc(e)}</p>')
+            continue
+        cap = f"<code>{esc(col)}</code> over {esc(x)} × {esc(y)}" + (f", faceted by {', '.join(facets)}" if facets else "")
+        cap += f"; {how} over {', '.join(agg)} ({what})." if agg else " (one run per cell)."
+        cap += " Hatched: cavitation (a chamber below p_cav)."
+        out.append(figure(fig, cap, f"map of {col}"))
+    return (f'<p class="note">{note}</p>' if note else "") + "".join(out)
+
+
+def timeseries_section(study: Study) -> str:
+    if not study.has_timeseries:
+        return ""
+    ok = study.ok()
+    ids = []
+    if "x_amplitude" in ok.columns:
+        ids.append(int(ok.sort("x_amplitude", descending=True)["run_id"][0]))
+    if "p_upper_min" in ok.columns:
+        pm = ok.with_columns(pl.min_horizontal("p_lower_min", "p_upper_min").alias("_p")).sort("_p")
+        ids.append(int(pm["run_id"][0]))
+    ids = list(dict.fromkeys(ids)) or [int(ok["run_id"][0])]
+    try:
+        fig = plot.timeseries_figure(study, ids, title="Worst runs: largest swing and lowest pressure")
+    except DatasetError as e:
+        return f'<p class="note">{esc(e)}</p>'
+    return "<h2 id=\"ts\">Time series of the worst runs</h2>" + figure(
+        fig, f"Runs {', '.join(map(str, ids))}: the whole record as a min–max envelope (left) and the first periods after "
+        "the stop (right). Hatched: below p_cav (cavitation flagged) and below −1 atm gauge (not physical).",
+        "time series of the worst runs")
+
+
+def sensitivity_section(study: Study) -> tuple[str, str | None, str | None]:
+    p = study.path / "sensitivity" / "indices.parquet"
+    if not p.is_file():
+        return "", None, None
+    idx = pl.read_parquet(p)
+    idx = idx.with_columns(pl.col(c).cast(pl.String) for c in ("output", "method", "index", "factor", "factor2") if c in idx.columns)
+    need = {"output", "index", "factor", "value"}
+    if not need <= set(idx.columns):
+        return (f'<h2 id="sa">Sensitivity</h2><p class="note">{esc(p)} lacks the column(s) '
+                f'{esc(", ".join(sorted(need - set(idx.columns))))}.</p>'), None, None
+    order = [("ST", "S1"), ("mu_star", "sigma"), ("elasticity", "derivative")]
+    present = set(idx["index"].unique().to_list())
+    main, second = next(((a, b) for a, b in order if a in present), (sorted(present)[0], None))
+    outs = [o for o in ["x_amplitude", "f_d_lin", "p_upper_min", "p_lower_min"] if o in idx["output"].unique().to_list()]
+    outs += sorted(o for o in idx["output"].unique().to_list() if o not in outs)
+    html_out = [f'<h2 id="sa">Sensitivity ranking</h2><p class="note">From <code>{esc(p.relative_to(study.path))}</code>; '
+                f"method {esc(', '.join(sorted(set(idx['method'].to_list())))) if 'method' in idx.columns else '?'}; "
+                f"factors ranked by {esc(main)}{' (with ' + esc(second) + ')' if second else ''}. "
+                "Intervals are the stored confidence bounds.</p>"]
+    top_card = top_find = None
+    chart_rows = []
+    for o in outs:
+        d = idx.filter((pl.col("output") == o) & (pl.col("factor2").is_null() if "factor2" in idx.columns else pl.lit(True)))
+        m = d.filter(pl.col("index") == main).select("factor", pl.col("value").alias("main"),
+                                                     *([pl.col("conf").alias("conf")] if "conf" in d.columns else []))
+        if m.is_empty():
+            continue
+        if second:
+            s2 = d.filter(pl.col("index") == second).select("factor", pl.col("value").alias("second"))
+            m = m.join(s2, on="factor", how="left")
+        m = m.with_columns(pl.col("main").abs().alias("_r")).sort("_r", descending=True, nulls_last=True)
+        vmax = float(m["_r"].max() or 1) or 1
+        rows = []
+        for i, r in enumerate(m.iter_rows(named=True)):
+            v = r["main"]
+            rows.append([str(i + 1), f"<code>{esc(r['factor'])}</code>", esc(f"{v:.3g}") if v is not None else "–",
+                         esc(f"± {r['conf']:.2g}") if r.get("conf") is not None and not math.isnan(r["conf"]) else "",
+                         esc(f"{r['second']:.3g}") if second and r.get("second") is not None else "",
+                         bar(abs(v) / vmax if v is not None and math.isfinite(v) else 0)])
+            chart_rows.append((o, r["factor"], v, r.get("second"), r.get("conf")))
+        html_out.append(f"<h3>{esc(o)}</h3>" + table(["#", "factor", main, "conf", second or "", ""], rows, {0, 2, 3, 4}))
+        if top_card is None:
+            f0 = m.row(0, named=True)
+            top_card = card(f"top factor for {o}", f"<code>{esc(f0['factor'])}</code>", f"{main} = {f0['main']:.2f}")
+            top_find = (f"<b>{esc(f0['factor'])}</b> dominates <code>{esc(o)}</code> ({main} = {f0['main']:.2f}).")
+        s2rows = idx.filter((pl.col("output") == o) & (pl.col("index") == "S2")) if "factor2" in idx.columns else None
+        if s2rows is not None and not s2rows.is_empty():
+            s2rows = s2rows.sort(pl.col("value").abs(), descending=True).head(3)
+            html_out.append('<p class="note">Largest second-order interactions: ' + "; ".join(
+                f"{esc(r['factor'])} × {esc(r['factor2'])}: S2 = {r['value']:.3g}" for r in s2rows.iter_rows(named=True)) + "</p>")
+    if chart_rows:
+        fig = sensitivity_chart(chart_rows, main, second)
+        html_out.insert(1, figure(fig, f"{esc(main)}{' and ' + esc(second) if second else ''} per factor and output "
+                                       "(error bars: the stored confidence interval of the first).", "sensitivity indices"))
+    return "".join(html_out), top_card, top_find
+
+
+def sensitivity_chart(rows, main, second):
+    outs = list(dict.fromkeys(r[0] for r in rows))
+    factors = list(dict.fromkeys(r[1] for r in rows))
+    fig, axes = plt.subplots(1, len(outs), figsize=(min(4.2 * len(outs), 16), 0.5 * len(factors) + 1.8),
+                             layout="constrained", squeeze=False, sharey=True)
+    for ax, o in zip(axes[0], outs):
+        rs = {r[1]: r for r in rows if r[0] == o}
+        y = np.arange(len(factors))
+        mv = [rs[f][2] if f in rs and rs[f][2] is not None else np.nan for f in factors]
+        cf = [rs[f][4] if f in rs and rs[f][4] is not None else 0 for f in factors]
+        ax.barh(y + (0.18 if second else 0), mv, height=0.36 if second else 0.6, xerr=cf, color="#0b5cad", label=main, capsize=2)
+        if second:
+            sv = [rs[f][3] if f in rs and rs[f][3] is not None else np.nan for f in factors]
+            ax.barh(y - 0.18, sv, height=0.36, color="#9bbbe0", label=second)
+        ax.set_yticks(y, factors)
+        ax.invert_yaxis()
+        ax.set_title(o, fontsize=10)
+        ax.grid(True, axis="x", alpha=0.3)
+        ax.axvline(0, color="k", lw=0.6)
+    axes[0][0].legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def failed_section(study: Study) -> str:
+    if "status" not in study.runs.columns:
+        return ""
+    f = study.runs.filter(pl.col("status") != "ok")
+    if f.is_empty():
+        return ""
+    rows = [[str(r["run_id"]), design_of(study, r), esc(r.get("message", ""))] for r in f.head(20).iter_rows(named=True)]
+    return (f'<h2 id="failed">Failed runs ({f.height:,})</h2>' + table(["run", "design", "message"], rows, {0})
+            + (f'<p class="note">… and {f.height - 20:,} more.</p>' if f.height > 20 else ""))
+
+
+# --- the page ---------------------------------------------------------------------------------
+
+def build(path: Path) -> str:
+    study = load_study(path)
+    runs = study.runs
+    n_ok = study.ok().height
+    n_failed = runs.height - n_ok
+    prov, _ = provenance(study)
+    worst, wcards, findings = worst_section(study)
+    cav, cav_card, cav_find = cavitation_section(study)
+    sa, sa_card, sa_find = sensitivity_section(study)
+    maps = maps_section(study)
+    ts = timeseries_section(study)
+    cards = [card("runs", f"{runs.height:,}", f"{n_ok:,} ok, {n_failed:,} failed", "bad" if n_failed else "good"),
+             card("varying inputs", str(len(study.design_keys)),
+                  esc(", ".join(study.design_keys[:6]) + (" …" if len(study.design_keys) > 6 else "")))]
+    cards += wcards[:2] + ([cav_card] if cav_card else []) + wcards[2:] + ([sa_card] if sa_card else [])
+    finds = findings[:1] + ([cav_find] if cav_find else []) + findings[1:] + ([sa_find] if sa_find else [])
+    if n_failed:
+        finds.append(f'<b>{n_failed:,}</b> run(s) failed; see <a href="#failed">Failed runs</a>.')
+    m = study.meta
+    now = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    desc = study.spec.get("description", "")
+    nav = [("summary", "Summary"), ("worst", "Worst designs"), ("cavitation", "Cavitation"), ("maps", "Design maps")]
+    if sa:
+        nav.append(("sa", "Sensitivity"))
+    if ts:
+        nav.append(("ts", "Time series"))
+    nav += [("outputs", "Output ranges"), ("inputs", "Inputs"), ("provenance", "Provenance")]
+    body = f"""
+<header><div class="wrap">
+<h1>{esc(study.name)}</h1>
+{f'<p>{esc(desc)}</p>' if desc else ''}
+<p class="meta">hydrosweep {esc(m.get('hydrosweep.version', '?'))} · model {esc(m.get('hydrosweep.model_version', '?'))} ·
+spec sha256 <span class="mono">{esc(m.get('hydrosweep.spec_sha256', '?')[:16])}…</span> · {runs.height:,} runs · report generated {now}</p>
+</div></header>
+<nav><div class="wrap">{''.join(f'<a href="#{a}">{t}</a>' for a, t in nav)}</div></nav>
+<main class="wrap">
+<section id="summary"><div class="cards">{''.join(cards)}</div>
+<ul class="findings">{''.join(f'<li>{f}</li>' for f in finds)}</ul></section>
+<h2 id="worst">Worst designs</h2>{worst}
+<h2 id="cavitation">Cavitation</h2>{cav}
+<p class="note">Cavitation: a chamber below p_cav. The model has no cavitation physics: such pressures are computed as if the oil
+could take tension, and below −1 atm gauge they are not physical.</p>
+<h2 id="maps">Design maps</h2>{maps}
+{sa}
+{ts}
+<h2 id="outputs">Output ranges (ok runs)</h2>{outputs_section(study)}
+<p class="note">Engineering units (mm, MPa, Hz …) converted from the units stored with the dataset. Pressures are gauge.</p>
+<h2 id="inputs">Inputs that vary</h2>{inputs_section(study)}
+<h2 id="provenance">Provenance</h2>{prov}
+{failed_section(study)}
+<footer>Generated by <code>analysis/report.py</code> from <code>{esc(study.path)}</code>. Self-contained: every figure is embedded.</footer>
+</main>"""
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+            f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+            f"<title>{esc(study.name)} — hydrosweep report</title><style>{CSS}</style></head><body>{body}</body></html>\n")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dataset", type=Path, help="dataset directory written by `hydrosweep run`")
+    ap.add_argument("--out", type=Path, default=Path("report.html"), help="HTML file to write (default report.html)")
+    a = ap.parse_args(argv)
+    page = build(a.dataset)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = a.out.with_name(a.out.name + ".tmp")
+    tmp.write_text(page, encoding="utf-8")
+    tmp.replace(a.out)
+    print(a.out)
+
+
+if __name__ == "__main__":
+    plot.run_cli(main)

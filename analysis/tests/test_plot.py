@@ -58,13 +58,19 @@ def paper_sweep(tmp_path_factory) -> Dataset:
     return _make_dataset(tmp_path_factory, "paper_sweep", (REPO / "sweeps/paper.toml").read_text())
 
 
+def n_colours(im: np.ndarray) -> int:
+    """Distinct RGB colours of an image (packed into one integer each: fast)."""
+    a = im.reshape(-1, 3).astype(np.uint32)
+    return int(np.unique((a[:, 0] << 16) | (a[:, 1] << 8) | a[:, 2]).size)
+
+
 def check_png(path: Path, min_bytes: int = 20_000) -> np.ndarray:
     assert path.is_file(), path
     assert path.stat().st_size > min_bytes, (path, path.stat().st_size)
     im = np.asarray(Image.open(path).convert("RGB"))
     assert im.shape[0] > 300 and im.shape[1] > 300, im.shape
-    colours = np.unique(im.reshape(-1, 3)[:: max(1, im.size // 3 // 200_000)], axis=0)
-    assert len(colours) > 50, f"{path}: only {len(colours)} colours"
+    colours = n_colours(im)
+    assert colours > 50, f"{path}: only {colours} colours"
     return im
 
 
@@ -231,12 +237,23 @@ def chromium() -> str:
     return proc.stdout.strip().splitlines()[-1]
 
 
-def browser(exe: str, *args: str, timeout: int = 120) -> subprocess.CompletedProcess:
-    with tempfile.TemporaryDirectory() as profile:
-        return subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                               "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                               "--hide-scrollbars", "--enable-logging=stderr", "--v=0", f"--user-data-dir={profile}",
-                               *args], capture_output=True, text=True, timeout=timeout)
+BROWSER_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync", "--hide-scrollbars",
+                 "--enable-logging=stderr", "--v=0")
+
+
+def browsers(exe: str, jobs: list[list[str]], timeout: int = 120) -> list[tuple[int, str, str]]:
+    """Run several headless Chromium invocations at once (each with its own profile)."""
+    with tempfile.TemporaryDirectory() as root:
+        procs = []
+        for i, args in enumerate(jobs):
+            procs.append(subprocess.Popen([exe, *BROWSER_FLAGS, f"--user-data-dir={root}/p{i}", *args],
+                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        out = []
+        for p in procs:
+            o, e = p.communicate(timeout=timeout)
+            out.append((p.returncode, o, e))
+        return out
 
 
 def images_of(html: str) -> list[np.ndarray]:
@@ -246,7 +263,7 @@ def images_of(html: str) -> list[np.ndarray]:
         assert s.startswith("data:image/png;base64,"), s[:60]
         im = np.asarray(Image.open(io.BytesIO(base64.b64decode(s.split(",", 1)[1], validate=True))).convert("RGB"))
         assert im.shape[0] > 100 and im.shape[1] > 100
-        assert np.unique(im.reshape(-1, 3)[::7], axis=0).shape[0] > 20, "a blank figure"
+        assert n_colours(im) > 20, "a blank figure"
         out.append(im)
     return out
 
@@ -288,8 +305,10 @@ def test_report_handles_resonance_columns_and_refuses_non_datasets(design_datase
     (ds / "runs").mkdir(parents=True)
     src = sorted((design_dataset.path / "runs").glob("part-*.parquet"))
     import pyarrow as pa
+    import pyarrow.compute  # noqa: F401
     import pyarrow.parquet as pq
     t = pa.concat_tables([pq.read_table(f) for f in src])
+    t = t.filter(pa.compute.equal(t["oil"].cast(pa.string()), "ISO VG32"))  # fewer panels: faster
     f_res = 4.0
     margin = pa.array(np.abs(t["f_d_lin"].to_numpy() - f_res) / f_res)
     t = t.append_column(pa.field("resonance_margin", pa.float64(), metadata={"unit": "-"}), margin)
@@ -306,20 +325,22 @@ def test_report_handles_resonance_columns_and_refuses_non_datasets(design_datase
 def test_report_in_a_real_browser(chromium, reports, tmp_path):
     """Chromium loads every page without console errors, its DOM keeps every image, and the
     screenshot of the sensitivity report is a real page (not blank)."""
-    for name, p in reports.items():
-        proc = browser(chromium, "--dump-dom", p.resolve().as_uri())
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        dom = proc.stdout
-        assert "</html>" in dom or "</body>" in dom
-        logs = [ln for ln in proc.stderr.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
-        assert not logs, logs
-        n_src = len(re.findall(r"<img\b", p.read_text()))
-        assert len(images_of(dom)) == n_src >= 1, name
     shot = tmp_path / "report.png"
-    proc = browser(chromium, f"--screenshot={shot}", "--window-size=1280,2400", reports["sobol"].resolve().as_uri())
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    names = list(reports)
+    jobs = [["--dump-dom", reports[n].resolve().as_uri()] for n in names]
+    jobs.append([f"--screenshot={shot}", "--window-size=1280,2400", reports["sobol"].resolve().as_uri()])
+    results = browsers(chromium, jobs)
+    for name, (code, dom, err) in zip(names, results):
+        assert code == 0, err[-2000:]
+        assert "</html>" in dom or "</body>" in dom
+        logs = [ln for ln in err.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
+        assert not logs, logs
+        n_src = len(re.findall(r"<img\b", reports[name].read_text()))
+        assert len(images_of(dom)) == n_src >= 1, name
+    code, _, err = results[-1]
+    assert code == 0, err[-2000:]
     im = check_png(shot, min_bytes=50_000)
     assert im.shape[:2] == (2400, 1280)
     # Text and figures all over the page, not one colour: several bands each hold many colours.
     for band in range(0, 2400, 600):
-        assert np.unique(im[band:band + 600].reshape(-1, 3), axis=0).shape[0] > 30, band
+        assert n_colours(im[band:band + 600]) > 30, band

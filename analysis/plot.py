@@ -736,7 +736,12 @@ def timeseries_figure(study: Study, run_ids: list[int], zoom: float | None = Non
     f_max = max((runs[r].get("f_d_lin") or np.nan) for r in run_ids)
     t_all = ts["t"].to_numpy()
     dur = float(t_all.max() - t_all.min())
-    width = max(dur / 600, 1.5 / f_max if np.isfinite(f_max) and f_max > 0 else dur / 300)
+    def bin_width(rid):  # 1.5 periods of the run's own frequency (a full swing in every bin)
+        f = runs[rid].get("f_d_lin")
+        return max(dur / 600, 1.5 / f) if f is not None and np.isfinite(f) and f > 0 else dur / 300
+
+    widths = {rid: bin_width(rid) for rid in run_ids}
+    width = min(widths.values())
     use_env = (ts.height / len(run_ids)) > 1200 and dur / width < 0.5 * ts.height / len(run_ids)
     if zoom is None:  # about ten periods of the fastest run, 0.5-3 s
         zoom = float(np.clip(10 / f_max, 0.5, 3.0)) if np.isfinite(f_max) and f_max > 0 else 2.0
@@ -755,7 +760,7 @@ def timeseries_figure(study: Study, run_ids: list[int], zoom: float | None = Non
         for ax, col, f in ((ax_x, "x", 1.0), (ax_pl, "p_lower", fp), (ax_pu, "p_upper", fp)):
             y = d[col].to_numpy() * f
             if use_env:
-                tc, lo, hi = envelope(t, y, width)
+                tc, lo, hi = envelope(t, y, widths[rid])
                 ax.fill_between(tc, lo, hi, color=c, alpha=0.16, lw=0, zorder=1 + k * 0.01)
                 for edge in (lo, hi):
                     ax.plot(tc, edge, color=c, lw=0.9, ls=ls, zorder=3 + k * 0.01)
@@ -804,7 +809,8 @@ def timeseries_figure(study: Study, run_ids: list[int], zoom: float | None = Non
         if lo < floor:
             ax.set_ylim(floor, hi)
         shade_pressure(ax, fp, p_cav=p_cav, legend=(ax is ax_pl or ax is ax_pu))
-    env = f" (envelope: min–max per {width:.2g} s)" if use_env else ""
+    env = ((f" (envelope: min–max per {width:.2g} s)" if len(set(widths.values())) == 1 else
+            " (envelope: min–max per 1.5 periods)") if use_env else "")
     ax_x.set_title("piston position x(t), whole record" + env, fontsize=10)
     ax_x.set_ylabel(label("x", tu))
     ax_dx.set_title(f"x − x_nominal after the stop, first {zoom:g} s", fontsize=10)

@@ -92,6 +92,8 @@ code, pre, .mono { font-family: ui-monospace, "DejaVu Sans Mono", Menlo, Consola
 pre { background:var(--bg); border:1px solid var(--line); border-radius:8px; padding:12px 14px; overflow:auto; max-height:420px; }
 .tag { display:inline-block; padding:0 7px; border-radius:9px; font-size:12px; font-weight:600; }
 .tag.bad { background:#fee4e2; color:var(--bad); } .tag.ok { background:#dcfae6; color:var(--good); } .tag.warn { background:#fef0c7; color:var(--warn); }
+.grid { display:grid; grid-template-columns: repeat(auto-fill, minmax(340px, 1fr)); gap: 4px 18px; }
+.grid figure { margin:10px 0; }
 figure { margin:14px 0 22px; } figure img { max-width:100%; border:1px solid var(--line); border-radius:8px; }
 figcaption { color:var(--mute); font-size:13px; margin-top:4px; }
 .bar { display:inline-block; height:10px; background:var(--accent); border-radius:3px; vertical-align:middle; }
@@ -114,6 +116,11 @@ def png(fig, dpi: int = 80) -> str:
 def figure(fig, caption: str, alt: str) -> str:
     return (f'<figure><img alt="{esc(alt)}" src="data:image/png;base64,{png(fig)}">'
             f"<figcaption>{caption}</figcaption></figure>")
+
+
+def small_figures(figs: list[str]) -> str:
+    """Single-panel figures side by side."""
+    return f'<div class="grid">{"".join(figs)}</div>' if figs else ""
 
 
 def table(head: list[str], rows: list[list], numeric: set[int] | None = None) -> str:
@@ -162,7 +169,7 @@ def provenance(study: Study) -> tuple[str, dict]:
         ["spec file", f"<code>{esc(manifest.get('spec_file', '–'))}</code>"],
         ["spec sha256", f'<code>{esc(stated)}</code> ' + ('<span class="tag ok">matches the text</span>' if ok_sha
                                                            else f'<span class="tag bad">text hashes to {esc(computed[:16])}…</span>')],
-        ["parts", f"{len(files)} runs part file(s)" + (", all from this spec" if len(shas) == 1 else
+        ["parts", f"{len(files)} part file(s) in runs/" + (", all from this spec" if len(shas) == 1 else
                                                         f' <span class="tag bad">{len(shas)} different spec hashes</span>')],
         ["hydrosweep", esc(meta.get("hydrosweep.version", "?"))],
         ["model version", esc(meta.get("hydrosweep.model_version", "?"))],
@@ -357,7 +364,7 @@ def maps_section(study: Study) -> str:
         for col in [c for c in ("x_amplitude", "f_d_lin", "p_upper_min") if c in study.outputs][:3] or study.outputs[:2]:
             fig = plot.scatter_figure(study, x, col, color=facets[0] if facets else None)
             out.append(figure(fig, f"{esc(col)} against {esc(x)}, one marker per run.", f"scatter {col} vs {x}"))
-        return "".join(out)
+        return small_figures(out)
     note = ""
     if agg:
         note = (f"Other inputs vary inside each cell ({', '.join(f'<code>{esc(k)}</code>' for k in agg)}): "
@@ -381,7 +388,8 @@ def maps_section(study: Study) -> str:
         cap += f"; {how} over {', '.join(agg)} ({what})." if agg else " (one run per cell)."
         cap += " Hatched: cavitation (a chamber below p_cav)."
         out.append(figure(fig, cap, f"map of {col}"))
-    return (f'<p class="note">{note}</p>' if note else "") + "".join(out)
+    one_panel = not facets
+    return (f'<p class="note">{note}</p>' if note else "") + (small_figures(out) if one_panel else "".join(out))
 
 
 def timeseries_section(study: Study) -> str:

@@ -872,7 +872,7 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--where", action="append", help='filter, e.g. "rod == 0.2 and k_l >= 1" (repeatable)')
     m.add_argument("--agg", choices=AGGS, help="aggregate the runs of a cell over the unfaceted varying inputs")
     m.add_argument("--scale", choices=("auto", "linear", "log"), default="auto",
-                   help="colour scale (auto: log when positive and max/min > 4)")
+                   help="colour scale (auto: log for a frequency spanning > 3x, else linear over the 1st-99th percentile)")
     m.add_argument("--out", type=Path)
     s = sub.add_parser("scatter", help="one marker per run")
     s.add_argument("dataset", type=Path)

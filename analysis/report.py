@@ -90,7 +90,7 @@ tbody tr:nth-child(even) { background:#fbfcfd; }
 td.n, th.n { text-align:right; font-variant-numeric: tabular-nums; white-space:nowrap; }
 code, pre, .mono { font-family: ui-monospace, "DejaVu Sans Mono", Menlo, Consolas, monospace; font-size:12.5px; }
 pre { background:var(--bg); border:1px solid var(--line); border-radius:8px; padding:12px 14px; overflow:auto; max-height:420px; }
-.tag { display:inline-block; padding:0 7px; border-radius:9px; font-size:12px; font-weight:600; }
+.tag { display:inline-block; white-space:nowrap; padding:0 7px; border-radius:9px; font-size:12px; font-weight:600; }
 .tag.bad { background:#fee4e2; color:var(--bad); } .tag.ok { background:#dcfae6; color:var(--good); } .tag.warn { background:#fef0c7; color:var(--warn); }
 .grid { display:grid; grid-template-columns: repeat(auto-fill, minmax(340px, 1fr)); gap: 4px 18px; }
 .grid figure { margin:10px 0; }

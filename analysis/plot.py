@@ -538,9 +538,9 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
                 ax.set_xlim(ex[0], ex[-1])
                 ax.set_ylim(ey[0], ey[-1])
                 if len(ux) <= 10:
-                    ax.set_xticks(ux)
+                    ax.set_xticks(ux, [f"{v:.4g}" for v in ux])
                 if len(uy) <= 10:
-                    ax.set_yticks(uy)
+                    ax.set_yticks(uy, [f"{v:.4g}" for v in uy])
                 ax.tick_params(axis="x", labelrotation=0)
     if mappable is not None:
         cb = fig.colorbar(mappable, ax=axes, shrink=0.9, aspect=30, extend=extend)

@@ -102,6 +102,10 @@ details summary { cursor:pointer; color:var(--accent); }
 """
 
 
+CAV_NOTE = """<p class="note">Cavitation: a chamber below p_cav. The model has no cavitation physics: such pressures are
+computed as if the oil could take tension, and below −1 atm gauge they are not physical.</p>"""
+
+
 def esc(s) -> str:
     return html.escape(str(s))
 
@@ -385,8 +389,9 @@ def maps_section(study: Study) -> str:
             out.append(f'<p class="note">{esc(col)}: {esc(e)}</p>')
             continue
         cap = f"<code>{esc(col)}</code> over {esc(x)} × {esc(y)}" + (f", faceted by {', '.join(facets)}" if facets else "")
-        cap += f"; {how} over {', '.join(agg)} ({what})." if agg else " (one run per cell)."
-        cap += " Hatched: cavitation (a chamber below p_cav)."
+        cap += (f"; {how} over {', '.join(agg)}" + (f" ({what})." if what else ".")) if agg else " (one run per cell)."
+        if "cavitation" in study.runs.columns and col != "cavitation":
+            cap += " Hatched: cavitation (a chamber below p_cav)."
         out.append(figure(fig, cap, f"map of {col}"))
     one_panel = not facets
     return (f'<p class="note">{note}</p>' if note else "") + (small_figures(out) if one_panel else "".join(out))
@@ -546,8 +551,7 @@ spec sha256 <span class="mono">{esc(m.get('hydrosweep.spec_sha256', '?')[:16])}�
 <ul class="findings">{''.join(f'<li>{f}</li>' for f in finds)}</ul></section>
 <h2 id="worst">Worst designs</h2>{worst}
 <h2 id="cavitation">Cavitation</h2>{cav}
-<p class="note">Cavitation: a chamber below p_cav. The model has no cavitation physics: such pressures are computed as if the oil
-could take tension, and below −1 atm gauge they are not physical.</p>
+{CAV_NOTE if "cavitation" in runs.columns else ""}
 <h2 id="maps">Design maps</h2>{maps}
 {sa}
 {ts}

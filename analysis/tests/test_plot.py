@@ -213,10 +213,12 @@ def run_script(name: str, *args) -> subprocess.CompletedProcess:
 
 
 def test_paper_figures_on_any_study(design_dataset, tmp_path):
-    proc = run_script("paper_figures.py", design_dataset.path, "--out", tmp_path, "--max-figures", "2")
+    """The grid varies bore too: not the paper's figures, one per (direction, H) instead."""
+    proc = run_script("paper_figures.py", design_dataset.path, "--out", tmp_path, "--max-figures", "1")
     assert proc.returncode == 0, proc.stderr
+    assert "varies bore" in proc.stderr and "--max-figures" in proc.stderr
     figs = sorted(tmp_path.glob("*.png"))
-    assert [p.name for p in figs] == ["timeseries_hoist_H0.5.png", "timeseries_hoist_H2.png"], figs
+    assert [p.name for p in figs] == ["timeseries_hoist_H0.5.png"], figs
     check_png(figs[0])
 
 

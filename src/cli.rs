@@ -148,6 +148,9 @@ pub struct CaseArgs {
     #[arg(long)]
     pub allow_implausible: bool,
 
+    /// Units of the table: si (m, m/s, Pa) or eng (mm, mm/s, MPa). JSON is always SI.
+    #[arg(long, default_value = "si", value_name = "si|eng")]
+    pub units: String,
     /// A band of the structure's natural frequencies, Hz, as LO:HI (repeatable): adds
     /// resonance_margin, resonance_band and resonant.
     #[arg(long = "band", value_name = "LO:HI")]

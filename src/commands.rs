@@ -53,6 +53,9 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     }
     let settings = solver_settings(&args.solver)?;
     let bands = args.band.iter().map(|b| parse_band(b)).collect::<Result<Vec<_>, _>>()?;
+    if !matches!(args.units.as_str(), "si" | "eng") {
+        return Err(Error::flag("--units", format!("{:?}: allowed values are si (m, Pa) and eng (mm, MPa)", args.units)));
+    }
     let cylinder = params.resolve(&OilCatalog::default())?;
     if !args.allow_implausible {
         cylinder.inputs.check_plausible()?;
@@ -101,10 +104,10 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         // Which MODEL-EXTENSIONS.md terms are on, above the columns.
         let names = record.cylinder.terms().names();
         let terms = if names.is_empty() { "none (the paper model)".to_string() } else { names.join(", ") };
-        let mut t = format!("terms: {terms}\n{}", record_table(&record));
+        let mut t = format!("terms: {terms}\n{}", record_table(&record, args.units == "eng"));
         let width = columns().iter().map(|c| c.name.len()).max().unwrap_or(0);
         for (k, _, text) in extra {
-            let _ = writeln!(t, "{k:<width$}  {text:>22}");
+            let _ = writeln!(t, "{k:<width$}  {text:>16}");
         }
         t
     })
@@ -121,33 +124,53 @@ fn parse_band(text: &str) -> Result<resonance::Band, Error> {
     Ok((lo, hi))
 }
 
-/// Every column of a record as a table: name, value, unit.
-pub fn record_table(r: &Record) -> String {
+/// Every column of a record as a table: name, value, unit. `eng`: lengths in mm, speeds in
+/// mm/s, pressures in MPa (engineering units); otherwise SI.
+pub fn record_table(r: &Record, eng: bool) -> String {
     let mut s = String::new();
     let width = columns().iter().map(|c| c.name.len()).max().unwrap_or(0);
     for c in columns() {
+        let (scale, unit) = display_unit(c.unit, eng);
         let value = match r.cell(c.name) {
-            Cell::F64(x) => format_f64(x),
+            Cell::F64(x) => format_f64(x * scale),
             Cell::Bool(b) => b.to_string(),
             Cell::U64(n) => n.to_string(),
             Cell::Str(t) if t.is_empty() => "-".to_string(),
             Cell::Str(t) => t.to_string(),
         };
-        let unit = if c.unit == "-" { "" } else { c.unit };
-        let _ = writeln!(s, "{:<width$}  {:>22}  {}", c.name, value, unit);
+        let unit = if unit == "-" { "" } else { unit };
+        let _ = writeln!(s, "{:<width$}  {:>16}  {}", c.name, value, unit);
     }
     s
 }
 
+/// The factor and unit a value of SI unit `unit` is shown in.
+fn display_unit(unit: &str, eng: bool) -> (f64, &str) {
+    match (eng, unit) {
+        (true, "m") => (1e3, "mm"),
+        (true, "m/s") => (1e3, "mm/s"),
+        (true, "Pa") => (1e-6, "MPa"),
+        (_, u) => (1.0, u),
+    }
+}
+
+/// One number format for the table: 7 significant digits, plain between 1e-3 and 1e6, else
+/// engineering notation (the exponent a multiple of 3).
 fn format_f64(x: f64) -> String {
     if x.is_nan() {
-        "NaN".into()
-    } else if x == 0.0 {
-        "0".into()
-    } else if x.abs() >= 1e-3 && x.abs() < 1e6 {
-        format!("{x:.9}").trim_end_matches('0').trim_end_matches('.').to_string()
+        return "NaN".into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let trim = |t: String| if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t };
+    let digits = |m: f64| (6 - m.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    if x.abs() >= 1e-3 && x.abs() < 1e6 {
+        trim(format!("{x:.*}", digits(x)))
     } else {
-        format!("{x:.9e}")
+        let e3 = 3 * (x.abs().log10().floor() as i32).div_euclid(3);
+        let m = x / 10f64.powi(e3);
+        format!("{}e{e3}", trim(format!("{m:.*}", digits(m))))
     }
 }
 

@@ -162,3 +162,27 @@ fn resume_removes_the_temporary_directories_of_dead_processes_of_this_host() {
     assert!(run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume", "--quiet"]).status.success());
     assert!(!stale.exists());
 }
+
+#[test]
+fn case_prints_one_number_format_in_si_or_engineering_units() {
+    let table = |units: &str| {
+        let o = run(&["case", "--H", "5", "--direction", "hoist", "--units", units]);
+        assert!(o.status.success(), "{}", text(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let value = |t: &str, key: &str| -> (f64, String) {
+        let line = t.lines().find(|l| l.split_whitespace().next() == Some(key)).unwrap_or_else(|| panic!("no {key}"));
+        let mut w = line.split_whitespace().skip(1);
+        (w.next().unwrap().parse().unwrap(), w.next().unwrap_or("").to_string())
+    };
+    let (si, eng) = (table("si"), table("eng"));
+    assert!(si.starts_with("terms: none (the paper model)"), "{si}");
+    assert_eq!(value(&si, "bore"), (0.3, "m".into()));
+    assert_eq!(value(&eng, "bore"), (300.0, "mm".into()));
+    let (p_si, p_eng) = (value(&si, "p_lower_max"), value(&eng, "p_lower_max"));
+    assert_eq!((p_si.1.as_str(), p_eng.1.as_str()), ("Pa", "MPa"));
+    // 7 significant digits in both: the same number to 1e-6.
+    assert!((p_si.0 * 1e-6 / p_eng.0 - 1.0).abs() < 1e-6, "{p_si:?} {p_eng:?}");
+    assert_eq!(value(&eng, "f_d_lin").1, "Hz");
+    assert_eq!(run(&["case", "--H", "5", "--direction", "hoist", "--units", "imperial"]).status.code(), Some(2));
+}

@@ -119,7 +119,7 @@ fn ctrl_c_saves_what_is_done_cleans_up_and_says_how_to_resume() {
     // 480 runs in parts of 4 on one thread: long enough to interrupt after the first parts.
     let spec = write_spec(d.path(), "long.toml", &SPEC.replace("40]", "480]"));
     let out = d.path().join("out");
-    let mut child = bin()
+    let child = bin()
         .args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"])
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -4,7 +4,7 @@
 //! 0.35} × k_delta {2e3, 2e4, 4e4} × k_l {0.5, 1, 1.5}: 7,938 transients, the same grid as
 //! `sweeps/bench.toml`.
 
-use crate::model::{Cylinder, Direction, OilCatalog, Params, BUILTIN_OILS};
+use crate::model::{Cylinder, Direction, OilCatalog, ParamError, Params, BUILTIN_OILS};
 use crate::simulate::{simulate_par, simulate_with, RunOutput, SolverSettings, Status, Workspace};
 use crate::study::values::linspace;
 use rayon::prelude::*;
@@ -37,10 +37,64 @@ pub fn workload() -> Vec<Params> {
 
 /// The workload resolved, repeated or cut to `runs` transients.
 pub fn workload_cases(runs: Option<usize>) -> Vec<Cylinder> {
+    workload_cases_with(runs, &[]).expect("the bench workload is valid")
+}
+
+/// A `--set` override of the workload that is not valid: the key and value as given, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}={value}: {}{err}", case.as_ref().map(|c| format!("{c}: ")).unwrap_or_default())]
+pub struct OverrideError {
+    /// The key as given.
+    pub key: String,
+    /// The value as given.
+    pub value: String,
+    /// The first workload case it makes invalid, when the value is valid by itself but not
+    /// with that case's other keys (e.g. `t_move` putting a stop outside the stroke).
+    pub case: Option<String>,
+    /// The model's own message, which names the key and its range.
+    pub err: ParamError,
+}
+
+/// The workload with `overrides` (key, value as text, as `--set` gives them: numbers are
+/// parsed, strings kept) applied over every case in order, resolved, repeated or cut to `runs`
+/// transients. Every case is validated by the model's own checks.
+pub fn workload_cases_with(runs: Option<usize>, overrides: &[(String, String)]) -> Result<Vec<Cylinder>, OverrideError> {
     let oils = OilCatalog::default();
-    let base: Vec<Cylinder> = workload().iter().map(|p| p.resolve(&oils).expect("the bench workload is valid")).collect();
+    let mut base = Vec::with_capacity(7938);
+    for mut p in workload() {
+        for (k, v) in overrides {
+            p.set_str(k, v).map_err(|err| OverrideError { key: k.clone(), value: v.clone(), case: None, err })?;
+        }
+        let cyl = p.resolve(&oils).map_err(|err| {
+            // Name the override the model's message is about, else the last one.
+            let (key, alone) = match &err {
+                ParamError::OutOfRange { key, value, .. } => {
+                    (key.clone(), crate::model::params::key_spec(key).map(|s| !s.range.contains(*value)).unwrap_or(false))
+                }
+                ParamError::NonFinite { key, .. } => (key.clone(), true),
+                _ => (String::new(), false),
+            };
+            let given = overrides.iter().rev().find(|(k, _)| *k == key);
+            let (k, v) = given.or(overrides.last()).cloned().unwrap_or_default();
+            if alone && given.is_some() {
+                // Invalid by itself, whatever the case: no case to name.
+                return OverrideError { key: k, value: v, case: None, err };
+            }
+            let case = format!(
+                "bench case H = {}, {}, {}, bore = {}, k_delta = {}, k_l = {}",
+                p.h.unwrap_or(f64::NAN),
+                p.direction.map(|d| d.as_str()).unwrap_or("?"),
+                p.oil,
+                p.bore,
+                p.k_delta,
+                p.k_l
+            );
+            OverrideError { key: k, value: v, case: Some(case), err }
+        })?;
+        base.push(cyl);
+    }
     let n = runs.unwrap_or(base.len());
-    base.iter().cycle().take(n).cloned().collect()
+    Ok(base.iter().cycle().take(n).cloned().collect())
 }
 
 /// One timed pass over the cases.

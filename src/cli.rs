@@ -160,6 +160,10 @@ pub struct BenchArgs {
     /// Repeat each measurement this many times and report the median.
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
+    /// Override a model parameter in every case of the workload: --set key=value (repeatable),
+    /// e.g. --set friction_coulomb=5000 --set air_fraction=0.005.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     #[command(flatten)]
     pub solver: SolverArgs,
 }

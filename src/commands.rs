@@ -45,11 +45,8 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     if let Some(oil) = &args.oil {
         params.set("oil", Value::Str(oil.clone()))?;
     }
-    for kv in &args.set {
-        let (k, v) = kv
-            .split_once('=')
-            .ok_or_else(|| Error::flag("--set", format!("expected KEY=VALUE, got {kv:?}")))?;
-        params.set_str(k.trim(), v.trim())?;
+    for (k, v) in parse_set(&args.set)? {
+        params.set_str(&k, &v)?;
     }
     let settings = solver_settings(&args.solver)?;
     let bands = args.band.iter().map(|b| parse_band(b)).collect::<Result<Vec<_>, _>>()?;
@@ -105,6 +102,17 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         }
         t
     })
+}
+
+/// The `--set KEY=VALUE` flags as (key, value) pairs, trimmed, in order.
+fn parse_set(set: &[String]) -> Result<Vec<(String, String)>, Error> {
+    set.iter()
+        .map(|kv| {
+            kv.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| Error::flag("--set", format!("expected KEY=VALUE, got {kv:?}")))
+        })
+        .collect()
 }
 
 /// `--band LO:HI` in Hz, 0 < LO < HI.
@@ -174,11 +182,27 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
     if args.runs == Some(0) {
         return Err(Error::flag("--runs", "0 is outside the allowed range [1, inf)"));
     }
-    let cases = bench::workload_cases(args.runs);
+    let overrides = parse_set(&args.set)?;
+    let cases = bench::workload_cases_with(args.runs, &overrides).map_err(|e| Error::flag("--set", e.to_string()))?;
+    // The extension terms that are on in any case (the overrides apply to all of them alike).
+    let mut names: Vec<&str> = Vec::new();
+    for c in &cases {
+        for n in c.terms().names() {
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+    }
+    let terms = if names.is_empty() { "none (the paper model)".to_string() } else { names.join(", ") };
+    let set = if overrides.is_empty() {
+        String::new()
+    } else {
+        format!(" (--set {})", overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" "))
+    };
     let io = |e| Error::io("<stdout>", e);
     writeln!(
         out,
-        "workload: {} transients (H 0.2..9.8 x 49, 3 oils, hoist/lower, 3 bores, 3 k_delta, 3 k_l); method {} rtol {:e}; median of {}",
+        "workload: {} transients (H 0.2..9.8 x 49, 3 oils, hoist/lower, 3 bores, 3 k_delta, 3 k_l); terms: {terms}{set}; method {} rtol {:e}; median of {}",
         cases.len(),
         settings.method.as_str(),
         settings.rtol,

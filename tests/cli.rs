@@ -147,6 +147,41 @@ fn bench_reports_both_passes_with_the_same_work() {
     }
 }
 
+#[test]
+fn bench_set_overrides_every_case_and_names_a_bad_one() {
+    let (code, out, err) = hydrosweep(&["bench", "--runs", "8", "--repeat", "1", "--threads", "1"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.lines().next().unwrap().contains("; terms: none (the paper model); method"), "{out}");
+    let steps = |out: &str| -> f64 {
+        let line = out.lines().find(|l| l.starts_with("threads   1:")).unwrap_or_else(|| panic!("{out}"));
+        line.split_whitespace().nth(6).unwrap().parse().unwrap()
+    };
+    let paper = steps(&out);
+    let args = ["bench", "--runs", "8", "--repeat", "1", "--threads", "1", "--set", "friction_coulomb=5000", "--set", "air_fraction=0.005"];
+    let (code, out, err) = hydrosweep(&args);
+    assert_eq!(code, 0, "{err}");
+    let first = out.lines().next().unwrap();
+    assert!(first.contains("; terms: air, friction (--set friction_coulomb=5000 air_fraction=0.005); method"), "{out}");
+    assert!(out.contains("failures 0"), "{out}");
+    // The overrides reached the simulations: another step sequence.
+    assert_ne!(steps(&out), paper, "{out}");
+    for (kv, names) in [
+        ("frction_coulomb=5", &["frction_coulomb", "did you mean `friction_coulomb`"][..]),
+        ("friction_coulomb=-1", &["friction_coulomb", "[0, inf)"]),
+        ("air_fraction=abc", &["air_fraction", "not a number"]),
+        ("bore=0.15", &["bore=0.15", "`rod`", "bench case"]),
+        ("hold=vented", &["hold", "rod_vented"]),
+        ("nokv", &["KEY=VALUE"]),
+    ] {
+        let (code, out, err) = hydrosweep(&["bench", "--runs", "8", "--repeat", "1", "--set", kv]);
+        assert_eq!(code, 2, "{kv}: {out}{err}");
+        assert!(out.is_empty(), "{kv}: {out}");
+        for n in names {
+            assert!(err.contains("--set") && err.contains(n), "{kv}: {n} not in {err}");
+        }
+    }
+}
+
 /// 101,000,000 points (rod × k_l), all but 101 of them invalid (rod ≥ bore) and skipped.
 const HUGE_SPEC: &str = "name = \"huge\"\nskip_invalid = true\n[base]\nH = 5.0\ndirection = \"hoist\"\nt_end = 6.0\n[[grid]]\nrod = { linspace = [0.2999, 10000.0, 1000000] }\nk_l = { linspace = [0.5, 1.5, 101] }\n";
 

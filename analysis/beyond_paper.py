@@ -13,9 +13,10 @@ One figure, one column per oil, four rows: for hoisting and for lowering,
 - its decay: t_10, the time after the stop until the swing has fallen for good below 10 % of its
   first half-swing, measured on the time series (see `decay_time`). When the swing outlives the
   record (the paper model, zeta ~ 1e-4) t_10 is extrapolated from the measured decay,
-  ln(10) / (2 pi f_sim zeta_sim), and drawn with open markers. A run whose load sticks at its
-  first turning point after the stop (friction; no swing back, so `x_amplitude` is NaN) is an x at
-  0 mm, and its t_10 is that turning point.
+  ln(10) / (2 pi f_sim zeta_sim), and drawn with open markers. A run whose load comes to rest
+  without swinging back (friction; `x_amplitude` is NaN) is an x at 0 mm, and its t_10 is the
+  time it stopped; a load already at rest at the stop (no move after it) has no t_10: an x at the
+  bottom of the decay row.
 
 Nothing is averaged. Every input key other than H, oil and direction that varies in a dataset
 (e.g. bore) gives its own line, in its own colour, labelled with its value; paper runs are dashed,
@@ -65,19 +66,34 @@ MAX_LINES = 8
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 
 
-def extrema(t: np.ndarray, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Turning points (t, x) of a sampled record: where v changes sign (samples with v = 0 are
-    skipped), at the extreme sample between the two signs, refined by the parabola through it and
-    its two neighbours."""
+def extrema(t: np.ndarray, x: np.ndarray, v: np.ndarray, v_min: float = 0.0,
+            rest: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Turning points (t, x) of a sampled record: where the motion reverses. A move is a stretch of
+    samples of one sign of v in which |v| exceeds `v_min` somewhere (with friction the model's
+    creep filter, 2 v_Coul = v_brk/5: a stuck piston creeps with |v| below it, MODEL.md); samples
+    with v = 0 and stretches that never exceed v_min are no move. Between two consecutive moves of
+    opposite sign the turning point is the extreme sample, refined by the parabola through it and
+    its two neighbours. If the record goes on for `rest` or longer after the last sample of the
+    last move with |v| > v_min, the load has come to rest there: that sample is the last turning
+    point (friction: the load sticks, or creeps with the leakage)."""
     nz = np.nonzero(v)[0]
     if len(nz) < 2:
         return np.empty(0), np.empty(0)
     s = np.sign(v[nz])
+    cut = np.nonzero(s[1:] != s[:-1])[0] + 1
+    moves = []  # (sign, first sample, last sample) of each stretch that is a move
+    for a, b in zip(np.concatenate([[0], cut]), np.concatenate([cut, [len(nz)]])):
+        idx = nz[a:b]
+        if np.abs(v[idx]).max() > v_min:
+            last_fast = idx[np.nonzero(np.abs(v[idx]) > v_min)[0][-1]]
+            if moves and moves[-1][0] == s[a]:
+                moves[-1] = (s[a], moves[-1][1], idx[-1])  # the same move, across some creep
+            else:
+                moves.append((s[a], idx[0], idx[-1]))
     te, xe = [], []
-    for i in np.nonzero(s[1:] != s[:-1])[0]:
-        a, b = nz[i], nz[i + 1]
-        seg = x[a:b + 1]
-        j = a + int(np.argmax(seg) if s[i] > 0 else np.argmin(seg))
+    for (sa, _, ea), (_, sb, _) in zip(moves[:-1], moves[1:]):
+        seg = x[ea:sb + 1]
+        j = ea + int(np.argmax(seg) if sa > 0 else np.argmin(seg))
         if 0 < j < len(x) - 1:
             y0, y1, y2 = x[j - 1], x[j], x[j + 1]
             den = y0 - 2 * y1 + y2
@@ -87,24 +103,30 @@ def extrema(t: np.ndarray, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np
         else:
             te.append(t[j])
             xe.append(x[j])
+    if moves and t[-1] - t[last_fast] >= rest:
+        te.append(t[last_fast])
+        xe.append(x[last_fast])
     return np.asarray(te), np.asarray(xe)
 
 
 def decay_time(t: np.ndarray, x: np.ndarray, v: np.ndarray, t_stop: float,
-               fraction: float = DECAY_FRACTION, period: float = math.nan) -> tuple[float, bool]:
+               fraction: float = DECAY_FRACTION, period: float = math.nan, v_min: float = 0.0) -> tuple[float, bool]:
     """t_10 (for fraction 0.1), s after `t_stop`: the end of the last half-swing (half the distance
     between consecutive turning points of x after the stop) that is at least `fraction` of the
     first one. It counts as measured only when the record goes on for at least two periods after
     it (the period from the turning points up to there): then the swing has died in the record,
     whether it goes on with smaller half-swings or sticks (friction) or drifts (leakage) with no
-    turning point. Otherwise the swing outlives the record: (NaN, False).
+    turning point. Otherwise the swing outlives the record: (NaN, False). `v_min`: see `extrema`.
 
-    With a single turning point (friction stops the load before it swings back) t_10 is that
-    turning point, if the record goes on for two `period`s after it (e.g. 1/f_d_lin); without
-    any, or without `period`, (NaN, False)."""
+    A load that comes to rest (friction, `extrema` with rest = 2 `period`, e.g. 1/f_d_lin) ends
+    its last half-swing where it stopped; so a load that sticks right after its first turning
+    point (no swing back) gets the time it stopped, and so does one that comes to rest with no
+    turning point at all (its only one is where it stopped). Else without two turning points:
+    (NaN, False)."""
     keep = t >= t_stop
-    te, xe = extrema(t[keep], x[keep], v[keep])
-    if len(te) == 1 and t[keep][-1] - te[0] >= 2 * period:
+    rest = 2 * period if period > 0 else math.inf
+    te, xe = extrema(t[keep], x[keep], v[keep], v_min, rest=rest)
+    if len(te) == 1 and t[keep][-1] - te[0] >= rest:
         return float(te[0] - t_stop), True
     if len(te) < 2:
         return math.nan, False
@@ -125,9 +147,15 @@ def decay_table(dataset: Path, runs: pl.DataFrame) -> pl.DataFrame:
               .sort("run_id", "t").collect())
     stop = dict(zip(runs["run_id"].to_list(), runs["t_move"].to_list()))
     period = dict(zip(runs["run_id"].to_list(), (1 / runs["f_d_lin"]).to_list()))
+    # The creep filter of MODEL.md with friction on: 2 v_Coul = v_brk/5.
+    on = (pl.col("friction_coulomb") > 0) | (pl.col("friction_pressure") > 0) | (pl.col("friction_viscous") > 0) \
+        if "friction_coulomb" in runs.columns else pl.lit(False)
+    creep = runs.select("run_id", pl.when(on).then(pl.col("friction_v_breakaway") / 5).otherwise(0.0).alias("c")) \
+        if "friction_coulomb" in runs.columns else runs.select("run_id", pl.lit(0.0).alias("c"))
+    v_min = dict(zip(creep["run_id"].to_list(), creep["c"].to_list()))
     rows = {"run_id": [], "t_10": [], "t_10_measured": []}
     for (rid,), g in series.group_by(["run_id"], maintain_order=True):
-        t10, ok = decay_time(g["t"].to_numpy(), g["x"].to_numpy(), g["v"].to_numpy(), stop[rid], period=period[rid])
+        t10, ok = decay_time(g["t"].to_numpy(), g["x"].to_numpy(), g["v"].to_numpy(), stop[rid], period=period[rid], v_min=v_min[rid])
         rows["run_id"].append(rid)
         rows["t_10"].append(t10)
         rows["t_10_measured"].append(ok)
@@ -235,9 +263,11 @@ def plot(paper: pl.DataFrame, real: pl.DataFrame, notes: dict, out: Path) -> Non
         raise DatasetError(f"{len(lines)} lines per panel (varying {', '.join(notes['keys'])}): more than {MAX_LINES}; "
                            "pick a slice with --select key=value")
     colour = {ln: COLOURS[i % len(COLOURS)] for i, ln in enumerate(lines)}
+    # One line per model: tell the models apart by colour too.
+    model_colour = {"paper": "0.35", "realistic": "tab:red"} if len(lines) == 1 else None
     rows = [(d, m) for d in dirs for m in ("swing", "decay")]
     fig, axes = plt.subplots(len(rows), len(oils), figsize=(4.6 * len(oils) + 1.0, 2.9 * len(rows) + 1.6),
-                             squeeze=False, layout="constrained", sharex="col")
+                             squeeze=False, sharex="col")
     t_rec = notes["t_record"]
     for i, (d, metric) in enumerate(rows):
         for j, oil in enumerate(oils):
@@ -248,18 +278,23 @@ def plot(paper: pl.DataFrame, real: pl.DataFrame, notes: dict, out: Path) -> Non
                     g = sub.filter(pl.col("_line") == ln).sort("H")
                     if g.is_empty():
                         continue
+                    c = model_colour[model] if model_colour else colour[ln]
                     h = g["H"].to_numpy()
                     if metric == "swing":
                         y = g["x_amplitude"].fill_null(np.nan).to_numpy() * 1e3
-                        ax.plot(h, y, style, color=colour[ln], marker="o", ms=3, lw=1.4)
+                        ax.plot(h, y, style, color=c, marker="o", ms=3, lw=1.4)
                         none = np.isnan(y)
-                        ax.plot(h[none], np.zeros(none.sum()), "x", color=colour[ln], ms=6, mew=1.5, clip_on=False)
+                        ax.plot(h[none], np.zeros(none.sum()), "x", color=c, ms=6, mew=1.5, clip_on=False)
                     else:
                         y = g["t_10"].fill_null(np.nan).to_numpy()
                         meas = g["t_10_measured"].fill_null(False).to_numpy()
-                        ax.plot(h, y, style, color=colour[ln], lw=1.4)
-                        ax.plot(h[meas], y[meas], "o", color=colour[ln], ms=3)
-                        ax.plot(h[~meas], y[~meas], "o", mfc="white", mec=colour[ln], ms=4)
+                        ax.plot(h, y, style, color=c, lw=1.4)
+                        ax.plot(h[meas], y[meas], "o", color=c, ms=3)
+                        ax.plot(h[~meas], y[~meas], "o", mfc="white", mec=c, ms=4)
+                        # No t_10 at all: the load never moved again after the stop (or no two turning points).
+                        none = np.isnan(y)
+                        ax.plot(h[none], np.full(none.sum(), 0.03), "x", color=c, ms=6, mew=1.5,
+                                transform=ax.get_xaxis_transform())
             if metric == "decay":
                 ax.set_yscale("log")
                 ax.axhline(t_rec, color="0.4", lw=0.8, ls=":")
@@ -276,16 +311,21 @@ def plot(paper: pl.DataFrame, real: pl.DataFrame, notes: dict, out: Path) -> Non
             else:
                 ax.tick_params(labelbottom=True)
     from matplotlib.lines import Line2D
-    handles = [Line2D([], [], color="k", ls="--", label="paper model"),
-               Line2D([], [], color="k", ls="-", label="realistic"),
+    mc = model_colour or {"paper": "k", "realistic": "k"}
+    handles = [Line2D([], [], color=mc["paper"], ls="--", label="paper model"),
+               Line2D([], [], color=mc["realistic"], ls="-", label="realistic"),
                Line2D([], [], color="k", marker="x", ls="", ms=6, mew=1.5,
-                      label="no swing back: stuck at the first turning point (x_amplitude NaN)"),
+                      label="no swing back: the load sticks (x_amplitude NaN)"),
                Line2D([], [], color="k", marker="o", ls="", ms=4, label="t_10 measured on the time series"),
                Line2D([], [], mec="k", mfc="white", marker="o", ls="", ms=4,
                       label="t_10 beyond the record: ln(10)/(2π f_sim zeta_sim)")]
-    handles += [Line2D([], [], color=colour[ln], lw=3, label=ln) for ln in lines if ln]
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False, fontsize=9)
-    fig.suptitle("Swing after the stop and its decay: the paper model against a realistic cylinder\n"
+    if not model_colour:
+        handles += [Line2D([], [], color=colour[ln], lw=3, label=ln) for ln in lines if ln]
+    fig.legend(handles=handles, loc="lower center", ncol=3, frameon=False, fontsize=9)
+    fig.subplots_adjust(left=0.08, right=0.985, top=1 - 1.3 / fig.get_figheight(), bottom=1.15 / fig.get_figheight(),
+                        hspace=0.32, wspace=0.22)
+    sel = f" (selected: {', '.join(f'{k} = {v}' for k, v in notes['select'])})" if notes["select"] else ""
+    fig.suptitle(f"Swing after the stop and its decay: the paper model against a realistic cylinder{sel}\n"
                  f"paper: {notes['paper_ext']}{notes['paper_failed']}\n"
                  f"realistic: {notes['real_ext']}{notes['real_failed']}", fontsize=10.5)
     fig.savefig(out, dpi=110)
@@ -309,7 +349,7 @@ def main() -> None:
     t_rec = float((both["t_end"] - both["t_move"]).min())
     failed = lambda n: f"; {n} failed run(s) left out" if n else ""  # noqa: E731
     notes = {"paper_ext": extension_text(paper), "real_ext": extension_text(real), "keys": sorted(set(p_keys) | set(r_keys)),
-             "paper_failed": failed(p_failed), "real_failed": failed(r_failed), "t_record": t_rec}
+             "select": select, "paper_failed": failed(p_failed), "real_failed": failed(r_failed), "t_record": t_rec}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     plot(paper, real, notes, args.out)
     print(args.out)

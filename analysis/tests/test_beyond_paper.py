@@ -88,8 +88,12 @@ def test_figure_from_both_sweeps(datasets, tmp_path):
     r = beyond_paper.decay_table(real.path, runs)
     # Paper: the swing outlives the 10 s record (zeta ~ 1e-4), extrapolated beyond it; realistic: dies in it.
     assert not p["t_10_measured"].any() and (p["t_10"] > 10).all()
-    assert r["t_10_measured"].all(), r.filter(~pl.col("t_10_measured")).select("run_id", "H", "direction", "oil", "bore")
-    assert (r["t_10"] < 10).all(), r["t_10"]
+    # Every realistic swing dies within the record, except where the load sticks at the stop
+    # already (no move after it, no swing: x_amplitude NaN).
+    stuck = r["x_amplitude"].is_nan()
+    assert (r["t_10_measured"] | stuck).all(), r.filter(~pl.col("t_10_measured")).select("run_id", "H", "direction")
+    assert r["t_10_measured"].sum() >= 0.8 * len(r)
+    assert (r["t_10"].drop_nulls() < 10).all(), r["t_10"]
 
 
 def test_select_and_bad_input(datasets, tmp_path):

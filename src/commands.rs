@@ -485,8 +485,8 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
     }
     let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true };
     let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
-        Error::Analyze(AnalyzeError::BadOutput(m)) => Error::flag("--outputs", m),
-        other => other,
+        AnalyzeError::BadOutput(m) => Error::flag("--outputs", m),
+        other => Error::from(other),
     })?;
     for w in &report.warnings {
         eprintln!("warning: {w}");

@@ -4,7 +4,6 @@
 use super::AnalyzeError;
 use crate::dataset::layout::parse_part_name;
 use crate::dataset::DatasetError;
-use crate::error::Error;
 use arrow::array::{Array, AsArray};
 use arrow::datatypes::{DataType, Float64Type, UInt64Type};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -51,7 +50,7 @@ impl Runs {
 }
 
 /// The part files of `DIR/runs`, in chunk (= run_id) order.
-pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
+pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
     let runs = dir.join("runs");
     if !runs.exists() {
         return Ok(Vec::new());
@@ -68,20 +67,20 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
 }
 
 /// Float64 column names and types of the runs schema (from the first part).
-pub fn schema_columns(part: &Path) -> Result<Vec<(String, DataType)>, Error> {
+pub fn schema_columns(part: &Path) -> Result<Vec<(String, DataType)>, AnalyzeError> {
     let file = std::fs::File::open(part).map_err(|e| DatasetError::io(part, e))?;
     let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| DatasetError::format(part, e.to_string()))?;
     Ok(b.schema().fields().iter().map(|f| (f.name().clone(), f.data_type().clone())).collect())
 }
 
-fn strings(path: &Path, col: &dyn Array) -> Result<Vec<Option<String>>, Error> {
+fn strings(path: &Path, col: &dyn Array) -> Result<Vec<Option<String>>, AnalyzeError> {
     let s = arrow::compute::cast(col, &DataType::Utf8).map_err(|e| DatasetError::format(path, e.to_string()))?;
     Ok(s.as_string::<i32>().iter().map(|v| v.map(str::to_string)).collect())
 }
 
 /// Read `run_id`, `status`, the `sa_*` columns (when present) and the numeric columns
 /// `names` of every part, in part order.
-pub fn read_runs(dir: &Path, names: &[String]) -> Result<Runs, Error> {
+pub fn read_runs(dir: &Path, names: &[String]) -> Result<Runs, AnalyzeError> {
     let parts = part_files(dir)?;
     let mut runs = Runs::default();
     for n in names {
@@ -93,7 +92,7 @@ pub fn read_runs(dir: &Path, names: &[String]) -> Result<Runs, Error> {
     let mut has_sa = None;
     for path in &parts {
         let path = path.as_path();
-        let fmt = |m: String| Error::from(DatasetError::format(path, m));
+        let fmt = |m: String| AnalyzeError::from(DatasetError::format(path, m));
         let file = std::fs::File::open(path).map_err(|e| DatasetError::io(path, e))?;
         let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt(e.to_string()))?;
         let schema = builder.schema().clone();
@@ -169,7 +168,7 @@ pub fn id_ranges(ids: &[u64], max: usize) -> String {
 }
 
 /// Check that the rows are exactly run_ids `0..planned`, in order.
-pub fn check_complete(dir: &Path, runs: &Runs, planned: u64) -> Result<(), Error> {
+pub fn check_complete(dir: &Path, runs: &Runs, planned: u64) -> Result<(), AnalyzeError> {
     if runs.run_id.iter().copied().eq(0..planned) {
         return Ok(());
     }

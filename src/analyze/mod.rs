@@ -31,7 +31,6 @@ pub mod table;
 pub use estimate::{ConvergenceRow, DesignRef, IndexRow, OutputIndices};
 
 use crate::dataset::{read_manifest, DatasetError, MANIFEST};
-use crate::error::Error;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -109,6 +108,12 @@ pub enum AnalyzeError {
     /// Outputs named explicitly could not be analysed (the others were written).
     #[error("{}", .0.iter().map(|(_, m)| m.as_str()).collect::<Vec<_>>().join("; "))]
     OutputsFailed(Vec<(String, String)>),
+    /// A dataset file could not be read or written.
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    /// The dataset's spec (from its manifest) does not build a plan.
+    #[error(transparent)]
+    Spec(#[from] crate::study::SpecError),
 }
 
 impl AnalyzeError {
@@ -117,7 +122,8 @@ impl AnalyzeError {
         match self {
             AnalyzeError::NotSensitivity { .. } | AnalyzeError::BadOutput(_) | AnalyzeError::BadOption { .. } => 2,
             AnalyzeError::Incomplete { .. } => 3,
-            AnalyzeError::OutputsFailed(_) => 1,
+            AnalyzeError::OutputsFailed(_) | AnalyzeError::Dataset(_) => 1,
+            AnalyzeError::Spec(_) => 2,
         }
     }
 }
@@ -363,7 +369,7 @@ fn choose_outputs(opts: &Options, schema: &[(String, arrow::datatypes::DataType)
 }
 
 /// Analyse the sensitivity dataset in `dir` and write `dir/sensitivity/*.parquet`.
-pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, Error> {
+pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     use crate::study::sensitivity::SaDesign;
     use crate::study::spec::ModelKind;
     check_options(opts)?;
@@ -483,7 +489,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, Error> {
 
 /// Every row's `sa_sample`, `sa_matrix` and `sa_factor` must be the design's: a dataset that
 /// does not match the spec in its manifest is an error, not silently wrong indices.
-fn check_provenance(dir: &Path, runs: &load::Runs, design: DesignRef<'_>, factors: &[String]) -> Result<(), Error> {
+fn check_provenance(dir: &Path, runs: &load::Runs, design: DesignRef<'_>, factors: &[String]) -> Result<(), AnalyzeError> {
     let (Some(sample), Some(matrix), Some(factor)) = (&runs.sa_sample, &runs.sa_matrix, &runs.sa_factor) else {
         return Err(DatasetError::format(dir.join("runs"), "no sa_sample/sa_matrix/sa_factor columns: not written by a sensitivity run").into());
     };

@@ -654,7 +654,12 @@ fn a_million_point_plan_builds() {
 fn readme_examples_are_valid() {
     let readme = std::fs::read_to_string(repo("sweeps/README.md")).unwrap();
     let blocks: Vec<&str> = readme.split("```toml\n").skip(1).map(|b| b.split("```").next().unwrap()).collect();
-    assert_eq!(blocks.len(), 3);
+    assert_eq!(blocks.len(), 4);
+    // The sensitivity example is a valid Sobol' study (D = 6, second order: 14 runs per base point).
+    let sa = blocks.iter().position(|b| b.contains("[sensitivity]")).expect("the sensitivity example");
+    let p = plan(blocks[sa]);
+    assert_eq!(p.total(), 1024 * 14);
+    let blocks: Vec<&str> = blocks.iter().enumerate().filter(|&(i, _)| i != sa).map(|(_, b)| *b).collect();
     // The layout example parses and builds.
     let p = plan(blocks[0]);
     assert_eq!(p.total(), 49 * 2 * 3 + 5);

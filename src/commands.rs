@@ -406,6 +406,9 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         (x, y)
     };
     let test_function = *model != ModelKind::Cylinder;
+    let plan_sha256 = spec.plan_sha256(false);
+    // A larger grid than the dataset's (a value added to an axis) keeps the dataset's runs.
+    let extends = runner::extend::check(&args.out, &plan, &plan_sha256)?;
     let job = runner::Job {
         ids: plan.run_ids().collect(),
         case: &case,
@@ -413,7 +416,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         sample_dt: (plan.output().timeseries && !test_function).then_some(plan.output().sample_dt),
         spec_toml: spec.text.clone(),
         spec_sha256: spec.sha256.clone(),
-        plan_sha256: spec.plan_sha256(false),
+        plan_sha256,
         extend_sha256: if spec.sobol_n().is_some() { spec.plan_sha256(true) } else { String::new() },
         sobol_n: spec.sobol_n(),
         spec_name: spec.name.clone(),
@@ -422,6 +425,7 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
         bands: spec.resonance.clone(),
         tag: sa.map(|_| &tag as &(dyn Fn(u64) -> hydrosweep::study::design::RowTag + Sync)),
         function: test_function.then(|| (model.inputs(), &eval as &(dyn Fn(u64) -> (Vec<f64>, f64) + Sync))),
+        extends,
     };
     let opts = runner::RunOptions {
         out: args.out.clone(),
@@ -458,6 +462,14 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
     }
     let (planned, done, failed) = s.shards.iter().fold((0, 0, 0), |a, sh| (a.0 + sh.planned, a.1 + sh.done, a.2 + sh.failed));
     let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "all", planned, done, failed, planned - done);
+    if runner::extend::in_progress(&args.dir) {
+        let _ = writeln!(
+            text,
+            "an extension to a larger plan is under way: the earlier runs wait in {} until every part of this plan is written \
+             (`run SPEC --resume` with this spec finishes it)",
+            args.dir.join(runner::extend::PREVIOUS).display()
+        );
+    }
     let stale = hydrosweep::dataset::layout::stale_tmp_dirs(&args.dir);
     if !stale.is_empty() {
         let _ = writeln!(

@@ -6,6 +6,9 @@
 //! - `timeseries/part-KKKKKKKKK.parquet`: the same chunk's samples (when the spec asks for them).
 //! - `.tmp/<host>-<pid>-<random>/`: each process's files being written; each is fsynced and
 //!   renamed into place, so `runs/` and `timeseries/` only ever hold complete files.
+//! - `.previous/`: while a grid is being extended to a larger plan, the earlier dataset
+//!   (manifest, `runs/`, `timeseries/`), removed when the extension is complete
+//!   (`crate::runner::extend`).
 //!
 //! A chunk is done when its `runs` part exists.
 

@@ -28,3 +28,15 @@ pub fn count_part(path: &Path) -> Result<(u64, u64), DatasetError> {
     Ok((rows, failed))
 }
 
+
+/// Every row of one part file, as one record batch.
+pub fn read_part(path: &Path) -> Result<arrow::record_batch::RecordBatch, DatasetError> {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let out = |message: String| DatasetError::format(path, message);
+    let file = std::fs::File::open(path).map_err(|e| DatasetError::io(path, e))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| out(e.to_string()))?;
+    let schema = builder.schema().clone();
+    let reader = builder.build().map_err(|e| out(e.to_string()))?;
+    let batches = reader.collect::<Result<Vec<_>, _>>().map_err(|e| out(e.to_string()))?;
+    arrow::compute::concat_batches(&schema, &batches).map_err(|e| out(e.to_string()))
+}

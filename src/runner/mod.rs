@@ -8,6 +8,7 @@
 //! Results do not depend on the thread count: every run is computed independently and chunks
 //! are collected in order.
 
+pub mod extend;
 pub mod interrupt;
 pub mod progress;
 pub mod shard;
@@ -69,6 +70,9 @@ pub struct Job<'a> {
     /// An analytic test function instead of the cylinder: its input names, and the inputs and
     /// value y of a run id.
     pub function: Option<(Vec<String>, &'a (dyn Fn(u64) -> (Vec<f64>, f64) + Sync))>,
+    /// How this plan relates to a dataset already in `--out` ([`extend::check`]): a larger grid
+    /// is an extension, whose kept runs are carried over instead of simulated (with `--resume`).
+    pub extends: extend::Extends,
 }
 
 /// How a run goes.
@@ -97,6 +101,9 @@ pub struct Summary {
     pub runs_done: u64,
     /// Runs of this shard already present (their parts existed), not simulated again.
     pub runs_skipped: u64,
+    /// Runs of an extended dataset carried over from the earlier plan by this invocation
+    /// (written under their new run_ids, not simulated).
+    pub runs_kept: u64,
     /// Runs of this invocation that failed.
     pub failures: u64,
     /// Part files written by this invocation.
@@ -120,9 +127,10 @@ impl std::fmt::Display for Summary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let plural = |n: u64, one: &str, many: &str| if n == 1 { one.to_string() } else { many.to_string() };
         let scope = if self.sharded { "in this shard's plan" } else { "in the plan" };
+        let kept = if self.runs_kept > 0 { format!(", {} kept from the earlier plan", self.runs_kept) } else { String::new() };
         writeln!(
             f,
-            "runs: {} done ({} already present, {} {scope}), failures: {}",
+            "runs: {} done ({} already present{kept}, {} {scope}), failures: {}",
             self.runs_done,
             self.runs_skipped,
             self.runs_planned,
@@ -149,7 +157,7 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
         return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
     }
     // Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
-    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp");
+    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS);
     let mut foreign = false;
     let mut non_empty = false;
     if out.is_dir() {
@@ -192,15 +200,42 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
                 }
             }
         }
+        let extension = match &job.extends {
+            extend::Extends::Yes(e) => Some(e),
+            _ => None,
+        };
+        if let (Some(ext), Some(false), true, false) = (extension, same_spec, opts.resume, opts.force) {
+            if opts.shard.count > 1 {
+                return Err(Error::flag(
+                    "--shard",
+                    format!(
+                        "this spec's plan contains the {} runs of the dataset in {} and adds more; extending a dataset \
+                         is done by one process: run it once without --shard (then shards may --resume it)",
+                        ext.carried.len(),
+                        out.display()
+                    ),
+                ));
+            }
+            extend::move_aside(ext, &out.join(".tmp"))?;
+        }
         match same_spec {
+            Some(false) if extension.is_some() && opts.resume => {}
             Some(false) if !opts.force => {
                 let m = existing.expect("manifest present");
+                let relation = match &job.extends {
+                    extend::Extends::Yes(e) => format!(
+                        "This spec's plan contains all {} of its runs: --resume keeps them and computes only the new ones. ",
+                        e.carried.len()
+                    ),
+                    extend::Extends::No(why) => format!("It cannot be extended to this plan: {why}. "),
+                    extend::Extends::NotApplicable => String::new(),
+                };
                 return Err(Error::flag(
                     "--out",
                     format!(
                         "{} holds a dataset of a different spec or model ({} with sha256 {}, model version {}, \
                          {} runs per part); this spec has sha256 {} (model version {}, {} runs per part). \
-                         Use another --out, or --force to discard the old dataset",
+                         {relation}Use another --out, or --force to discard the old dataset",
                         out.display(),
                         m.spec_name,
                         m.spec_sha256,
@@ -213,7 +248,7 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
                 ));
             }
             Some(false) => {
-                for sub in ["runs", "timeseries", ".tmp"] {
+                for sub in ["runs", "timeseries", ".tmp", extend::PREVIOUS] {
                     let p = out.join(sub);
                     if p.exists() {
                         std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
@@ -283,6 +318,8 @@ pub fn chunk_runs(job: &Job<'_>) -> usize {
 struct ChunkOut {
     index: usize,
     rows: Rows,
+    /// Rows carried over from the earlier plan of an extended dataset (runs, time series).
+    kept: (Option<arrow::record_batch::RecordBatch>, Option<arrow::record_batch::RecordBatch>),
     tags: Option<Vec<RowTag>>,
     series: Option<TimeSeries>,
 }
@@ -327,12 +364,19 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         .build()
         .map_err(|e| Error::flag("--threads", e.to_string()))?;
     let tmp_dir = prepare_dir(job, opts, &manifest)?;
+    let extension = match &job.extends {
+        extend::Extends::Yes(e) if extend::in_progress(&opts.out) => Some(e),
+        _ => None,
+    };
+    let mut carry = extension.map(extend::Carry::open).transpose()?;
     let done = done_chunks(&opts.out)?;
     let mine: Vec<usize> = (0..n_chunks).filter(|&k| opts.shard.owns(k)).collect();
     let todo: Vec<usize> = mine.iter().copied().filter(|k| !done.contains(k)).collect();
     let runs_of = |k: usize| &job.ids[k * chunk..((k + 1) * chunk).min(job.ids.len())];
     let planned: u64 = mine.iter().map(|&k| runs_of(k).len() as u64).sum();
-    let todo_runs: u64 = todo.iter().map(|&k| runs_of(k).len() as u64).sum();
+    let kept_todo: u64 = carry.as_ref().map_or(0, |c| todo.iter().map(|&k| runs_of(k).iter().filter(|&&id| c.keeps(id)).count() as u64).sum());
+    let todo_runs: u64 = todo.iter().map(|&k| runs_of(k).len() as u64).sum::<u64>() - kept_todo;
+    let mut kept_runs = 0u64;
 
     let done_runs = AtomicU64::new(0);
     let progress = std::sync::Arc::new(ProgressShow::new(opts.progress, todo_runs));
@@ -363,9 +407,15 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 Rows::Function { ids, .. } => ids.len(),
             } as u64;
             let name = part_name(c.index);
-            if let Some(ts) = c.series {
+            let (kept_runs, kept_series) = c.kept;
+            let rows = rows + kept_runs.as_ref().map_or(0, |b| b.num_rows() as u64);
+            let series = match (c.series, kept_series) {
+                (None, None) => None,
+                (ts, kept) => Some(extend::merge(ts.filter(|t| !t.is_empty()).map(TimeSeries::batch), kept, &out_dir.join("timeseries").join(&name))?),
+            };
+            if let Some(ts) = series {
                 let (tmp, dest) = (private.join(format!("timeseries-{name}")), out_dir.join("timeseries").join(&name));
-                sink::write_parquet_via(&tmp, &dest, TimeSeries::schema(), &[ts.batch()], meta_ts.clone())?;
+                sink::write_parquet_via(&tmp, &dest, TimeSeries::schema(), &[ts], meta_ts.clone())?;
                 if fault_after_ts_rename == Some(c.index) {
                     std::process::abort();
                 }
@@ -380,6 +430,10 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 let matrices: Vec<&str> = tags.iter().map(|t| t.matrix).collect();
                 let factors: Vec<Option<&str>> = tags.iter().map(|t| t.factor.as_deref()).collect();
                 batch = sink::with_design_columns(batch, &samples, &matrices, &factors);
+            }
+            if kept_runs.is_some() {
+                let computed = (batch.num_rows() > 0).then_some(batch);
+                batch = extend::merge(computed, kept_runs, &out_dir.join("runs").join(&name))?;
             }
             let meta = sink::file_metadata(Some(&spec_toml), Some(&spec_sha), sink::units_json_of(&batch.schema()));
             let (tmp, dest) = (private.join(format!("runs-{name}")), out_dir.join("runs").join(&name));
@@ -399,19 +453,37 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     };
     let mut send_failed = false;
     let mut interrupted = false;
+    let mut carry_error: Option<Error> = None;
     for &k in &todo {
         // Ctrl-C or SIGTERM: the chunk in flight has been handed to the writer; stop here.
         if interrupt::requested() {
             interrupted = true;
             break;
         }
-        let ids = runs_of(k);
+        let all_ids = runs_of(k);
+        // An extended dataset: the runs of the earlier plan are carried over, not simulated.
+        let (ids, kept) = match carry.as_mut() {
+            Some(c) => {
+                let (keep, new): (Vec<u64>, Vec<u64>) = all_ids.iter().partition(|&&id| c.keeps(id));
+                let rows = match c.rows(&keep, job.sample_dt.is_some()) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        carry_error = Some(e);
+                        break;
+                    }
+                };
+                kept_runs += keep.len() as u64;
+                (std::borrow::Cow::Owned(new), rows)
+            }
+            None => (std::borrow::Cow::Borrowed(all_ids), (None, None)),
+        };
+        let ids: &[u64] = &ids;
         let tags = job.tag.map(|tag| ids.iter().map(|&id| tag(id)).collect::<Vec<RowTag>>());
         if let Some((_, eval)) = &job.function {
             let (x, y): (Vec<Vec<f64>>, Vec<f64>) = pool.install(|| ids.par_iter().map(|&id| eval(id)).unzip());
             progress.failed(y.iter().filter(|v| !v.is_finite()).count() as u64);
             done_runs.fetch_add(ids.len() as u64, Ordering::Relaxed);
-            if tx.send(ChunkOut { index: k, rows: Rows::Function { ids: ids.to_vec(), x, y }, tags, series: None }).is_err() {
+            if tx.send(ChunkOut { index: k, rows: Rows::Function { ids: ids.to_vec(), x, y }, kept, tags, series: None }).is_err() {
                 send_failed = true;
                 break;
             }
@@ -444,7 +516,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 all.append(&mut one);
             }
         }
-        if tx.send(ChunkOut { index: k, rows: Rows::Cylinder(records), tags, series }).is_err() {
+        if tx.send(ChunkOut { index: k, rows: Rows::Cylinder(records), kept, tags, series }).is_err() {
             send_failed = true;
             break;
         }
@@ -454,15 +526,23 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let saved = saved_runs.load(Ordering::Relaxed);
     progress.finish(saved);
     let written = written?;
+    if let Some(e) = carry_error {
+        return Err(e);
+    }
     debug_assert!(!send_failed);
     drop(tmp_dir);
+    // An extension is finished when every chunk of the extended plan is in place.
+    if extension.is_some() && !interrupted && done_chunks(&opts.out)?.len() == n_chunks {
+        extend::finish(&opts.out)?;
+    }
     if interrupted {
         return Err(Error::Interrupted { runs_saved: saved, parts: written, out: opts.out.clone(), spec: job.spec_file.clone() });
     }
     Ok(Summary {
         runs_planned: planned,
         runs_done: done_runs.load(Ordering::Relaxed),
-        runs_skipped: planned - todo_runs,
+        runs_skipped: planned - todo_runs - kept_todo,
+        runs_kept: kept_runs,
         failures: progress.failures(),
         chunks_written: written,
         seconds: start.elapsed().as_secs_f64(),

@@ -1,0 +1,316 @@
+//! Extending a grid dataset: a spec whose plan contains every run of the dataset's plan (a value
+//! added to an axis, a new `[[grid]]` block, a wider range) continues with `--resume` by
+//! computing only the runs that are new, and keeping the rest.
+//!
+//! **Run identity** is the canonical case: the resolved inputs of a run (every key of the key
+//! table, the oil's properties filled in), compared exactly. The solver settings, the time-series
+//! setting and sample step, the resonance bands and the model version must be the same too,
+//! otherwise nothing carries over and the dataset is a different plan (`--force` or another
+//! `--out`).
+//!
+//! **run_ids are reassigned:** the extended dataset is laid out exactly as a fresh run of the
+//! new spec: the new plan's run_ids, chunks and part files. A kept run gets the run_id of its
+//! case in the new plan, with every other column (results, status, message, time series) carried
+//! over unchanged, value for value. A case that appears k times in both plans (a grid that
+//! repeats a point) is matched k times, in run_id order.
+//!
+//! **How, crash-safely:** the earlier dataset is first moved aside, whole, into `DIR/.previous`
+//! (its manifest copied there first, then `runs/` and `timeseries/` renamed), and the new
+//! manifest is written. Each chunk of the new plan is then written like any other: its kept rows
+//! read from `.previous`, its new runs simulated, merged in run_id order, one atomic part file.
+//! When every chunk of the new plan is in place, `.previous` is removed. An interrupted
+//! extension leaves a consistent dataset of the new plan (some parts in place) plus
+//! `.previous`; `--resume` with the same spec continues it, and `status` says so.
+//! The extension runs in one process (not `--shard`): shards of the extended plan can take
+//! over once it is finished, or started, with `--resume`.
+
+use crate::dataset::layout::{done_chunks, part_name};
+use crate::dataset::{atomic, read_manifest, DatasetError, Manifest, MANIFEST};
+use crate::error::Error;
+use crate::study::{Plan, Spec};
+use arrow::array::{ArrayRef, AsArray, UInt64Array};
+use arrow::datatypes::UInt64Type;
+use arrow::record_batch::RecordBatch;
+use std::collections::{BTreeSet, HashMap, VecDeque};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Where an extension keeps the earlier dataset while the extended one is written.
+pub const PREVIOUS: &str = ".previous";
+
+/// The identity of a run: its resolved inputs, every key, exactly (`{:?}` of an `f64` is its
+/// shortest round-trip form, so equal text is equal bits).
+pub fn case_key(case: &crate::model::Cylinder) -> String {
+    format!("{:?}", case.inputs)
+}
+
+/// A new plan that contains every run of the dataset's plan.
+#[derive(Debug)]
+pub struct Extension {
+    /// The dataset directory.
+    pub out: PathBuf,
+    /// The earlier dataset's manifest.
+    pub previous: Manifest,
+    /// For each run_id of the new plan that was a run of the earlier plan: its earlier run_id
+    /// and the earlier chunk that holds it.
+    pub carried: HashMap<u64, (u64, usize)>,
+}
+
+/// Whether a new plan extends the dataset in a directory.
+#[derive(Debug)]
+pub enum Extends {
+    /// It does: the runs it keeps.
+    Yes(Extension),
+    /// It does not, and why (for the refusal message).
+    No(String),
+    /// There is no dataset, or it is of this very plan (and no extension is under way).
+    NotApplicable,
+}
+
+fn prev_dir(out: &Path) -> PathBuf {
+    out.join(PREVIOUS)
+}
+
+/// Whether an extension is under way in `out` (its earlier dataset waits in `out/.previous`).
+pub fn in_progress(out: &Path) -> bool {
+    prev_dir(out).join(MANIFEST).is_file()
+}
+
+/// Compare `plan` with the dataset in `out` (or, while an extension is under way, with the
+/// earlier dataset in `out/.previous`).
+pub fn check(out: &Path, plan: &Plan, plan_sha256: &str) -> Result<Extends, Error> {
+    if !out.is_dir() {
+        return Ok(Extends::NotApplicable);
+    }
+    let main = read_manifest(out)?;
+    let prev = read_manifest(&prev_dir(out))?;
+    let source = match (&main, prev) {
+        (_, Some(p)) => {
+            let main_is = |sha: &str| main.as_ref().is_some_and(|m| m.plan_sha256 == sha);
+            // The main manifest is either the new plan (resuming the extension) or still the
+            // earlier one (the move aside was interrupted).
+            if !(main.is_none() || main_is(plan_sha256) || main_is(&p.plan_sha256)) {
+                return Ok(Extends::No(format!(
+                    "an extension of this dataset to another plan is not finished ({} holds the earlier runs); \
+                     finish it with the spec it was started with (--resume), or discard everything with --force",
+                    prev_dir(out).display()
+                )));
+            }
+            p
+        }
+        (Some(m), None) if m.plan_sha256 != plan_sha256 => m.clone(),
+        _ => return Ok(Extends::NotApplicable),
+    };
+    if plan.grid().is_none() || plan.spec().model != crate::study::spec::ModelKind::Cylinder {
+        return Ok(Extends::No("only a grid of cylinder runs can be extended".into()));
+    }
+    if source.model_version != crate::dataset::parquet::MODEL_VERSION {
+        return Ok(Extends::No(format!(
+            "its runs come from model version {}, this hydrosweep is model version {}",
+            source.model_version,
+            crate::dataset::parquet::MODEL_VERSION
+        )));
+    }
+    let Ok(mut old_spec) = Spec::parse(&source.spec_toml, &source.spec_file) else {
+        return Ok(Extends::No("its spec no longer parses".into()));
+    };
+    old_spec.allow_implausible = true;
+    let Ok(old) = Plan::new(old_spec, true) else {
+        return Ok(Extends::No("its spec no longer makes a plan".into()));
+    };
+    if old.grid().is_none() || old.spec().model != crate::study::spec::ModelKind::Cylinder {
+        return Ok(Extends::No("it is not a grid of cylinder runs".into()));
+    }
+    if old.solver() != plan.solver() {
+        return Ok(Extends::No("the solver settings differ".into()));
+    }
+    let (a, b) = (old.output(), plan.output());
+    if a.timeseries != b.timeseries || (a.timeseries && a.sample_dt != b.sample_dt) {
+        return Ok(Extends::No("the time-series settings differ".into()));
+    }
+    if old.spec().resonance != plan.spec().resonance {
+        return Ok(Extends::No("the resonance bands differ".into()));
+    }
+    // The new plan's run_ids of each case, in run_id order.
+    let mut new_ids: HashMap<String, VecDeque<u64>> = HashMap::new();
+    for id in plan.run_ids() {
+        let case = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
+        new_ids.entry(case_key(&case)).or_default().push_back(id);
+    }
+    let mut carried = HashMap::new();
+    let mut missing: Vec<u64> = Vec::new();
+    for (pos, id) in old.run_ids().enumerate() {
+        let Ok(case) = old.case(id) else { continue };
+        match new_ids.get_mut(&case_key(&case)).and_then(|q| q.pop_front()) {
+            Some(new) => {
+                carried.insert(new, (id, pos / source.chunk_runs.max(1)));
+            }
+            None => missing.push(id),
+        }
+    }
+    if !missing.is_empty() {
+        let example = old.point(missing[0]).iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ");
+        return Ok(Extends::No(format!(
+            "{} of its {} runs are not in this spec's plan (run {}: {example})",
+            missing.len(),
+            old.len(),
+            missing[0]
+        )));
+    }
+    Ok(Extends::Yes(Extension { out: out.to_path_buf(), previous: source, carried }))
+}
+
+/// Move the earlier dataset aside into `out/.previous`: the manifest first (from then on the
+/// move can be finished after a crash), then `runs/` and `timeseries/`. Idempotent.
+pub fn move_aside(ext: &Extension, tmp: &Path) -> Result<(), Error> {
+    let prev = prev_dir(&ext.out);
+    std::fs::create_dir_all(tmp).map_err(|e| Error::io(tmp, e))?;
+    if !in_progress(&ext.out) {
+        if prev.exists() {
+            std::fs::remove_dir_all(&prev).map_err(|e| Error::io(&prev, e))?;
+        }
+        std::fs::create_dir_all(&prev).map_err(|e| Error::io(&prev, e))?;
+        let text = serde_json::to_string_pretty(&ext.previous).expect("manifest serialises");
+        atomic::write_bytes(&tmp.join("previous-manifest"), &prev.join(MANIFEST), text.as_bytes())?;
+    }
+    for sub in ["runs", "timeseries"] {
+        let (from, to) = (ext.out.join(sub), prev.join(sub));
+        if from.exists() && !to.exists() {
+            std::fs::rename(&from, &to).map_err(|e| Error::io(&from, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// Remove `out/.previous` once every chunk of the extended plan is in place.
+pub fn finish(out: &Path) -> Result<(), Error> {
+    let prev = prev_dir(out);
+    if prev.exists() {
+        std::fs::remove_dir_all(&prev).map_err(|e| Error::io(&prev, e))?;
+    }
+    Ok(())
+}
+
+/// Reads the kept rows out of the earlier dataset's parts (a few parts cached).
+pub struct Carry<'e> {
+    ext: &'e Extension,
+    present: BTreeSet<usize>,
+    runs: Cache,
+    series: Cache,
+}
+
+/// The last few part files read, each with its rows by run_id.
+#[derive(Default)]
+struct Cache {
+    parts: VecDeque<(usize, Arc<Part>)>,
+}
+
+struct Part {
+    batch: RecordBatch,
+    /// Rows of each run_id, in file order.
+    rows: HashMap<u64, Vec<u32>>,
+}
+
+const CACHED_PARTS: usize = 8;
+
+impl Cache {
+    fn get(&mut self, path: &Path, chunk: usize) -> Result<Arc<Part>, Error> {
+        if let Some((_, p)) = self.parts.iter().find(|(k, _)| *k == chunk) {
+            return Ok(p.clone());
+        }
+        let batch = crate::dataset::reader::read_part(path)?;
+        let ids = run_ids(&batch, path)?;
+        let mut rows: HashMap<u64, Vec<u32>> = HashMap::new();
+        for (i, id) in ids.values().iter().enumerate() {
+            rows.entry(*id).or_default().push(i as u32);
+        }
+        let part = Arc::new(Part { batch, rows });
+        if self.parts.len() == CACHED_PARTS {
+            self.parts.pop_front();
+        }
+        self.parts.push_back((chunk, part.clone()));
+        Ok(part)
+    }
+}
+
+fn run_ids<'b>(batch: &'b RecordBatch, path: &Path) -> Result<&'b UInt64Array, Error> {
+    batch
+        .column_by_name("run_id")
+        .and_then(|c| c.as_primitive_opt::<UInt64Type>())
+        .ok_or_else(|| DatasetError::format(path, "no u64 `run_id` column").into())
+}
+
+impl<'e> Carry<'e> {
+    /// Open the earlier dataset in `out/.previous`.
+    pub fn open(ext: &'e Extension) -> Result<Self, Error> {
+        let present = done_chunks(&prev_dir(&ext.out))?;
+        Ok(Carry { ext, present, runs: Cache::default(), series: Cache::default() })
+    }
+
+    /// Whether run `id` of the new plan is kept: it was a run of the earlier plan and its part
+    /// is there.
+    pub fn keeps(&self, id: u64) -> bool {
+        self.ext.carried.get(&id).is_some_and(|(_, chunk)| self.present.contains(chunk))
+    }
+
+    /// The kept rows of the new plan's `ids` (each kept), under their new run_ids, in the order
+    /// of `ids`: the runs rows and, with time series, their samples.
+    pub fn rows(&mut self, ids: &[u64], timeseries: bool) -> Result<(Option<RecordBatch>, Option<RecordBatch>), Error> {
+        if ids.is_empty() {
+            return Ok((None, None));
+        }
+        let prev = prev_dir(&self.ext.out);
+        let pick = |cache: &mut Cache, sub: &str| -> Result<RecordBatch, Error> {
+            let mut pieces: Vec<RecordBatch> = Vec::new();
+            for &id in ids {
+                let (old, chunk) = self.ext.carried[&id];
+                let path = prev.join(sub).join(part_name(chunk));
+                let part = cache.get(&path, chunk)?;
+                let rows = part.rows.get(&old).ok_or_else(|| {
+                    Error::from(DatasetError::format(&path, format!("run {old} of its chunk is missing")))
+                })?;
+                let idx = arrow::array::UInt32Array::from(rows.clone());
+                let taken = arrow::compute::take_record_batch(&part.batch, &idx).map_err(|e| DatasetError::format(&path, e.to_string()))?;
+                pieces.push(renumber(taken, id, &path)?);
+            }
+            let schema = pieces[0].schema();
+            arrow::compute::concat_batches(&schema, &pieces).map_err(|e| DatasetError::format(&prev, e.to_string()).into())
+        };
+        let runs = pick(&mut self.runs, "runs")?;
+        let series = if timeseries { Some(pick(&mut self.series, "timeseries")?) } else { None };
+        Ok((Some(runs), series))
+    }
+}
+
+/// Every row of `batch` under run_id `id`.
+fn renumber(batch: RecordBatch, id: u64, path: &Path) -> Result<RecordBatch, Error> {
+    let i = batch.schema().index_of("run_id").map_err(|_| DatasetError::format(path, "no `run_id` column"))?;
+    let mut cols: Vec<ArrayRef> = batch.columns().to_vec();
+    cols[i] = Arc::new(UInt64Array::from(vec![id; batch.num_rows()]));
+    RecordBatch::try_new(batch.schema(), cols).map_err(|e| DatasetError::format(path, e.to_string()).into())
+}
+
+/// `computed` and `kept` rows of one chunk as one batch in run_id order (rows of one run keep
+/// their order: time series stay in time order). The schema is `computed`'s when there is one.
+pub fn merge(computed: Option<RecordBatch>, kept: Option<RecordBatch>, what: &Path) -> Result<RecordBatch, Error> {
+    let bad = |e: arrow::error::ArrowError| Error::from(DatasetError::format(what, e.to_string()));
+    let both = match (computed, kept) {
+        (Some(c), None) => return Ok(c),
+        (None, Some(k)) => return Ok(k),
+        (None, None) => unreachable!("a chunk has rows"),
+        (Some(c), Some(k)) => {
+            if c.schema().fields().len() != k.schema().fields().len()
+                || c.schema().fields().iter().zip(k.schema().fields()).any(|(a, b)| a.name() != b.name() || a.data_type() != b.data_type())
+            {
+                return Err(DatasetError::format(what, "the earlier dataset's columns differ from this plan's").into());
+            }
+            let k = RecordBatch::try_new(c.schema(), k.columns().to_vec()).map_err(bad)?;
+            arrow::compute::concat_batches(&c.schema(), &[c, k]).map_err(bad)?
+        }
+    };
+    let ids = run_ids(&both, what)?;
+    // A stable order by run_id: sort (run_id, row) pairs.
+    let mut order: Vec<u32> = (0..both.num_rows() as u32).collect();
+    order.sort_by_key(|&r| (ids.value(r as usize), r));
+    arrow::compute::take_record_batch(&both, &arrow::array::UInt32Array::from(order)).map_err(bad)
+}

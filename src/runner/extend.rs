@@ -261,18 +261,33 @@ impl<'e> Carry<'e> {
         }
         let prev = prev_dir(&self.ext.out);
         let pick = |cache: &mut Cache, sub: &str| -> Result<RecordBatch, Error> {
+            // One `take` per run of consecutive ids from the same earlier part.
             let mut pieces: Vec<RecordBatch> = Vec::new();
+            let mut cur: Option<(usize, Arc<Part>, PathBuf)> = None;
+            let (mut idx, mut new_ids): (Vec<u32>, Vec<u64>) = (Vec::new(), Vec::new());
+            let flush = |cur: &Option<(usize, Arc<Part>, PathBuf)>, idx: &mut Vec<u32>, new_ids: &mut Vec<u64>, pieces: &mut Vec<RecordBatch>| -> Result<(), Error> {
+                if let Some((_, part, path)) = cur {
+                    let taken = arrow::compute::take_record_batch(&part.batch, &arrow::array::UInt32Array::from(std::mem::take(idx)))
+                        .map_err(|e| DatasetError::format(path, e.to_string()))?;
+                    pieces.push(renumber(taken, std::mem::take(new_ids), path)?);
+                }
+                Ok(())
+            };
             for &id in ids {
                 let (old, chunk) = self.ext.carried[&id];
-                let path = prev.join(sub).join(part_name(chunk));
-                let part = cache.get(&path, chunk)?;
+                if cur.as_ref().is_none_or(|c| c.0 != chunk) {
+                    flush(&cur, &mut idx, &mut new_ids, &mut pieces)?;
+                    let path = prev.join(sub).join(part_name(chunk));
+                    cur = Some((chunk, cache.get(&path, chunk)?, path));
+                }
+                let (_, part, path) = cur.as_ref().expect("set above");
                 let rows = part.rows.get(&old).ok_or_else(|| {
-                    Error::from(DatasetError::format(&path, format!("run {old} of its chunk is missing")))
+                    Error::from(DatasetError::format(path, format!("run {old} of its chunk is missing")))
                 })?;
-                let idx = arrow::array::UInt32Array::from(rows.clone());
-                let taken = arrow::compute::take_record_batch(&part.batch, &idx).map_err(|e| DatasetError::format(&path, e.to_string()))?;
-                pieces.push(renumber(taken, id, &path)?);
+                idx.extend_from_slice(rows);
+                new_ids.extend(std::iter::repeat_n(id, rows.len()));
             }
+            flush(&cur, &mut idx, &mut new_ids, &mut pieces)?;
             let schema = pieces[0].schema();
             arrow::compute::concat_batches(&schema, &pieces).map_err(|e| DatasetError::format(&prev, e.to_string()).into())
         };
@@ -282,11 +297,11 @@ impl<'e> Carry<'e> {
     }
 }
 
-/// Every row of `batch` under run_id `id`.
-fn renumber(batch: RecordBatch, id: u64, path: &Path) -> Result<RecordBatch, Error> {
+/// `batch` with its run_id column replaced by `ids`.
+fn renumber(batch: RecordBatch, ids: Vec<u64>, path: &Path) -> Result<RecordBatch, Error> {
     let i = batch.schema().index_of("run_id").map_err(|_| DatasetError::format(path, "no `run_id` column"))?;
     let mut cols: Vec<ArrayRef> = batch.columns().to_vec();
-    cols[i] = Arc::new(UInt64Array::from(vec![id; batch.num_rows()]));
+    cols[i] = Arc::new(UInt64Array::from(ids));
     RecordBatch::try_new(batch.schema(), cols).map_err(|e| DatasetError::format(path, e.to_string()).into())
 }
 

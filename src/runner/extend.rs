@@ -60,7 +60,7 @@ pub struct Extension {
 #[derive(Debug)]
 pub enum Extends {
     /// It does: the runs it keeps.
-    Yes(Extension),
+    Yes(Box<Extension>),
     /// It does not, and why (for the refusal message).
     No(String),
     /// There is no dataset, or it is of this very plan (and no extension is under way).
@@ -157,7 +157,7 @@ pub fn check(out: &Path, plan: &Plan, plan_sha256: &str) -> Result<Extends, Erro
             missing[0]
         )));
     }
-    Ok(Extends::Yes(Extension { out: out.to_path_buf(), previous: source, carried }))
+    Ok(Extends::Yes(Box::new(Extension { out: out.to_path_buf(), previous: source, carried })))
 }
 
 /// Move the earlier dataset aside into `out/.previous`: the manifest first (from then on the

@@ -365,7 +365,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         .map_err(|e| Error::flag("--threads", e.to_string()))?;
     let tmp_dir = prepare_dir(job, opts, &manifest)?;
     let extension = match &job.extends {
-        extend::Extends::Yes(e) if extend::in_progress(&opts.out) => Some(e),
+        extend::Extends::Yes(e) if extend::in_progress(&opts.out) => Some(&**e),
         _ => None,
     };
     let mut carry = extension.map(extend::Carry::open).transpose()?;

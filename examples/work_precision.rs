@@ -12,8 +12,9 @@
 //!   `SolverSettings::reference` (rtol 1e-12);
 //! - `runs`: for each method × rtol, hydrosweep's metrics and the CPU time of every case, one
 //!   transient at a time (the single-lane path of `hydrosweep case`), and with `--lanes` also the
-//!   batched path of sweeps and `bench` (DOP853 only: four cases per 16-state system; a case is
-//!   charged a quarter of its batch's time).
+//!   batched path of sweeps and `bench` (DOP853 only: each case in its natural batch of four
+//!   consecutive workload cases, one 16-state system; a case is charged a quarter of its
+//!   batch's time).
 //!
 //! Tolerances: atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa), the scaling of the defaults (rtol 2e-8).
 //! Timing: the calling thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), one thread, the median of
@@ -89,15 +90,18 @@ fn run_single(cases: &[Cylinder], s: &SolverSettings, repeat: usize) -> (Vec<Run
     (outs, cpu)
 }
 
-/// Consecutive groups of [`LANES`] cases through the batched path (a trailing remainder runs
-/// alone, as in a sweep), `repeat` times each; a case is charged its group's time / group size.
-fn run_lanes(cases: &[Cylinder], s: &SolverSettings, repeat: usize) -> (Vec<RunOutput>, Vec<f64>) {
+/// The batched path as a sweep or `bench` runs it: each case in its natural batch, the [`LANES`]
+/// consecutive workload cases `all[i - i % LANES ..][..LANES]` (the runner's groups of 64 are
+/// multiples of 4 and every workload case has the same valve schedule), `repeat` times each;
+/// the case's lane is its output, and it is charged its batch's time / [`LANES`].
+fn run_lanes(all: &[Cylinder], index: &[usize], s: &SolverSettings, repeat: usize) -> (Vec<RunOutput>, Vec<f64>) {
     let mut ws = LaneWorkspace::default();
-    let mut outs = Vec::with_capacity(cases.len());
-    let mut cpu = Vec::with_capacity(cases.len());
-    for group in cases.chunks(LANES) {
-        let refs: Vec<&Cylinder> = group.iter().collect();
-        outs.extend(simulate_group(&refs, s, &mut ws));
+    let mut outs = Vec::with_capacity(index.len());
+    let mut cpu = Vec::with_capacity(index.len());
+    for &i in index {
+        let start = i - i % LANES;
+        let refs: Vec<&Cylinder> = all[start..(start + LANES).min(all.len())].iter().collect();
+        let mut group = simulate_group(&refs, s, &mut ws);
         let t = median(
             (0..repeat)
                 .map(|_| {
@@ -109,7 +113,8 @@ fn run_lanes(cases: &[Cylinder], s: &SolverSettings, repeat: usize) -> (Vec<RunO
                 })
                 .collect(),
         );
-        cpu.extend(std::iter::repeat_n(t / group.len() as f64, group.len()));
+        outs.push(group.swap_remove(i - start));
+        cpu.push(t / refs.len() as f64);
     }
     (outs, cpu)
 }
@@ -196,7 +201,7 @@ fn main() {
             let (outs, cpu) = run_single(&cases, &s, repeat);
             runs.push(json!({"solver": "hydrosweep", "path": "single", "settings": settings_json(&s), "cases": metrics_json(&outs, &cpu)}));
             if lanes && method == MethodKind::Dop853 {
-                let (outs, cpu) = run_lanes(&cases, &s, repeat);
+                let (outs, cpu) = run_lanes(&all, &index, &s, repeat);
                 runs.push(json!({"solver": "hydrosweep", "path": "lanes", "settings": settings_json(&s), "cases": metrics_json(&outs, &cpu)}));
             }
         }

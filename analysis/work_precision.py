@@ -61,7 +61,7 @@ METRICS = ("f_sim", "zeta_sim", "x_amplitude")
 # atol = rtol x this, on (x, v, p_L, p_U): the scaling of hydrosweep's default tolerances.
 ATOL_SCALE = (0.1, 0.01, 1e6, 1e6)
 HS_RTOLS = "1e-5,1e-6,1e-7,2e-8,1e-8,1e-9,1e-10,1e-11"
-SCIPY_RTOLS = {"DOP853": "1e-6,1e-8,1e-10,1e-12", "LSODA": "1e-6,1e-8,1e-10", "Radau": "1e-4,1e-6,1e-8"}
+SCIPY_RTOLS = {"DOP853": "1e-6,1e-8,1e-10,1e-12", "LSODA": "1e-6,1e-8,1e-10", "Radau": "1e-3,1e-4,1e-6"}
 # The agreement --check asks of scipy's DOP853 at its tightest rtol (MODEL.md's bounds).
 CHECK_BOUNDS = {"f_sim": 1e-6, "x_amplitude": 1e-4}
 DEFAULT_RTOL = 2e-8  # hydrosweep's default (SolverSettings::default), marked in the figure

@@ -1,0 +1,112 @@
+"""analysis/work_precision.py: the numpy paper model against hydrosweep's reference (a
+cross-check of both implementations of docs/MODEL.md), the metrics on known extrema, and the
+figure from a small study (10 cases, 2 tolerances per solver)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from conftest import REPO, hydrosweep_bin  # noqa: E402
+from test_interop import check_png, run_script  # noqa: E402
+
+import work_precision as wp  # noqa: E402
+
+
+def example_bin() -> Path:
+    """examples/work_precision next to the hydrosweep binary (`cargo test --release
+    --all-targets`, which scripts/test-all runs first, builds it); built here if missing."""
+    exe = hydrosweep_bin().parent / "examples" / "work_precision"
+    if not exe.is_file():
+        if shutil.which("cargo") is None:
+            pytest.fail(f"{exe} not found and no cargo to build it (cargo build --release --example work_precision)")
+        proc = subprocess.run(["cargo", "build", "--release", "--example", "work_precision"], cwd=REPO,
+                              capture_output=True, text=True, timeout=900)
+        assert proc.returncode == 0, proc.stderr
+    assert exe.is_file(), f"{exe} was not built"
+    return exe
+
+
+def test_metrics_of_a_damped_oscillation():
+    # x = exp(-sigma t) cos(w_d t): its extrema are where tan(w_d t) = -sigma / w_d, every half
+    # period, and successive maxima (and minima) fall by exp(-sigma T_d): f_sim and zeta_sim
+    # are then exact.
+    f_d, zeta = 3.7, 2e-3
+    w_d = 2 * math.pi * f_d
+    w_n = w_d / math.sqrt(1 - zeta**2)
+    sigma = zeta * w_n
+    t = (np.arange(40) * math.pi - math.atan(sigma / w_d)) / w_d + math.pi / w_d
+    x = 0.3 + 1e-3 * np.exp(-sigma * t) * np.cos(w_d * t)
+    extrema = [(ti, xi, k % 2 == 1) for k, (ti, xi) in enumerate(zip(t, x))]  # starts with a minimum
+    m = wp.metrics(extrema)
+    assert m["f_sim"] == pytest.approx(f_d, rel=1e-12)
+    assert m["zeta_sim"] == pytest.approx(zeta, rel=1e-9)
+    assert m["x_amplitude"] == pytest.approx(0.5 * (max(x[1::2]) - min(x[0::2])), rel=1e-14)
+    # Fewer than 3 maxima / pairs: NaN, as MODEL.md says; no minimum: no amplitude.
+    few = wp.metrics(extrema[:4])
+    assert math.isnan(few["f_sim"]) and math.isnan(few["zeta_sim"]) and math.isfinite(few["x_amplitude"])
+    assert math.isnan(wp.metrics([e for e in extrema if e[2]])["x_amplitude"])
+
+
+def test_valve_pieces_and_breakpoints():
+    # tau = 0: u = 1 on [0, T], 0 after; with ramps the laws of MODEL.md choice 7.
+    assert wp.valve_piece(0.0, 5.0, 0.0, 5.0) == (1.0, 0.0)
+    assert wp.valve_piece(0.0, 5.0, 5.0, 15.0) == (0.0, 0.0)
+    assert wp.valve_piece(0.5, 5.0, 0.0, 0.5) == (0.0, 2.0)
+    assert wp.valve_piece(0.5, 5.0, 4.5, 5.0) == (10.0, -2.0)
+    d = wp.derive({"bore": 0.3, "rod": 0.2, "viscosity_cst": 15.9869, "density": 844.4, "k_delta": 2e4, "k_l": 1.0,
+                   "direction": "lower", "t_ramp": 0.5, "t_move": 5.0, "t_end": 15.0, "H": 5.0, "speed": 2 / 60,
+                   "mass": 50010.0, "g": 9.81, "p_back": 1e6})
+    assert d["breakpoints"] == [0.0, 0.5, 4.5, 5.0, 15.0]
+    assert d["x_nominal"] == pytest.approx(5.0 - 2 / 60 * 4.5)
+
+
+def test_rel_errors_count_nan_as_infinite():
+    e = wp.rel_errors([1.0, None, 2.0, float("nan")], [1.0, 1.0, 1.0, 1.0])
+    assert list(e) == [0.0, math.inf, 1.0, math.inf]
+
+
+def test_small_study_figure_and_agreement(tmp_path):
+    exe = example_bin()
+    out = tmp_path / "wp.png"
+    proc = run_script("work_precision.py", "--cases", "10", "--example-bin", exe, "--out", out,
+                      "--hs-rtols", "1e-6,1e-9", "--repeat", "1",
+                      "--dop853-rtols", "1e-6,1e-11", "--lsoda-rtols", "1e-6,1e-8", "--radau-rtols", "1e-3,1e-4",
+                      "--check")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "agrees with the reference" in proc.stderr
+    check_png(out)
+    rows = list(csv.DictReader((tmp_path / "wp.csv").open()))
+    labels = {r["label"] for r in rows}
+    assert labels == {"hydrosweep DOP853", "hydrosweep DOP853 (4 lanes)", "hydrosweep DOPRI5",
+                      "scipy DOP853", "scipy LSODA", "scipy Radau"}, labels
+    assert len(rows) == 12
+    for r in rows:
+        assert int(r["cases"]) == 10 and int(r["failed"]) == 0, r
+        assert float(r["transients_per_s_per_core"]) > 0, r
+        for m in wp.METRICS:
+            assert int(r[f"{m}_nonfinite"]) == 0, (m, r)
+    by = {(r["label"], float(r["rtol"])): r for r in rows}
+    # The cross-check: scipy's DOP853 on this file's model, tight, reproduces hydrosweep's
+    # reference (hydrosweep's own model and DOP853 at rtol 1e-12).
+    tight = by[("scipy DOP853", 1e-11)]
+    assert float(tight["f_sim_max"]) <= 1e-6 and float(tight["x_amplitude_max"]) <= 1e-4, tight
+    assert float(tight["zeta_sim_max"]) <= 1e-2, tight
+    # The same method (Hairer's DOP853) and tolerances on the same model make the same errors:
+    # at rtol 1e-6 scipy's and hydrosweep's errors agree within a factor of 2.
+    for m in wp.METRICS:
+        a, b = float(by[("scipy DOP853", 1e-6)][f"{m}_median"]), float(by[("hydrosweep DOP853", 1e-6)][f"{m}_median"])
+        assert 0.5 < a / b < 2.0, (m, a, b)
+    # Tighter is more accurate, for every solver.
+    for lab, (lo, hi) in {"hydrosweep DOP853": (1e-9, 1e-6), "hydrosweep DOPRI5": (1e-9, 1e-6),
+                          "scipy LSODA": (1e-8, 1e-6), "scipy Radau": (1e-4, 1e-3)}.items():
+        assert float(by[(lab, lo)]["x_amplitude_median"]) < float(by[(lab, hi)]["x_amplitude_median"]), lab

@@ -357,6 +357,43 @@ def plot(rows: list[dict], out: Path, n_cases: int) -> None:
     plt.close(fig)
 
 
+# Errors at which the printed table compares throughput (median over the cases).
+MATCH_AT = {"f_sim": 1e-8, "zeta_sim": 1e-3, "x_amplitude": 1e-6}
+
+
+def at_error(rows: list[dict], label: str, metric: str, target: float) -> float:
+    """Transients/s per core of `label` at a median `metric` error of `target`, interpolated
+    log-log between its two tolerances that bracket it; NaN outside its range."""
+    pts = sorted((r[f"{metric}_median"], r["transients_per_s_per_core"]) for r in rows
+                 if r["label"] == label and 0 < r[f"{metric}_median"] < math.inf)
+    for (e0, y0), (e1, y1) in zip(pts, pts[1:]):
+        if e0 <= target <= e1 and e1 > e0:
+            w = math.log(target / e0) / math.log(e1 / e0)
+            return math.exp(math.log(y0) + w * math.log(y1 / y0))
+    return math.nan
+
+
+def read_csv(path: Path) -> list[dict]:
+    import csv
+
+    rows = []
+    for r in csv.DictReader(path.open()):
+        rows.append({k: (v if k in ("label", "solver", "method") else float(v)) for k, v in r.items()})
+    return rows
+
+
+def report(rows: list[dict]) -> None:
+    print(f"{'solver':30s} {'rtol':>7s} {'tr/s/core':>10s} " + " ".join(f"{m + ' med':>14s} {'max':>8s}" for m in METRICS))
+    for r in rows:
+        print(f"{r['label']:30s} {r['rtol']:7.0e} {r['transients_per_s_per_core']:10.1f} "
+              + " ".join(f"{r[f'{m}_median']:14.2e} {r[f'{m}_max']:8.1e}" for m in METRICS))
+    print("\ntransients/s per core at a matched median error (log-log interpolation; nan: outside the solver's range)")
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    print(f"{'solver':30s} " + " ".join(f"{m + f' {t:.0e}':>20s}" for m, t in MATCH_AT.items()))
+    for lab in labels:
+        print(f"{lab:30s} " + " ".join(f"{at_error(rows, lab, m, t):20.1f}" for m, t in MATCH_AT.items()))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "work_precision.png", help="figure (the CSV goes next to it)")
@@ -368,8 +405,15 @@ def main(argv=None) -> int:
     ap.add_argument("--no-lanes", dest="lanes", action="store_false", help="skip hydrosweep's batched (4-lane) path")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes for scipy (CPU time is per thread either way)")
     ap.add_argument("--example-bin", type=Path, help="the built examples/work_precision (default: cargo run --release)")
+    ap.add_argument("--from-csv", type=Path, help="only redraw the figure and the tables from a CSV this script wrote")
     ap.add_argument("--check", action="store_true", help="exit 1 unless scipy DOP853 at its tightest rtol matches the reference")
     args = ap.parse_args(argv)
+
+    if args.from_csv:
+        rows = read_csv(args.from_csv)
+        plot(rows, args.out, int(rows[0]["cases"]))
+        report(rows)
+        return 0
 
     t_start = time.time()
     doc = hydrosweep_json(args)
@@ -417,10 +461,7 @@ def main(argv=None) -> int:
             fh.write(",".join(f"{r[k]:.6g}" if isinstance(r.get(k), float) else str(r.get(k, "")) for k in cols) + "\n")
     plot(rows, args.out, n)
 
-    print(f"{'solver':30s} {'rtol':>7s} {'tr/s/core':>10s} " + " ".join(f"{m + ' med':>14s} {'max':>8s}" for m in METRICS))
-    for r in rows:
-        print(f"{r['label']:30s} {r['rtol']:7.0e} {r['transients_per_s_per_core']:10.1f} "
-              + " ".join(f"{r[f'{m}_median']:14.2e} {r[f'{m}_max']:8.1e}" for m in METRICS))
+    report(rows)
     print(f"wrote {args.out} and {out_csv} ({time.time() - t_start:.0f} s)", file=sys.stderr)
 
     if args.check:

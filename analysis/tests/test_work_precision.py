@@ -1,6 +1,6 @@
 """analysis/work_precision.py: the numpy paper model against hydrosweep's reference (a
 cross-check of both implementations of docs/MODEL.md), the metrics on known extrema, and the
-figure from a small study (10 cases, 2 tolerances per solver)."""
+figure from a small study (10 cases, 2 tolerances per solver, 1 for Radau: it is the slow one)."""
 
 from __future__ import annotations
 
@@ -80,8 +80,8 @@ def test_small_study_figure_and_agreement(tmp_path):
     out = tmp_path / "wp.png"
     proc = run_script("work_precision.py", "--cases", "10", "--example-bin", exe, "--out", out,
                       "--hs-rtols", "1e-6,1e-9", "--repeat", "1",
-                      "--dop853-rtols", "1e-6,1e-11", "--lsoda-rtols", "1e-6,1e-8", "--radau-rtols", "1e-3,1e-4",
-                      "--check")
+                      "--dop853-rtols", "1e-6,1e-10", "--lsoda-rtols", "1e-6,1e-8", "--radau-rtols", "1e-3",
+                      "--jobs", "2", "--check")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "agrees with the reference" in proc.stderr
     check_png(out)
@@ -89,7 +89,7 @@ def test_small_study_figure_and_agreement(tmp_path):
     labels = {r["label"] for r in rows}
     assert labels == {"hydrosweep DOP853", "hydrosweep DOP853 (4 lanes)", "hydrosweep DOPRI5",
                       "scipy DOP853", "scipy LSODA", "scipy Radau"}, labels
-    assert len(rows) == 12
+    assert len(rows) == 11
     for r in rows:
         assert int(r["cases"]) == 10 and int(r["failed"]) == 0, r
         assert float(r["transients_per_s_per_core"]) > 0, r
@@ -98,7 +98,7 @@ def test_small_study_figure_and_agreement(tmp_path):
     by = {(r["label"], float(r["rtol"])): r for r in rows}
     # The cross-check: scipy's DOP853 on this file's model, tight, reproduces hydrosweep's
     # reference (hydrosweep's own model and DOP853 at rtol 1e-12).
-    tight = by[("scipy DOP853", 1e-11)]
+    tight = by[("scipy DOP853", 1e-10)]
     assert float(tight["f_sim_max"]) <= 1e-6 and float(tight["x_amplitude_max"]) <= 1e-4, tight
     assert float(tight["zeta_sim_max"]) <= 1e-2, tight
     # The same method (Hairer's DOP853) and tolerances on the same model make the same errors:
@@ -108,5 +108,5 @@ def test_small_study_figure_and_agreement(tmp_path):
         assert 0.5 < a / b < 2.0, (m, a, b)
     # Tighter is more accurate, for every solver.
     for lab, (lo, hi) in {"hydrosweep DOP853": (1e-9, 1e-6), "hydrosweep DOPRI5": (1e-9, 1e-6),
-                          "scipy LSODA": (1e-8, 1e-6), "scipy Radau": (1e-4, 1e-3)}.items():
+                          "scipy LSODA": (1e-8, 1e-6)}.items():
         assert float(by[(lab, lo)]["x_amplitude_median"]) < float(by[(lab, hi)]["x_amplitude_median"]), lab

@@ -2,8 +2,8 @@
 solve_ivp (DOP853, LSODA, Radau) on the same paper model, each against one tight reference
 (hydrosweep DOP853 at rtol 1e-12, `SolverSettings::reference`).
 
-Re-run the committed figure (from the repository root; builds the example if needed; about
-25 minutes on 2 cores, almost all of it scipy):
+Re-run the committed figure (from the repository root; builds the example if needed; 23 minutes
+with --jobs 2 on the shared 2-core project machine, almost all of it scipy, Radau half of that):
 
     .venv/bin/python analysis/work_precision.py --jobs 2 --out docs/work_precision.png
 
@@ -314,7 +314,7 @@ def plot(rows: list[dict], out: Path, n_cases: int) -> None:
     import matplotlib.pyplot as plt
 
     titles = {"f_sim": "f_sim (frequency)", "zeta_sim": "zeta_sim (damping ratio)", "x_amplitude": "x_amplitude (swing)"}
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5.2), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.6), sharey=True)
     labels = list(dict.fromkeys(r["label"] for r in rows))
     floor = 1e-16  # an exact agreement would not show on a log axis
     for ax, m in zip(axes, METRICS):
@@ -347,11 +347,12 @@ def plot(rows: list[dict], out: Path, n_cases: int) -> None:
         ax.set_title(titles[m])
         ax.grid(True, which="both", alpha=0.25)
     axes[0].set_ylabel("transients / s per core (1 thread, CPU time)")
-    axes[0].legend(fontsize=8, loc="lower left")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8.5, frameon=False)
     fig.suptitle(f"Work-precision on {n_cases} cases of the bench workload; reference hydrosweep DOP853 rtol 1e-12; "
                  f"atol = rtol x (0.1 m, 0.01 m/s, 1e6 Pa); star: hydrosweep default (rtol 2e-8); dotted: MODEL.md accuracy bounds",
                  fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -5,6 +5,7 @@ figure from a small study (10 cases, 2 tolerances per solver, 1 for Radau: it is
 from __future__ import annotations
 
 import csv
+import json
 import math
 import shutil
 import subprocess
@@ -23,16 +24,21 @@ import work_precision as wp  # noqa: E402
 
 
 def example_bin() -> Path:
-    """examples/work_precision next to the hydrosweep binary (`cargo test --release
-    --all-targets`, which scripts/test-all runs first, builds it); built here if missing."""
+    """examples/work_precision next to the hydrosweep binary, built (or found up to date) by
+    `cargo build --release --example work_precision`: `cargo test --all-targets` compiles the
+    examples only as test harnesses, so scripts/test-all leaves no runnable binary of it. Without
+    cargo an existing binary is used as it is."""
     exe = hydrosweep_bin().parent / "examples" / "work_precision"
-    if not exe.is_file():
-        if shutil.which("cargo") is None:
-            pytest.fail(f"{exe} not found and no cargo to build it (cargo build --release --example work_precision)")
-        proc = subprocess.run(["cargo", "build", "--release", "--example", "work_precision"], cwd=REPO,
-                              capture_output=True, text=True, timeout=900)
+    if shutil.which("cargo") is not None:
+        proc = subprocess.run(["cargo", "build", "--release", "--example", "work_precision", "--message-format=json"],
+                              cwd=REPO, capture_output=True, text=True, timeout=1200)
         assert proc.returncode == 0, proc.stderr
-    assert exe.is_file(), f"{exe} was not built"
+        built = [m["executable"] for m in map(json.loads, proc.stdout.splitlines())
+                 if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "work_precision"]
+        assert built, proc.stdout[-2000:]
+        exe = Path(built[-1])
+    if not exe.is_file():
+        pytest.fail(f"{exe} not found and no cargo to build it (cargo build --release --example work_precision)")
     return exe
 
 

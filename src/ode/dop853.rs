@@ -369,7 +369,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         sys.rhs(piece, t_new, y_new)
     }
 
-    #[inline]
+    #[inline(always)]
     fn prepare_dense<S: OdeSystem<N>>(&mut self, sys: &S, piece: &S::Piece, st: &StepData<N>, n_rhs: &mut u64) {
         let (t, h, y) = (st.t0, st.h, &st.y0);
         let k1 = &st.f0;
@@ -441,7 +441,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         err.sqrt().sqrt().sqrt()
     }
 
-    #[inline]
+    #[inline(always)]
     fn dense_component(&self, st: &StepData<N>, theta: f64, i: usize) -> f64 {
         let (s, s1, h) = (theta, 1.0 - theta, st.h);
         let [r5, r6, r7, r8] = &self.r;
@@ -451,6 +451,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         st.y0[i] + s * (ydiff + s1 * (bspl + s * (r4 + s1 * (r5[i] + s * (r6[i] + s1 * (r7[i] + s * r8[i]))))))
     }
 
+    #[inline(always)]
     fn dense(&self, st: &StepData<N>, theta: f64) -> [f64; N] {
         let s = theta;
         let s1 = 1.0 - theta;

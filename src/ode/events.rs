@@ -3,7 +3,7 @@
 
 /// The range of the cubic Hermite interpolant p(θ) on [0, 1] with p(0) = y0, p(1) = y1,
 /// p'(0) = d0, p'(1) = d1: its end values and its interior stationary values.
-#[inline]
+#[inline(always)]
 pub fn hermite_range(y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
     let dy = y1 - y0;
     // p(θ) = y0 + d0 θ + b θ² + a θ³
@@ -37,6 +37,7 @@ pub fn hermite_range(y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
 /// Illinois (modified regula falsi) on [a, b] with f(a) = fa, f(b) = fb of opposite signs.
 /// Converges superlinearly; stops when the last correction is below 1e-11 of the step (for a
 /// 10 ms step, 1e-13 s: far below what any metric resolves) or f hits 0.
+#[inline(always)]
 pub fn find_root(mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
     let tol = 1e-11 * (b - a).abs().max(f64::MIN_POSITIVE) + 4.0 * f64::EPSILON * a.abs().max(b.abs());
     let mut side = 0i8;

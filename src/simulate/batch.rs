@@ -22,7 +22,7 @@ use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
 use crate::model::linear;
 use crate::model::physics::{self, Coeffs, Lanes};
 use crate::model::{Cylinder, ValvePiece, N_STATE};
-use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepData, StepView};
+use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepView};
 
 /// Transients per batch.
 pub const LANES: usize = 4;
@@ -90,18 +90,43 @@ fn lane_of(y: &[f64; NB], l: usize) -> [f64; N_STATE] {
     std::array::from_fn(|q| y[q * LANES + l])
 }
 
-/// One lane's view of a batched step, for [`Tracker::observe`].
+/// One lane's view of a batched step, for [`Tracker::observe`]: reads the lane's components of
+/// the batch's SoA step in place, and its continuous output component by component (the same
+/// expression per component as the full dense output, so the same bits).
 struct LaneView<'v, 'a, 'b, M: Method<NB>> {
     view: &'v mut StepView<'a, Batch<'b>, M, NB>,
     lane: usize,
-    data: StepData<N_STATE>,
     cyl: &'v Cylinder,
 }
 
 impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
     #[inline(always)]
-    fn data(&self) -> &StepData<N_STATE> {
-        &self.data
+    fn t0(&self) -> f64 {
+        self.view.data.t0
+    }
+    #[inline(always)]
+    fn t1(&self) -> f64 {
+        self.view.data.t1
+    }
+    #[inline(always)]
+    fn h(&self) -> f64 {
+        self.view.data.h
+    }
+    #[inline(always)]
+    fn y0(&self, i: usize) -> f64 {
+        self.view.data.y0[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn y1(&self, i: usize) -> f64 {
+        self.view.data.y1[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn f0(&self, i: usize) -> f64 {
+        self.view.data.f0[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn f1(&self, i: usize) -> f64 {
+        self.view.data.f1[i * LANES + self.lane]
     }
     #[inline(always)]
     fn piece(&self) -> ValvePiece {
@@ -111,11 +136,11 @@ impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
     fn cylinder(&self) -> &Cylinder {
         self.cyl
     }
-    #[inline]
+    #[inline(always)]
     fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        lane_of(&self.view.dense(t), self.lane)
+        std::array::from_fn(|q| self.view.dense_component(t, q * LANES + self.lane))
     }
-    #[inline]
+    #[inline(always)]
     fn dense_component(&mut self, t: f64, i: usize) -> f64 {
         self.view.dense_component(t, i * LANES + self.lane)
     }
@@ -123,52 +148,48 @@ impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
 
 type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);
 
-#[inline(always)]
-fn run_batch_body(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    let sys = Batch::new(cyls);
-    let single = settings.options();
-    let opts = Options::<NB> {
-        rtol: single.rtol,
-        atol: std::array::from_fn(|i| single.atol[i / LANES]),
-        max_steps: single.max_steps,
-        h_max: single.h_max,
-    };
-    let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
-    let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
-    let (bp, nbp) = cyls[0].breakpoints();
-    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
-    for e in ext.iter_mut() {
-        e.clear();
-    }
-    let (end, stats) = ode::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
-        for l in 0..LANES {
-            let d = step.data;
-            let data = StepData {
-                t0: d.t0,
-                t1: d.t1,
-                h: d.h,
-                y0: lane_of(&d.y0, l),
-                y1: lane_of(&d.y1, l),
-                f0: lane_of(&d.f0, l),
-                f1: lane_of(&d.f1, l),
-            };
-            let mut lv = LaneView { view: &mut *step, lane: l, data, cyl: cyls[l] };
-            trackers[l].observe(&mut lv, &mut ext[l]);
+/// The body of a batched run, expanded into each dispatch path ([`run_batch_avx2`],
+/// [`run_batch_generic`]) so that the observer closure, defined inside the function with the
+/// target features, inherits them (a closure defined in a shared `#[inline(always)]` helper
+/// would be compiled once, without them).
+macro_rules! run_batch_body {
+    ($cyls:expr, $settings:expr, $ext:expr) => {{
+        let (cyls, settings, ext): ([&Cylinder; LANES], &SolverSettings, &mut [Vec<Extremum>; LANES]) = ($cyls, $settings, $ext);
+        let sys = Batch::new(cyls);
+        let single = settings.options();
+        let opts = Options::<NB> {
+            rtol: single.rtol,
+            atol: std::array::from_fn(|i| single.atol[i / LANES]),
+            max_steps: single.max_steps,
+            h_max: single.h_max,
+        };
+        let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
+        let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
+        let (bp, nbp) = cyls[0].breakpoints();
+        let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
+        for e in ext.iter_mut() {
+            e.clear();
         }
-        Ok(())
-    });
-    (end.map(|_| trackers), stats)
+        let (end, stats) = ode::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
+            for l in 0..LANES {
+                let mut lv = LaneView { view: &mut *step, lane: l, cyl: cyls[l] };
+                trackers[l].observe(&mut lv, &mut ext[l]);
+            }
+            Ok(())
+        });
+        (end.map(|_| trackers), stats)
+    }};
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn run_batch_avx2(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    run_batch_body(cyls, settings, ext)
+    run_batch_body!(cyls, settings, ext)
 }
 
 #[inline(never)]
 fn run_batch_generic(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    run_batch_body(cyls, settings, ext)
+    run_batch_body!(cyls, settings, ext)
 }
 
 fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {

@@ -9,7 +9,7 @@
 
 use crate::model::{Cylinder, Terms, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::events::{find_root, hermite_range};
-use crate::ode::{Method, StepData, StepView};
+use crate::ode::{Method, StepView};
 
 /// With seal friction on, an x extremum is kept only if |v| rose above `CREEP_SPEED · v_Coul`
 /// (v_Coul = v_brk/10) since the last kept extremum; slower motion is creep of the stuck piston
@@ -27,11 +27,22 @@ pub struct Extremum {
     pub is_max: bool,
 }
 
-/// What [`Tracker::observe`] needs of one accepted step of one transient: the step's data and
-/// its continuous output. A single run's [`StepView`] gives it directly; a lane of a batched run
-/// ([`super::batch`]) gives its lane's slice.
+/// What [`Tracker::observe`] needs of one accepted step of one transient: the step's ends and
+/// slopes, component by component, and its continuous output. A single run's [`StepView`] gives
+/// it directly; a lane of a batched run ([`super::batch`]) reads its lane of the batch's SoA
+/// state in place (no per-lane copy of the step).
 pub(crate) trait LaneStep {
-    fn data(&self) -> &StepData<N_STATE>;
+    fn t0(&self) -> f64;
+    fn t1(&self) -> f64;
+    fn h(&self) -> f64;
+    /// Component `i` of the state at t0.
+    fn y0(&self, i: usize) -> f64;
+    /// Component `i` of the state at t1.
+    fn y1(&self, i: usize) -> f64;
+    /// Component `i` of f(t0, y0).
+    fn f0(&self, i: usize) -> f64;
+    /// Component `i` of f(t1, y1).
+    fn f1(&self, i: usize) -> f64;
     fn piece(&self) -> ValvePiece;
     fn cylinder(&self) -> &Cylinder;
     fn dense(&mut self, t: f64) -> [f64; N_STATE];
@@ -40,8 +51,32 @@ pub(crate) trait LaneStep {
 
 impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
     #[inline(always)]
-    fn data(&self) -> &StepData<N_STATE> {
-        self.data
+    fn t0(&self) -> f64 {
+        self.data.t0
+    }
+    #[inline(always)]
+    fn t1(&self) -> f64 {
+        self.data.t1
+    }
+    #[inline(always)]
+    fn h(&self) -> f64 {
+        self.data.h
+    }
+    #[inline(always)]
+    fn y0(&self, i: usize) -> f64 {
+        self.data.y0[i]
+    }
+    #[inline(always)]
+    fn y1(&self, i: usize) -> f64 {
+        self.data.y1[i]
+    }
+    #[inline(always)]
+    fn f0(&self, i: usize) -> f64 {
+        self.data.f0[i]
+    }
+    #[inline(always)]
+    fn f1(&self, i: usize) -> f64 {
+        self.data.f1[i]
     }
     #[inline(always)]
     fn piece(&self) -> ValvePiece {
@@ -81,7 +116,7 @@ impl Tracker {
         tr
     }
 
-    #[inline]
+    #[inline(always)]
     fn include(&mut self, y: &[f64; N_STATE]) {
         self.v_abs_max = self.v_abs_max.max(y[V].abs());
         self.pl = (self.pl.0.min(y[PL]), self.pl.1.max(y[PL]));
@@ -89,17 +124,18 @@ impl Tracker {
     }
 
     /// Look at one accepted step.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn observe<L: LaneStep>(&mut self, step: &mut L, extrema: &mut Vec<Extremum>) {
-        let d = *step.data();
+        let (t0, t1) = (step.t0(), step.t1());
         let piece: ValvePiece = step.piece();
-        self.include(&d.y1);
-        if d.t1 == self.t_move {
-            self.x_stop = d.y1[X];
+        let y1: [f64; N_STATE] = std::array::from_fn(|i| step.y1(i));
+        self.include(&y1);
+        if t1 == self.t_move {
+            self.x_stop = y1[X];
         }
 
-        let post_stop = d.t0 >= self.t_move;
-        let (v0, v1) = (d.y0[V], d.y1[V]);
+        let post_stop = t0 >= self.t_move;
+        let (v0, v1) = (step.y0(V), y1[V]);
 
         let terms = self.terms;
         if post_stop && terms.friction {
@@ -111,7 +147,7 @@ impl Tracker {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
             if is_max || is_min {
-                let t = if v1 == 0.0 { d.t1 } else { find_root(d.t0, d.t1, v0, v1, |t| step.dense_component(t, V)) };
+                let t = if v1 == 0.0 { t1 } else { find_root(t0, t1, v0, v1, |t| step.dense_component(t, V)) };
                 let y = step.dense(t);
                 // With seal friction the piston sticks, and the smooth friction law lets it creep
                 // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no
@@ -133,9 +169,11 @@ impl Tracker {
             // With leakage or a vent the pressures are no longer stationary where v = s u v_s
             // (nor at the x extrema): each pressure's extrema are the sign changes of its own
             // derivative, over the whole record, located on the dense state.
+            // (Both ranges as they were at the step's start, as the root of PL may grow PU's.)
             for (i, range) in [(PL, self.pl), (PU, self.pu)] {
-                if d.f0[i] * d.f1[i] < 0.0 && self.could_extend(&d, i, range) {
-                    let t = find_root(d.t0, d.t1, d.f0[i], d.f1[i], |t| {
+                let (g0, g1) = (step.f0(i), step.f1(i));
+                if g0 * g1 < 0.0 && self.could_extend(step, i, range) {
+                    let t = find_root(t0, t1, g0, g1, |t| {
                         let y = step.dense(t);
                         step.cylinder().rhs_on(&piece, t, &y)[i]
                     });
@@ -146,18 +184,19 @@ impl Tracker {
         } else if !post_stop {
             let cyl = step.cylinder();
             // Pressure extrema before the stop: v = s u v_s inside the step (Eq. 2-3).
-            let g0 = cyl.commanded_speed(&piece, d.t0) - v0;
-            let g1 = cyl.commanded_speed(&piece, d.t1) - v1;
-            if g0 * g1 < 0.0 && (self.could_extend(&d, PL, self.pl) || self.could_extend(&d, PU, self.pu)) {
+            let g0 = cyl.commanded_speed(&piece, t0) - v0;
+            let g1 = cyl.commanded_speed(&piece, t1) - v1;
+            if g0 * g1 < 0.0 && (self.could_extend(step, PL, self.pl) || self.could_extend(step, PU, self.pu)) {
                 let (speed, sign) = (cyl.inputs.speed, cyl.derived.sign);
-                let t = find_root(d.t0, d.t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense_component(t, V));
+                let t = find_root(t0, t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense_component(t, V));
                 let y = step.dense(t);
                 self.include(&y);
             }
         }
         // |v| extrema: the acceleration of Eq. (1) changes sign inside the step.
-        if d.f0[V] * d.f1[V] < 0.0 && self.could_extend(&d, V, (-self.v_abs_max, self.v_abs_max)) {
-            let t = find_root(d.t0, d.t1, d.f0[V], d.f1[V], |t| {
+        let (a0, a1) = (step.f0(V), step.f1(V));
+        if a0 * a1 < 0.0 && self.could_extend(step, V, (-self.v_abs_max, self.v_abs_max)) {
+            let t = find_root(t0, t1, a0, a1, |t| {
                 let y = step.dense(t);
                 step.cylinder().rhs_on(&piece, t, &y)[V]
             });
@@ -171,10 +210,10 @@ impl Tracker {
     /// extreme; a margin of 5 % of the in-step change (|h f0| + |h f1|) covers its error, which
     /// is far smaller on any step the error control accepts. Only when the range may grow is
     /// the exact extremum located on the dense output, so most steps need no dense output.
-    #[inline]
-    fn could_extend(&self, d: &StepData<N_STATE>, i: usize, (lo, hi): (f64, f64)) -> bool {
-        let (y0, y1) = (d.y0[i], d.y1[i]);
-        let (d0, d1) = (d.h * d.f0[i], d.h * d.f1[i]);
+    #[inline(always)]
+    fn could_extend<L: LaneStep>(&self, d: &L, i: usize, (lo, hi): (f64, f64)) -> bool {
+        let (y0, y1) = (d.y0(i), d.y1(i));
+        let (d0, d1) = (d.h() * d.f0(i), d.h() * d.f1(i));
         let (emin, emax) = hermite_range(y0, y1, d0, d1);
         let margin = 0.05 * (d0.abs() + d1.abs());
         emax + margin > hi || emin - margin < lo

@@ -306,6 +306,11 @@ impl<const N: usize> Method<N> for Dop853<N> {
         let mut y_new = [0.0; N];
         let mut sum5 = [0.0; MAX_LANES];
         let mut sum3 = [0.0; MAX_LANES];
+        // First element by element (straight-line vector arithmetic over all N), then the
+        // per-lane sums in the order of i (component i is in lane i % lanes): the same bits as
+        // one pass accumulating `sum[i % lanes]`, which compiles to scalar code.
+        let mut e5sq = [0.0; N];
+        let mut e3sq = [0.0; N];
         for i in 0..N {
             let bk = B1 * k1[i]
                 + B6 * k6[i]
@@ -328,8 +333,14 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + ER11 * k11[i]
                     + ER12 * k12[i])
                 / sc;
-            sum5[i % lanes] += e5 * e5;
-            sum3[i % lanes] += e3 * e3;
+            e5sq[i] = e5 * e5;
+            e3sq[i] = e3 * e3;
+        }
+        for q in 0..N / lanes {
+            for l in 0..lanes {
+                sum5[l] += e5sq[q * lanes + l];
+                sum3[l] += e3sq[q * lanes + l];
+            }
         }
         // Hairer: err = |h|·Σ5 / sqrt(N·(Σ5 + 0.01·Σ3)) with the sums over the stage combinations
         // without h. With the h-scaled RMS norms e5² = h²Σ5/N, e3² = h²Σ3/N this is exactly

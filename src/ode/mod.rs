@@ -258,6 +258,37 @@ impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
         self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
     }
 
+    /// Whether the continuous output of the step is ready ([`StepView::prepare`] has run).
+    #[inline(always)]
+    pub fn is_dense_ready(&self) -> bool {
+        self.dense_ready
+    }
+
+    /// Make the continuous output ready (what the first interior [`StepView::dense`] does), once
+    /// per step. For a caller that wants the preparation in a function of its own (compiled
+    /// with its target features) and the evaluations inline ([`StepView::dense_component_prepared`]).
+    #[inline(always)]
+    pub fn prepare(&mut self) {
+        if !self.dense_ready {
+            self.method.prepare_dense(self.sys, self.piece, self.data, self.n_rhs);
+            self.dense_ready = true;
+        }
+    }
+
+    /// [`StepView::dense_component`] when `t` is an end of the step or [`StepView::prepare`]
+    /// has run: the same value, without the preparation's code.
+    #[inline(always)]
+    pub fn dense_component_prepared(&self, t: f64, i: usize) -> f64 {
+        if t == self.data.t0 {
+            return self.data.y0[i];
+        }
+        if t == self.data.t1 {
+            return self.data.y1[i];
+        }
+        debug_assert!(self.dense_ready, "dense_component_prepared before prepare");
+        self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
+    }
+
     /// The system being integrated.
     pub fn system(&self) -> &S {
         self.sys

@@ -93,13 +93,27 @@ fn lane_of(y: &[f64; NB], l: usize) -> [f64; N_STATE] {
 /// One lane's view of a batched step, for [`Tracker::observe`]: reads the lane's components of
 /// the batch's SoA step in place, and its continuous output component by component (the same
 /// expression per component as the full dense output, so the same bits).
-struct LaneView<'v, 'a, 'b, M: Method<NB>> {
+/// `prep` makes the continuous output ready: a closure defined in the dispatch path, so the
+/// preparation (three stages) is compiled once per path with its target features, not inline
+/// at every evaluation.
+struct LaneView<'v, 'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> {
     view: &'v mut StepView<'a, Batch<'b>, M, NB>,
+    prep: &'v mut P,
     lane: usize,
     cyl: &'v Cylinder,
 }
 
-impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
+impl<'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> LaneView<'_, 'a, 'b, M, P> {
+    /// Make the continuous output ready unless `t` is an end of the step.
+    #[inline(always)]
+    fn ready_for(&mut self, t: f64) {
+        if t != self.view.data.t0 && t != self.view.data.t1 && !self.view.is_dense_ready() {
+            (self.prep)(&mut *self.view);
+        }
+    }
+}
+
+impl<'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> LaneStep for LaneView<'_, 'a, 'b, M, P> {
     #[inline(always)]
     fn t0(&self) -> f64 {
         self.view.data.t0
@@ -138,11 +152,13 @@ impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
     }
     #[inline(always)]
     fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        std::array::from_fn(|q| self.view.dense_component(t, q * LANES + self.lane))
+        self.ready_for(t);
+        std::array::from_fn(|q| self.view.dense_component_prepared(t, q * LANES + self.lane))
     }
     #[inline(always)]
     fn dense_component(&mut self, t: f64, i: usize) -> f64 {
-        self.view.dense_component(t, i * LANES + self.lane)
+        self.ready_for(t);
+        self.view.dense_component_prepared(t, i * LANES + self.lane)
     }
 }
 
@@ -171,8 +187,9 @@ macro_rules! run_batch_body {
             e.clear();
         }
         let (end, stats) = ode::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
+            let mut prep = |v: &mut StepView<'_, Batch<'_>, Dop853<NB>, NB>| v.prepare();
             for l in 0..LANES {
-                let mut lv = LaneView { view: &mut *step, lane: l, cyl: cyls[l] };
+                let mut lv = LaneView { view: &mut *step, prep: &mut prep, lane: l, cyl: cyls[l] };
                 trackers[l].observe(&mut lv, &mut ext[l]);
             }
             Ok(())

@@ -153,7 +153,15 @@ impl<'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> LaneS
     #[inline(always)]
     fn dense(&mut self, t: f64) -> [f64; N_STATE] {
         self.ready_for(t);
-        std::array::from_fn(|q| self.view.dense_component_prepared(t, q * LANES + self.lane))
+        // (An array literal, not `array::from_fn`, which is not always inlined: out of line it
+        // would be compiled without the dispatch path's target features.)
+        let (v, l) = (&*self.view, self.lane);
+        [
+            v.dense_component_prepared(t, l),
+            v.dense_component_prepared(t, LANES + l),
+            v.dense_component_prepared(t, 2 * LANES + l),
+            v.dense_component_prepared(t, 3 * LANES + l),
+        ]
     }
     #[inline(always)]
     fn dense_component(&mut self, t: f64, i: usize) -> f64 {

@@ -128,7 +128,7 @@ impl Tracker {
     pub(crate) fn observe<L: LaneStep>(&mut self, step: &mut L, extrema: &mut Vec<Extremum>) {
         let (t0, t1) = (step.t0(), step.t1());
         let piece: ValvePiece = step.piece();
-        let y1: [f64; N_STATE] = std::array::from_fn(|i| step.y1(i));
+        let y1: [f64; N_STATE] = [step.y1(0), step.y1(1), step.y1(2), step.y1(3)];
         self.include(&y1);
         if t1 == self.t_move {
             self.x_stop = y1[X];

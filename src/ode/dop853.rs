@@ -194,15 +194,16 @@ const D: [[f64; 12]; 4] = [
 /// Dormand–Prince 8(5,3) with its 7th-order dense output.
 #[derive(Debug, Clone, Copy)]
 pub struct Dop853<const N: usize> {
-    /// Stages 2..=12 of the last attempt (`k[0]` is stage 2).
-    k: [[f64; N]; 11],
+    /// Stages 6..=12 of the last attempt (`k[0]` is stage 6), the ones the dense output needs;
+    /// written in place by the attempt (stages 2..=5 stay local).
+    k: [[f64; N]; 7],
     /// Dense coefficients 5..=8 of `CONTD8` (1..=4 are taken from the step's ends).
     r: [[f64; N]; 4],
 }
 
 impl<const N: usize> Default for Dop853<N> {
     fn default() -> Self {
-        Dop853 { k: [[0.0; N]; 11], r: [[0.0; N]; 4] }
+        Dop853 { k: [[0.0; N]; 7], r: [[0.0; N]; 4] }
     }
 }
 
@@ -227,6 +228,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         opts: &Options<N>,
         n_rhs: &mut u64,
     ) -> Attempt<N> {
+        let [k6, k7, k8, k9, k10, k11, k12] = &mut self.k;
         let mut s = [0.0; N];
         for i in 0..N {
             s[i] = y[i] + h * A21 * k1[i];
@@ -247,19 +249,19 @@ impl<const N: usize> Method<N> for Dop853<N> {
         for i in 0..N {
             s[i] = y[i] + h * (A61 * k1[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        let k6 = sys.rhs(piece, t + C6 * h, &s);
+        *k6 = sys.rhs(piece, t + C6 * h, &s);
         for i in 0..N {
             s[i] = y[i] + h * (A71 * k1[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        let k7 = sys.rhs(piece, t + C7 * h, &s);
+        *k7 = sys.rhs(piece, t + C7 * h, &s);
         for i in 0..N {
             s[i] = y[i] + h * (A81 * k1[i] + A84 * k4[i] + A85 * k5[i] + A86 * k6[i] + A87 * k7[i]);
         }
-        let k8 = sys.rhs(piece, t + C8 * h, &s);
+        *k8 = sys.rhs(piece, t + C8 * h, &s);
         for i in 0..N {
             s[i] = y[i] + h * (A91 * k1[i] + A94 * k4[i] + A95 * k5[i] + A96 * k6[i] + A97 * k7[i] + A98 * k8[i]);
         }
-        let k9 = sys.rhs(piece, t + C9 * h, &s);
+        *k9 = sys.rhs(piece, t + C9 * h, &s);
         for i in 0..N {
             s[i] = y[i]
                 + h * (A101 * k1[i]
@@ -270,7 +272,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + A108 * k8[i]
                     + A109 * k9[i]);
         }
-        let k10 = sys.rhs(piece, t + C10 * h, &s);
+        *k10 = sys.rhs(piece, t + C10 * h, &s);
         for i in 0..N {
             s[i] = y[i]
                 + h * (A111 * k1[i]
@@ -282,7 +284,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + A119 * k9[i]
                     + A1110 * k10[i]);
         }
-        let k11 = sys.rhs(piece, t + C11 * h, &s);
+        *k11 = sys.rhs(piece, t + C11 * h, &s);
         for i in 0..N {
             s[i] = y[i]
                 + h * (A121 * k1[i]
@@ -295,7 +297,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + A1210 * k10[i]
                     + A1211 * k11[i]);
         }
-        let k12 = sys.rhs(piece, t + h, &s);
+        *k12 = sys.rhs(piece, t + h, &s);
         *n_rhs += 11;
 
         // The 8th-order solution and the two error estimates, scaled as in `error_norm`, summed
@@ -363,7 +365,6 @@ impl<const N: usize> Method<N> for Dop853<N> {
             err = f64::NAN;
         }
 
-        self.k = [k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12];
         Attempt { y_new, err }
     }
 
@@ -385,7 +386,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         let (t, h, y) = (st.t0, st.h, &st.y0);
         let k1 = &st.f0;
         let k13 = &st.f1;
-        let [_, _, _, _, k6, k7, k8, k9, k10, k11, k12] = &self.k;
+        let [k6, k7, k8, k9, k10, k11, k12] = &self.k;
         let mut s = [0.0; N];
         for i in 0..N {
             s[i] = y[i]

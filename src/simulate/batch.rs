@@ -30,18 +30,18 @@ pub const LANES: usize = 4;
 const NB: usize = N_STATE * LANES;
 
 /// `LANES` cylinders as one system, SoA: component `q·LANES + l` is state q of lane l.
-struct Batch<'a> {
+struct Batch<'a, const EXT: bool> {
     cyls: [&'a Cylinder; LANES],
     coeffs: Coeffs<Lanes<LANES>>,
 }
 
-impl<'a> Batch<'a> {
+impl<'a, const EXT: bool> Batch<'a, EXT> {
     fn new(cyls: [&'a Cylinder; LANES]) -> Self {
         Batch { cyls, coeffs: Coeffs::gather(std::array::from_fn(|l| &cyls[l].coeffs)) }
     }
 }
 
-impl OdeSystem<NB> for Batch<'_> {
+impl<const EXT: bool> OdeSystem<NB> for Batch<'_, EXT> {
     type Piece = ValvePiece;
     const LANES: usize = LANES;
 
@@ -55,7 +55,12 @@ impl OdeSystem<NB> for Batch<'_> {
     #[inline(always)]
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; NB]) -> [f64; NB] {
         let q = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| y[k * LANES + l]));
-        let f = physics::rhs(&self.coeffs, piece.at(t), piece.held, [q(0), q(1), q(2), q(3)]);
+        // `EXT` is `coeffs.extended`, fixed per batch: the paper model's loop has no branch.
+        let f = if EXT {
+            physics::rhs_extended(&self.coeffs, piece.at(t), piece.held, [q(0), q(1), q(2), q(3)])
+        } else {
+            physics::rhs_paper(&self.coeffs, piece.at(t), [q(0), q(1), q(2), q(3)])
+        };
         std::array::from_fn(|i| f[i / LANES].0[i % LANES])
     }
 
@@ -96,14 +101,14 @@ fn lane_of(y: &[f64; NB], l: usize) -> [f64; N_STATE] {
 /// `prep` makes the continuous output ready: a closure defined in the dispatch path, so the
 /// preparation (three stages) is compiled once per path with its target features, not inline
 /// at every evaluation.
-struct LaneView<'v, 'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> {
-    view: &'v mut StepView<'a, Batch<'b>, M, NB>,
+struct LaneView<'v, 'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b, EXT>, M, NB>)> {
+    view: &'v mut StepView<'a, Batch<'b, EXT>, M, NB>,
     prep: &'v mut P,
     lane: usize,
     cyl: &'v Cylinder,
 }
 
-impl<'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> LaneView<'_, 'a, 'b, M, P> {
+impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b, EXT>, M, NB>)> LaneView<'_, 'a, 'b, EXT, M, P> {
     /// Make the continuous output ready unless `t` is an end of the step.
     #[inline(always)]
     fn ready_for(&mut self, t: f64) {
@@ -113,7 +118,7 @@ impl<'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> LaneV
     }
 }
 
-impl<'a, 'b, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b>, M, NB>)> LaneStep for LaneView<'_, 'a, 'b, M, P> {
+impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b, EXT>, M, NB>)> LaneStep for LaneView<'_, 'a, 'b, EXT, M, P> {
     #[inline(always)]
     fn t0(&self) -> f64 {
         self.view.data.t0
@@ -177,9 +182,9 @@ type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);
 /// target features, inherits them (a closure defined in a shared `#[inline(always)]` helper
 /// would be compiled once, without them).
 macro_rules! run_batch_body {
-    ($cyls:expr, $settings:expr, $ext:expr) => {{
+    ($ext_terms:expr, $cyls:expr, $settings:expr, $ext:expr) => {{
         let (cyls, settings, ext): ([&Cylinder; LANES], &SolverSettings, &mut [Vec<Extremum>; LANES]) = ($cyls, $settings, $ext);
-        let sys = Batch::new(cyls);
+        let sys = Batch::<{ $ext_terms }>::new(cyls);
         let single = settings.options();
         let opts = Options::<NB> {
             rtol: single.rtol,
@@ -194,8 +199,8 @@ macro_rules! run_batch_body {
         for e in ext.iter_mut() {
             e.clear();
         }
-        let (end, stats) = ode::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
-            let mut prep = |v: &mut StepView<'_, Batch<'_>, Dop853<NB>, NB>| v.prepare();
+        let (end, stats) = ode::integrate_inline::<Batch<'_, { $ext_terms }>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
+            let mut prep = |v: &mut StepView<'_, Batch<'_, { $ext_terms }>, Dop853<NB>, NB>| v.prepare();
             for l in 0..LANES {
                 let mut lv = LaneView { view: &mut *step, prep: &mut prep, lane: l, cyl: cyls[l] };
                 trackers[l].observe(&mut lv, &mut ext[l]);
@@ -208,24 +213,37 @@ macro_rules! run_batch_body {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run_batch_avx2(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    run_batch_body!(cyls, settings, ext)
+unsafe fn run_batch_avx2<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body!(EXT, cyls, settings, ext)
 }
 
 #[inline(never)]
-fn run_batch_generic(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    run_batch_body!(cyls, settings, ext)
+fn run_batch_generic<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body!(EXT, cyls, settings, ext)
 }
 
 fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    // The lanes share their terms (`same_schedule`), so lane 0 says whether the batch runs the
+    // paper model or the extended one.
+    let extended = cyls[0].coeffs.extended;
     #[cfg(target_arch = "x86_64")]
     {
         if std::env::var_os("HYDROSWEEP_NO_AVX2").is_none() && is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
-            return unsafe { run_batch_avx2(cyls, settings, ext) };
+            return unsafe {
+                if extended {
+                    run_batch_avx2::<true>(cyls, settings, ext)
+                } else {
+                    run_batch_avx2::<false>(cyls, settings, ext)
+                }
+            };
         }
     }
-    run_batch_generic(cyls, settings, ext)
+    if extended {
+        run_batch_generic::<true>(cyls, settings, ext)
+    } else {
+        run_batch_generic::<false>(cyls, settings, ext)
+    }
 }
 
 /// Reusable buffers of a worker that runs batches.

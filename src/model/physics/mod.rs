@@ -190,6 +190,14 @@ pub fn rhs<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
     if c.extended {
         return rhs_extended(c, u, held, y);
     }
+    rhs_paper(c, u, y)
+}
+
+/// [`rhs`] with every extension term off (`c.extended` false): the paper's right-hand side.
+/// For a caller that knows the terms once for many evaluations (the batched lanes), so that the
+/// hot loop has no branch to the extended model.
+#[inline(always)]
+pub fn rhs_paper<R: Real>(c: &Coeffs<R>, u: f64, y: [R; 4]) -> [R; 4] {
     let [x, v, pl, pu] = y;
     let q = valve::commanded_speed(c, u);
     let (ll, lu) = chamber::lengths(c, x);

@@ -61,7 +61,12 @@ pub struct OverrideError {
 pub fn workload_cases_with(runs: Option<usize>, overrides: &[(String, String)]) -> Result<Vec<Cylinder>, OverrideError> {
     let oils = OilCatalog::default();
     let mut base = Vec::with_capacity(7938);
-    for mut p in workload() {
+    let mut params = workload();
+    if overrides.is_empty() {
+        // Nothing to validate: resolve only the cases the runs take (the workload repeats).
+        params.truncate(runs.unwrap_or(usize::MAX).max(1));
+    }
+    for mut p in params {
         for (k, v) in overrides {
             p.set_str(k, v).map_err(|err| OverrideError { key: k.clone(), value: v.clone(), case: None, err })?;
         }

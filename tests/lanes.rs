@@ -75,3 +75,40 @@ fn cases_that_cannot_share_a_batch_run_singly() {
         assert_eq!(o.stats, out[0].stats);
     }
 }
+
+#[test]
+fn every_simd_path_gives_the_same_bits_in_process() {
+    // The library-level switch (`force_simd`), on 400 workload cases with the paper model and 80
+    // with extension terms on (friction, air, leakage, stops: the extended right-hand side
+    // and its own tracker branches): every path this CPU runs gives the same outputs bit for bit;
+    // a path it cannot run is refused by `force_simd` and reported as skipped.
+    use hydrosweep::simulate::batch::{force_simd, SimdPath};
+    let paper = workload_cases(Some(400));
+    let mut extended = hydrosweep::bench::workload_cases_with(
+        Some(80),
+        &[("friction_coulomb".into(), "5000".into()), ("air_fraction".into(), "0.005".into()), ("leak_internal".into(), "1e-13".into())],
+    )
+    .unwrap();
+    extended.truncate(80);
+    let s = SolverSettings::default();
+    for cases in [&paper, &extended] {
+        let refs: Vec<_> = cases.iter().collect();
+        let mut want: Option<(SimdPath, Vec<String>)> = None;
+        for path in SimdPath::ALL {
+            if force_simd(Some(path)).is_err() {
+                assert!(!path.supported());
+                eprintln!("every_simd_path_gives_the_same_bits_in_process: SKIPPED the {} path: this CPU cannot run it", path.name());
+                continue;
+            }
+            assert_eq!(SimdPath::current(), path);
+            let mut ws = LaneWorkspace::default();
+            let out: Vec<RunOutput> = refs.chunks(GROUP).flat_map(|c| simulate_group(c, &s, &mut ws)).collect();
+            let b = bits(&out);
+            match &want {
+                None => want = Some((path, b)),
+                Some((p0, w)) => assert!(b == *w, "the {} path differs from the {} path", path.name(), p0.name()),
+            }
+        }
+        force_simd(None).unwrap();
+    }
+}

@@ -65,25 +65,55 @@ fn sweep(dir: &Path, name: &str, spec: &str, env: &[(&str, &str)]) -> Vec<Vec<St
     rows(&out, "runs")
 }
 
-/// The dispatch paths of the batched step loop, selected by the environment (src/lanes.rs).
-/// A later dispatch path (AVX-512, NEON, ...) gets its line here.
-const DISPATCH: &[(&str, &[(&str, &str)])] = &[("default (AVX2 where the CPU has it)", &[]), ("generic", &[("HYDROSWEEP_NO_AVX2", "1")])];
+/// The dispatch paths of the batched step loop, selected by the environment
+/// (`hydrosweep::simulate::batch::SimdPath`): (label, environment, the path it must take, or
+/// `None` for the default, the widest the CPU has). A path this CPU cannot run is reported as
+/// skipped, never silently passed.
+const DISPATCH: &[(&str, &[(&str, &str)], Option<&str>)] = &[
+    ("default (the widest the CPU has)", &[], None),
+    ("generic", &[("HYDROSWEEP_SIMD", "generic")], Some("generic")),
+    ("avx2", &[("HYDROSWEEP_SIMD", "avx2")], Some("avx2")),
+    ("avx512", &[("HYDROSWEEP_SIMD", "avx512")], Some("avx512")),
+    ("generic by the older HYDROSWEEP_NO_AVX2", &[("HYDROSWEEP_NO_AVX2", "1")], Some("generic")),
+];
 
-fn cpu_has_avx2() -> bool {
-    std::fs::read_to_string("/proc/cpuinfo").map(|c| c.split_whitespace().any(|w| w == "avx2")).unwrap_or(false)
+/// The path the binary takes under `env`, as `hydrosweep bench` reports it ("simd: NAME (...").
+fn path_taken(env: &[(&str, &str)]) -> String {
+    let o = bin().args(["bench", "--runs", "4", "--repeat", "1", "--threads", "1"]).envs(env.iter().copied()).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let line = out.lines().find(|l| l.starts_with("simd: ")).unwrap_or_else(|| panic!("no simd line in:\n{out}"));
+    line["simd: ".len()..].split_whitespace().next().unwrap().to_string()
+}
+
+/// The dispatch paths this CPU runs, each checked to take the path it asks for; the others
+/// are reported as skipped on stderr.
+fn runnable_paths(test: &str) -> Vec<(&'static str, &'static [(&'static str, &'static str)])> {
+    let mut v = Vec::new();
+    for &(label, env, want) in DISPATCH {
+        let taken = path_taken(env);
+        match want {
+            Some(w) if w != taken => {
+                eprintln!("{test}: SKIPPED the {label} path: this CPU cannot run it (the binary took {taken})");
+                continue;
+            }
+            _ => v.push((label, env)),
+        }
+    }
+    v
 }
 
 #[test]
 fn a_failing_lane_keeps_its_own_message_and_the_other_three_their_values() {
     let d = tempfile::tempdir().unwrap();
-    for (path, env) in DISPATCH {
+    for (k, (path, env)) in runnable_paths("a_failing_lane_keeps_its_own_message").into_iter().enumerate() {
         // Control: four good runs share one batch, so all four rows carry its statistics.
-        let good = sweep(d.path(), &format!("good-{}", env.len()), &four_runs("[[grid]]\nH = [3.0]"), env);
+        let good = sweep(d.path(), &format!("good-{k}"), &four_runs("[[grid]]\nH = [3.0]"), env);
         let stats = |r: &Vec<String>| (r[col("n_steps")].clone(), r[col("n_rejected")].clone(), r[col("n_rhs")].clone());
         assert!(good.iter().all(|r| stats(r) == stats(&good[0])), "{path}: the control runs were not batched together");
 
         // One collapsing chamber among three good runs: the batch fails and is rerun lane by lane.
-        let r = sweep(d.path(), &format!("bad-{}", env.len()), &four_runs(COLLAPSE), env);
+        let r = sweep(d.path(), &format!("bad-{k}"), &four_runs(COLLAPSE), env);
         assert_eq!(r.len(), 4);
         let status: Vec<&str> = r.iter().map(|row| row[col("status")].as_str()).collect();
         assert_eq!(status, ["ok", "failed", "ok", "ok"], "{path}");
@@ -131,26 +161,24 @@ fn every_dispatch_path_gives_the_same_dataset_bit_for_bit() {
     // of the batched step loop: every row equal, every float by its bits, the step statistics
     // included. (The lanes' arithmetic is the same code compiled twice; a path that fused
     // operations or reordered a reduction would change the bits.)
-    if !cpu_has_avx2() {
-        eprintln!("every_dispatch_path_gives_the_same_dataset_bit_for_bit: this CPU has no AVX2: both runs take the generic path");
-    }
     let d = tempfile::tempdir().unwrap();
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/bench.toml");
-    let mut first: Option<Vec<Vec<String>>> = None;
-    for (path, env) in DISPATCH {
-        let out = d.path().join(format!("out-{}", env.len()));
+    let paths = runnable_paths("every_dispatch_path_gives_the_same_dataset_bit_for_bit");
+    let mut first: Option<(&str, Vec<Vec<String>>)> = None;
+    for (k, (path, env)) in paths.into_iter().enumerate() {
+        let out = d.path().join(format!("out-{k}"));
         let o = bin().args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).envs(env.iter().copied()).output().unwrap();
         assert!(o.status.success(), "{path}: {}", text(&o));
         let r = rows(&out, "runs");
         assert_eq!(r.len(), 7938, "{path}");
         match &first {
-            None => first = Some(r),
-            Some(want) => {
+            None => first = Some((path, r)),
+            Some((first_path, want)) => {
                 for (k, (a, b)) in want.iter().zip(&r).enumerate() {
                     if a != b {
                         let cols = hydrosweep::dataset::columns();
                         let diff: Vec<&str> = (0..a.len()).filter(|&i| a[i] != b[i]).map(|i| cols[i].name).collect();
-                        panic!("run {k}: the {path} path differs from the {} path in {diff:?}", DISPATCH[0].0);
+                        panic!("run {k}: the {path} path differs from the {first_path} path in {diff:?}");
                     }
                 }
             }

@@ -10,7 +10,9 @@
 //! The right-hand side of each lane is bit-identical to the single-lane one; the lanes differ
 //! from single runs only through the shared step sequence.
 //!
-//! On x86-64 the batched step loop is compiled a second time with AVX2 and chosen at run time.
+//! On x86-64 the batched step loop (the integrator, the right-hand side, the dense output and
+//! the event tracking) is compiled once per instruction set (generic, AVX2, AVX-512) and chosen
+//! at run time ([`SimdPath`]; `HYDROSWEEP_SIMD` forces one). The lane count is the same on all.
 //!
 //! Grouping ([`simulate_group`]): consecutive cases of the slice with the same
 //! (t_ramp, t_move, t_end), `LANES` at a time; the rest run singly, and so do the lanes of a
@@ -217,32 +219,157 @@ unsafe fn run_batch_avx2<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &S
     run_batch_body!(EXT, cyls, settings, ext)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn run_batch_avx512<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body!(EXT, cyls, settings, ext)
+}
+
 #[inline(never)]
 fn run_batch_generic<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
     run_batch_body!(EXT, cyls, settings, ext)
+}
+
+/// The instruction-set paths of the batched step loop, chosen at run time ([`SimdPath::current`]).
+///
+/// The lane count ([`LANES`]) is the same on every path and every machine: the lanes share their
+/// steps, so the lane count decides the step sequence, and a fixed one gives the same dataset on
+/// every machine. A wider instruction set only computes the same lanes faster. Every path runs
+/// the same source with IEEE operations rounded per element (Rust never contracts a multiply
+/// and an add into an FMA), so all paths give the same bits (tests/lanes_paths.rs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimdPath {
+    /// Plain x86-64 (SSE2) or whatever the target's baseline is.
+    Generic,
+    /// AVX2 (x86-64).
+    Avx2,
+    /// AVX-512F (x86-64).
+    Avx512,
+}
+
+impl SimdPath {
+    /// Every path, from the narrowest.
+    pub const ALL: [SimdPath; 3] = [SimdPath::Generic, SimdPath::Avx2, SimdPath::Avx512];
+
+    /// The name `HYDROSWEEP_SIMD` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdPath::Generic => "generic",
+            SimdPath::Avx2 => "avx2",
+            SimdPath::Avx512 => "avx512",
+        }
+    }
+
+    /// The path named `s` (as [`SimdPath::name`] gives it).
+    pub fn parse(s: &str) -> Option<SimdPath> {
+        SimdPath::ALL.into_iter().find(|p| p.name() == s.trim().to_ascii_lowercase())
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn supported(self) -> bool {
+        match self {
+            SimdPath::Generic => true,
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The widest path this CPU runs.
+    pub fn best() -> SimdPath {
+        SimdPath::ALL.into_iter().rev().find(|p| p.supported()).unwrap_or(SimdPath::Generic)
+    }
+
+    /// What the environment asks for: `HYDROSWEEP_SIMD=generic|avx2|avx512`, or the older
+    /// `HYDROSWEEP_NO_AVX2` (any value: generic). `Err` names a value that is not a path.
+    pub fn requested() -> Result<Option<SimdPath>, String> {
+        if let Some(v) = std::env::var_os("HYDROSWEEP_SIMD") {
+            let v = v.to_string_lossy();
+            return SimdPath::parse(&v).map(Some).ok_or_else(|| format!("HYDROSWEEP_SIMD={v} is not one of generic, avx2, avx512"));
+        }
+        Ok(std::env::var_os("HYDROSWEEP_NO_AVX2").map(|_| SimdPath::Generic))
+    }
+
+    /// The path the batched runs take: [`force_simd`] if set, else the environment's request
+    /// ([`SimdPath::requested`]) if this CPU runs it, else [`SimdPath::best`]. A request this
+    /// CPU cannot run, or that is not a path, falls back to the best path with one warning on
+    /// stderr (the outputs are the same on every path).
+    pub fn current() -> SimdPath {
+        match FORCED.load(Ordering::Relaxed) {
+            1 => return SimdPath::Generic,
+            2 => return SimdPath::Avx2,
+            3 => return SimdPath::Avx512,
+            _ => {}
+        }
+        *FROM_ENV.get_or_init(|| {
+            let best = SimdPath::best();
+            match SimdPath::requested() {
+                Ok(None) => best,
+                Ok(Some(p)) if p.supported() => p,
+                Ok(Some(p)) => {
+                    eprintln!("hydrosweep: HYDROSWEEP_SIMD={}: this CPU cannot run it; using {}", p.name(), best.name());
+                    best
+                }
+                Err(msg) => {
+                    eprintln!("hydrosweep: {msg}; using {}", best.name());
+                    best
+                }
+            }
+        })
+    }
+}
+
+use std::sync::atomic::{AtomicU8, Ordering};
+static FORCED: AtomicU8 = AtomicU8::new(0);
+static FROM_ENV: std::sync::OnceLock<SimdPath> = std::sync::OnceLock::new();
+
+/// Force the path of every batched run in this process (`None`: back to the environment's or
+/// the best). `Err` if this CPU cannot run it. For tests and comparisons; not thread-local.
+pub fn force_simd(path: Option<SimdPath>) -> Result<(), String> {
+    let code = match path {
+        None => 0,
+        Some(p) if !p.supported() => return Err(format!("this CPU cannot run the {} path", p.name())),
+        Some(SimdPath::Generic) => 1,
+        Some(SimdPath::Avx2) => 2,
+        Some(SimdPath::Avx512) => 3,
+    };
+    FORCED.store(code, Ordering::Relaxed);
+    Ok(())
 }
 
 fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
     // The lanes share their terms (`same_schedule`), so lane 0 says whether the batch runs the
     // paper model or the extended one.
     let extended = cyls[0].coeffs.extended;
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::env::var_os("HYDROSWEEP_NO_AVX2").is_none() && is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe {
-                if extended {
-                    run_batch_avx2::<true>(cyls, settings, ext)
-                } else {
-                    run_batch_avx2::<false>(cyls, settings, ext)
-                }
-            };
+    match SimdPath::current() {
+        // SAFETY: `current` only returns a path the CPU supports.
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => unsafe {
+            if extended {
+                run_batch_avx2::<true>(cyls, settings, ext)
+            } else {
+                run_batch_avx2::<false>(cyls, settings, ext)
+            }
+        },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => unsafe {
+            if extended {
+                run_batch_avx512::<true>(cyls, settings, ext)
+            } else {
+                run_batch_avx512::<false>(cyls, settings, ext)
+            }
+        },
+        _ => {
+            if extended {
+                run_batch_generic::<true>(cyls, settings, ext)
+            } else {
+                run_batch_generic::<false>(cyls, settings, ext)
+            }
         }
-    }
-    if extended {
-        run_batch_generic::<true>(cyls, settings, ext)
-    } else {
-        run_batch_generic::<false>(cyls, settings, ext)
     }
 }
 

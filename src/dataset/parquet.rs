@@ -19,7 +19,10 @@ use std::sync::Arc;
 
 /// The version of the model the data comes from; bump it when results change meaning.
 /// "2": the MODEL-EXTENSIONS.md keys (17 more input columns); the paper model's values unchanged.
-pub const MODEL_VERSION: &str = "2";
+/// "3": the x extrema are located by Newton on DOP853's dense polynomial (issue #12) instead of
+/// Illinois: f_sim and zeta_sim move in their last digits (≤ 1e-13 and ≤ 1e-11 relative on
+/// the bench workload), the other columns are unchanged or move by ≤ 1e-13.
+pub const MODEL_VERSION: &str = "3";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

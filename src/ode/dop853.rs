@@ -453,6 +453,59 @@ impl<const N: usize> Method<N> for Dop853<N> {
         err.sqrt().sqrt().sqrt()
     }
 
+    /// Safeguarded Newton on the degree-7 polynomial of the continuous output in θ, its value
+    /// and slope evaluated together in the nested form of `CONTD8`: from the secant guess,
+    /// quadratic convergence in ~3 evaluations where Illinois on [`Method::dense_component`]
+    /// took ~8; a step leaving the bracket bisects it instead. Stops when the correction is below
+    /// 1e-13 of the step (the old tolerance was 1e-11).
+    #[inline(always)]
+    fn dense_root(&self, st: &StepData<N>, i: usize, g0: f64, g1: f64) -> f64 {
+        let h = st.h;
+        let y0 = st.y0[i];
+        let ydiff = st.y1[i] - y0;
+        let bspl = h * st.f0[i] - ydiff;
+        let r4 = ydiff - h * st.f1[i] - bspl;
+        let [r5, r6, r7, r8] = [self.r[0][i], self.r[1][i], self.r[2][i], self.r[3][i]];
+        // p(θ) = y0 + θ(ydiff + θ'(bspl + θ(r4 + θ'(r5 + θ(r6 + θ'(r7 + θ r8)))))), θ' = 1 − θ;
+        // inside out, each level q ← c + m·q with m = θ or θ' (dm/dθ = ±1).
+        let eval = |s: f64| {
+            let s1 = 1.0 - s;
+            let (mut q, mut dq) = (r8, 0.0);
+            for (c, m, dm) in [(r7, s, 1.0), (r6, s1, -1.0), (r5, s, 1.0), (r4, s1, -1.0), (bspl, s, 1.0), (ydiff, s1, -1.0), (y0, s, 1.0)] {
+                dq = dm * q + m * dq;
+                q = c + m * q;
+            }
+            (q, dq)
+        };
+        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+        let positive_at_a = g0 > 0.0;
+        let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
+        if !(s > 0.0 && s < 1.0) {
+            s = 0.5;
+        }
+        for _ in 0..60 {
+            let (p, dp) = eval(s);
+            if p == 0.0 {
+                break;
+            }
+            if (p > 0.0) == positive_at_a {
+                a = s;
+            } else {
+                b = s;
+            }
+            let mut next = s - p / dp;
+            if !(next > a && next < b) {
+                next = 0.5 * (a + b);
+            }
+            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
+            s = next;
+            if done {
+                break;
+            }
+        }
+        (st.t0 + s * h).clamp(st.t0, st.t1)
+    }
+
     #[inline(always)]
     fn dense_component(&self, st: &StepData<N>, theta: f64, i: usize) -> f64 {
         let (s, s1, h) = (theta, 1.0 - theta, st.h);

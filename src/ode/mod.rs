@@ -186,6 +186,23 @@ pub trait Method<const N: usize>: Default {
         self.dense(step, theta)[i]
     }
 
+    /// The time in the accepted step where component `i` of the continuous output crosses zero,
+    /// its values at the step's ends being `g0` and `g1` of opposite signs; `prepare_dense`
+    /// came first. The default is Illinois ([`events::find_root`]) on [`Method::dense_component`];
+    /// a method whose continuous output is a polynomial may do better.
+    #[inline]
+    fn dense_root(&self, st: &StepData<N>, i: usize, g0: f64, g1: f64) -> f64 {
+        events::find_root(st.t0, st.t1, g0, g1, |t| {
+            if t == st.t0 {
+                st.y0[i]
+            } else if t == st.t1 {
+                st.y1[i]
+            } else {
+                self.dense_component(st, (t - st.t0) / st.h, i)
+            }
+        })
+    }
+
     /// err^(ERR_EXPONENT − BETA_WEIGHT·β), the controller's power of the current error.
     /// A method may override it with something cheaper than `powf` (it runs every step).
     #[inline(always)]
@@ -287,6 +304,21 @@ impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
         }
         debug_assert!(self.dense_ready, "dense_component_prepared before prepare");
         self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
+    }
+
+    /// Where component `i` of the continuous output crosses zero inside the step, its values
+    /// at the ends being `g0` and `g1` of opposite signs ([`Method::dense_root`]).
+    #[inline]
+    pub fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+        self.prepare();
+        self.method.dense_root(self.data, i, g0, g1)
+    }
+
+    /// [`StepView::component_root`] once [`StepView::prepare`] has run.
+    #[inline(always)]
+    pub fn component_root_prepared(&self, i: usize, g0: f64, g1: f64) -> f64 {
+        debug_assert!(self.dense_ready, "component_root_prepared before prepare");
+        self.method.dense_root(self.data, i, g0, g1)
     }
 
     /// The system being integrated.

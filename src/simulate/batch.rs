@@ -175,6 +175,13 @@ impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b
         self.ready_for(t);
         self.view.dense_component_prepared(t, i * LANES + self.lane)
     }
+    #[inline(always)]
+    fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+        if !self.view.is_dense_ready() {
+            (self.prep)(&mut *self.view);
+        }
+        self.view.component_root_prepared(i * LANES + self.lane, g0, g1)
+    }
 }
 
 type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);

@@ -47,6 +47,9 @@ pub(crate) trait LaneStep {
     fn cylinder(&self) -> &Cylinder;
     fn dense(&mut self, t: f64) -> [f64; N_STATE];
     fn dense_component(&mut self, t: f64, i: usize) -> f64;
+    /// Where component `i` of the continuous output crosses zero inside the step, from `g0` at
+    /// t0 to `g1` at t1 of opposite signs.
+    fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64;
 }
 
 impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
@@ -93,6 +96,10 @@ impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
     #[inline(always)]
     fn dense_component(&mut self, t: f64, i: usize) -> f64 {
         StepView::dense_component(self, t, i)
+    }
+    #[inline(always)]
+    fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+        StepView::component_root(self, i, g0, g1)
     }
 }
 
@@ -147,7 +154,7 @@ impl Tracker {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
             if is_max || is_min {
-                let t = if v1 == 0.0 { t1 } else { find_root(t0, t1, v0, v1, |t| step.dense_component(t, V)) };
+                let t = if v1 == 0.0 { t1 } else { step.component_root(V, v0, v1) };
                 let y = step.dense(t);
                 // With seal friction the piston sticks, and the smooth friction law lets it creep
                 // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no

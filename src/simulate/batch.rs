@@ -66,8 +66,20 @@ impl<const EXT: bool> OdeSystem<NB> for Batch<'_, EXT> {
         std::array::from_fn(|i| f[i / LANES].0[i % LANES])
     }
 
-    #[inline]
+    #[inline(always)]
     fn check(&self, t: f64, y: &[f64; NB]) -> Result<(), &'static str> {
+        if !EXT {
+            // The paper model's domain (`Cylinder::check`: both chamber volumes positive), on
+            // all lanes at once; only a batch that leaves it goes lane by lane for the message.
+            let c = &self.coeffs;
+            let ok = (0..LANES).fold(true, |ok, l| {
+                let x = y[l];
+                ok & (x + c.dead.0[l] > 0.0) & (c.stroke.0[l] - x + c.dead.0[l] > 0.0)
+            });
+            if ok {
+                return Ok(());
+            }
+        }
         for l in 0..LANES {
             self.cyls[l].check(t, &lane_of(y, l))?;
         }

@@ -19,9 +19,10 @@ use std::sync::Arc;
 
 /// The version of the model the data comes from; bump it when results change meaning.
 /// "2": the MODEL-EXTENSIONS.md keys (17 more input columns); the paper model's values unchanged.
-/// "3": the x extrema are located by Newton on DOP853's dense polynomial (issue #12) instead of
-/// Illinois: f_sim and zeta_sim move in their last digits (≤ 1e-13 and ≤ 1e-11 relative on
-/// the bench workload), the other columns are unchanged or move by ≤ 1e-13.
+/// "3": the events of the paper model (x extrema; |v| extrema; pressure extrema before the stop)
+/// are located by Newton on DOP853's dense polynomials (issue #12) instead of Illinois: on the
+/// bench workload f_sim moves by ≤ 7e-14 and zeta_sim by ≤ 8e-12 relative, the pressure
+/// extremes by ≤ 7e-14 and v_max by ≤ 3e-16; the other columns are unchanged.
 pub const MODEL_VERSION: &str = "3";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {

@@ -453,29 +453,49 @@ impl<const N: usize> Method<N> for Dop853<N> {
         err.sqrt().sqrt().sqrt()
     }
 
-    /// Safeguarded Newton on the degree-7 polynomial of the continuous output in θ, its value
-    /// and slope evaluated together in the nested form of `CONTD8`: from the secant guess,
-    /// quadratic convergence in ~3 evaluations where Illinois on [`Method::dense_component`]
-    /// took ~8; a step leaving the bracket bisects it instead. Stops when the correction is below
-    /// 1e-13 of the step (the old tolerance was 1e-11).
+    /// Safeguarded Newton on the degree-7 polynomials of the continuous output in θ, each
+    /// component's value and slope evaluated together in the nested form of `CONTD8` (the
+    /// values are those of [`Method::dense_component`], bit for bit): from the secant guess,
+    /// quadratic convergence in ~3 evaluations where Illinois took ~8; a step leaving the
+    /// bracket bisects it instead. Stops when the correction is below 1e-13 of the step (the
+    /// Illinois tolerance was 1e-11).
     #[inline(always)]
-    fn dense_root(&self, st: &StepData<N>, i: usize, g0: f64, g1: f64) -> f64 {
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(
+        &self,
+        st: &StepData<N>,
+        comps: [usize; K],
+        g: G,
+        g0: f64,
+        g1: f64,
+    ) -> f64 {
         let h = st.h;
-        let y0 = st.y0[i];
-        let ydiff = st.y1[i] - y0;
-        let bspl = h * st.f0[i] - ydiff;
-        let r4 = ydiff - h * st.f1[i] - bspl;
-        let [r5, r6, r7, r8] = [self.r[0][i], self.r[1][i], self.r[2][i], self.r[3][i]];
+        // Per component: y0, ydiff, bspl, r4..r8.
+        let coef: [[f64; 8]; K] = std::array::from_fn(|k| {
+            let i = comps[k];
+            let y0 = st.y0[i];
+            let ydiff = st.y1[i] - y0;
+            let bspl = h * st.f0[i] - ydiff;
+            let r4 = ydiff - h * st.f1[i] - bspl;
+            [y0, ydiff, bspl, r4, self.r[0][i], self.r[1][i], self.r[2][i], self.r[3][i]]
+        });
         // p(θ) = y0 + θ(ydiff + θ'(bspl + θ(r4 + θ'(r5 + θ(r6 + θ'(r7 + θ r8)))))), θ' = 1 − θ;
         // inside out, each level q ← c + m·q with m = θ or θ' (dm/dθ = ±1).
         let eval = |s: f64| {
             let s1 = 1.0 - s;
-            let (mut q, mut dq) = (r8, 0.0);
-            for (c, m, dm) in [(r7, s, 1.0), (r6, s1, -1.0), (r5, s, 1.0), (r4, s1, -1.0), (bspl, s, 1.0), (ydiff, s1, -1.0), (y0, s, 1.0)] {
-                dq = dm * q + m * dq;
-                q = c + m * q;
+            let mut val = [0.0; K];
+            let mut der = [0.0; K];
+            for k in 0..K {
+                let [y0, ydiff, bspl, r4, r5, r6, r7, r8] = coef[k];
+                let (q, dq) = (r7 + s * r8, r8);
+                let (q, dq) = (r6 + s1 * q, s1 * dq - q);
+                let (q, dq) = (r5 + s * q, q + s * dq);
+                let (q, dq) = (r4 + s1 * q, s1 * dq - q);
+                let (q, dq) = (bspl + s * q, q + s * dq);
+                let (q, dq) = (ydiff + s1 * q, s1 * dq - q);
+                val[k] = y0 + s * q;
+                der[k] = q + s * dq;
             }
-            (q, dq)
+            g(st.t0 + s * h, &val, &der)
         };
         let (mut a, mut b) = (0.0_f64, 1.0_f64);
         let positive_at_a = g0 > 0.0;

@@ -186,20 +186,32 @@ pub trait Method<const N: usize>: Default {
         self.dense(step, theta)[i]
     }
 
-    /// The time in the accepted step where component `i` of the continuous output crosses zero,
-    /// its values at the step's ends being `g0` and `g1` of opposite signs; `prepare_dense`
-    /// came first. The default is Illinois ([`events::find_root`]) on [`Method::dense_component`];
-    /// a method whose continuous output is a polynomial may do better.
+    /// The time in the accepted step where g(t, y_c(t)) crosses zero, y_c the components
+    /// `comps` of the continuous output, g's values at the step's ends being `g0` and `g1` of
+    /// opposite signs; `prepare_dense` came first. `g(t, y_c, y_c')` returns g and its
+    /// derivative in θ = (t − t0)/h given those of the components (a method that has them may
+    /// use Newton). The default is Illinois ([`events::find_root`]) on the values alone.
     #[inline]
-    fn dense_root(&self, st: &StepData<N>, i: usize, g0: f64, g1: f64) -> f64 {
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(
+        &self,
+        st: &StepData<N>,
+        comps: [usize; K],
+        g: G,
+        g0: f64,
+        g1: f64,
+    ) -> f64 {
         events::find_root(st.t0, st.t1, g0, g1, |t| {
-            if t == st.t0 {
-                st.y0[i]
-            } else if t == st.t1 {
-                st.y1[i]
-            } else {
-                self.dense_component(st, (t - st.t0) / st.h, i)
-            }
+            let y: [f64; K] = std::array::from_fn(|k| {
+                let i = comps[k];
+                if t == st.t0 {
+                    st.y0[i]
+                } else if t == st.t1 {
+                    st.y1[i]
+                } else {
+                    self.dense_component(st, (t - st.t0) / st.h, i)
+                }
+            });
+            g(t, &y, &[0.0; K]).0
         })
     }
 
@@ -306,19 +318,18 @@ impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
         self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
     }
 
-    /// Where component `i` of the continuous output crosses zero inside the step, its values
-    /// at the ends being `g0` and `g1` of opposite signs ([`Method::dense_root`]).
+    /// Where g(t, y_c(t)) crosses zero inside the step ([`Method::dense_root`]).
     #[inline]
-    pub fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+    pub fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         self.prepare();
-        self.method.dense_root(self.data, i, g0, g1)
+        self.method.dense_root(self.data, comps, g, g0, g1)
     }
 
-    /// [`StepView::component_root`] once [`StepView::prepare`] has run.
+    /// [`StepView::dense_root`] once [`StepView::prepare`] has run.
     #[inline(always)]
-    pub fn component_root_prepared(&self, i: usize, g0: f64, g1: f64) -> f64 {
-        debug_assert!(self.dense_ready, "component_root_prepared before prepare");
-        self.method.dense_root(self.data, i, g0, g1)
+    pub fn dense_root_prepared<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        debug_assert!(self.dense_ready, "dense_root_prepared before prepare");
+        self.method.dense_root(self.data, comps, g, g0, g1)
     }
 
     /// The system being integrated.

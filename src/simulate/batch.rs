@@ -183,16 +183,12 @@ impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b
         ]
     }
     #[inline(always)]
-    fn dense_component(&mut self, t: f64, i: usize) -> f64 {
-        self.ready_for(t);
-        self.view.dense_component_prepared(t, i * LANES + self.lane)
-    }
-    #[inline(always)]
-    fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         if !self.view.is_dense_ready() {
             (self.prep)(&mut *self.view);
         }
-        self.view.component_root_prepared(i * LANES + self.lane, g0, g1)
+        let lane = self.lane;
+        self.view.dense_root_prepared(comps.map(|i| i * LANES + lane), g, g0, g1)
     }
 }
 

@@ -46,10 +46,11 @@ pub(crate) trait LaneStep {
     fn piece(&self) -> ValvePiece;
     fn cylinder(&self) -> &Cylinder;
     fn dense(&mut self, t: f64) -> [f64; N_STATE];
-    fn dense_component(&mut self, t: f64, i: usize) -> f64;
-    /// Where component `i` of the continuous output crosses zero inside the step, from `g0` at
-    /// t0 to `g1` at t1 of opposite signs.
-    fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64;
+    /// Where g(t, y_c(t)) crosses zero inside the step, y_c the components `comps` of the
+    /// continuous output, from `g0` at t0 to `g1` at t1 of opposite signs; g returns its value
+    /// and its derivative in θ = (t − t0)/h from those of the components
+    /// ([`crate::ode::Method::dense_root`]).
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64;
 }
 
 impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
@@ -94,12 +95,8 @@ impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
         StepView::dense(self, t)
     }
     #[inline(always)]
-    fn dense_component(&mut self, t: f64, i: usize) -> f64 {
-        StepView::dense_component(self, t, i)
-    }
-    #[inline(always)]
-    fn component_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
-        StepView::component_root(self, i, g0, g1)
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        StepView::dense_root(self, comps, g, g0, g1)
     }
 }
 
@@ -154,7 +151,7 @@ impl Tracker {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
             if is_max || is_min {
-                let t = if v1 == 0.0 { t1 } else { step.component_root(V, v0, v1) };
+                let t = if v1 == 0.0 { t1 } else { step.dense_root([V], |_, y, d| (y[0], d[0]), v0, v1) };
                 let y = step.dense(t);
                 // With seal friction the piston sticks, and the smooth friction law lets it creep
                 // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no
@@ -195,7 +192,9 @@ impl Tracker {
             let g1 = cyl.commanded_speed(&piece, t1) - v1;
             if g0 * g1 < 0.0 && (self.could_extend(step, PL, self.pl) || self.could_extend(step, PU, self.pu)) {
                 let (speed, sign) = (cyl.inputs.speed, cyl.derived.sign);
-                let t = find_root(t0, t1, g0, g1, |t| sign * piece.at(t) * speed - step.dense_component(t, V));
+                // g = s u(t) v_s − v, u linear on the piece: dg/dθ = s u' h v_s − dv/dθ.
+                let du = sign * piece.slope * step.h() * speed;
+                let t = step.dense_root([V], |t, y, d| (sign * piece.at(t) * speed - y[0], du - d[0]), g0, g1);
                 let y = step.dense(t);
                 self.include(&y);
             }
@@ -203,10 +202,23 @@ impl Tracker {
         // |v| extrema: the acceleration of Eq. (1) changes sign inside the step.
         let (a0, a1) = (step.f0(V), step.f1(V));
         if a0 * a1 < 0.0 && self.could_extend(step, V, (-self.v_abs_max, self.v_abs_max)) {
-            let t = find_root(t0, t1, a0, a1, |t| {
-                let y = step.dense(t);
-                step.cylinder().rhs_on(&piece, t, &y)[V]
-            });
+            let t = if terms.any() {
+                find_root(t0, t1, a0, a1, |t| {
+                    let y = step.dense(t);
+                    step.cylinder().rhs_on(&piece, t, &y)[V]
+                })
+            } else {
+                // The paper model's acceleration (piston::acceleration, the same operations) is
+                // linear in (v, p_L, p_U): Newton on the dense polynomials.
+                let c = &step.cylinder().coeffs;
+                let (al, au, w, damp, inv_m) = (c.area_lower, c.area_upper, c.weight, c.damping, c.inv_mass);
+                step.dense_root(
+                    [V, PL, PU],
+                    |_, y, d| ((y[1] * al - y[2] * au - w - damp * y[0]) * inv_m, (d[1] * al - d[2] * au - damp * d[0]) * inv_m),
+                    a0,
+                    a1,
+                )
+            };
             let y = step.dense(t);
             self.include(&y);
         }

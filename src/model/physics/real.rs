@@ -30,7 +30,7 @@ pub trait Real:
     fn tanh(self) -> Self;
     /// Lane-wise x^e for one exponent.
     fn powf(self, e: f64) -> Self;
-    /// Lane-wise x^e, one exponent per lane.
+    /// Lane-wise x^e, one exponent per lane (no `powf` call where e = 1).
     fn pow(self, e: Self) -> Self;
     /// Lane-wise `self < o`.
     fn lt(self, o: Self) -> Self::Mask;
@@ -76,7 +76,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn pow(self, e: Self) -> Self {
-        f64::powf(self, e)
+        pow1(self, e)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> bool {
@@ -94,6 +94,24 @@ impl Real for f64 {
             b
         }
     }
+}
+
+/// x^e, without the `powf` call for e = 1 (the default polytropic index of the air term:
+/// x^1 = x exactly in IEEE arithmetic, NaN and infinities included, so the same bits).
+#[inline(always)]
+fn pow1(x: f64, e: f64) -> f64 {
+    if e == 1.0 {
+        x
+    } else {
+        powf_call(x, e)
+    }
+}
+
+/// `powf` behind a call LLVM cannot see through: inline, it would be speculated (called
+/// whatever e is, then selected), which is what [`pow1`] is there to avoid.
+#[inline(never)]
+fn powf_call(x: f64, e: f64) -> f64 {
+    x.powf(e)
 }
 
 /// `L` values of one quantity, one per transient of a batch. Element-wise operations on a fixed
@@ -180,7 +198,7 @@ impl<const L: usize> Real for Lanes<L> {
     }
     #[inline(always)]
     fn pow(self, e: Self) -> Self {
-        self.zip(e, f64::powf)
+        self.zip(e, pow1)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> [bool; L] {

@@ -1,5 +1,7 @@
 //! A/B of the single-lane path against the batched (SIMD lanes) path, interleaved in one
 //! process on one thread: `cargo run --release --example ab -- [CASES] [ROUNDS]`.
+//! With a third argument `simd`, the batched path on each SIMD path this CPU runs instead
+//! (`hydrosweep::simulate::batch::force_simd`), on thread CPU time, side by side.
 use hydrosweep::bench::workload_cases;
 use hydrosweep::simulate::{simulate_group, LaneWorkspace};
 use hydrosweep::simulate::{simulate_with, SolverSettings, Workspace};
@@ -18,9 +20,42 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+fn simd_paths(n: usize, rounds: usize) {
+    use hydrosweep::simulate::batch::{force_simd, SimdPath};
+    let cases = workload_cases(Some(n));
+    let refs: Vec<_> = cases.iter().collect();
+    let s = SolverSettings::default();
+    let paths: Vec<SimdPath> = SimdPath::ALL.into_iter().filter(|p| p.supported()).collect();
+    let mut rates: Vec<Vec<f64>> = vec![vec![]; paths.len()];
+    for r in 0..rounds {
+        let mut line = format!("round {r}:");
+        for (k, &p) in paths.iter().enumerate() {
+            force_simd(Some(p)).unwrap();
+            let mut lws = LaneWorkspace::default();
+            let c0 = cpu_now();
+            for chunk in refs.chunks(hydrosweep::simulate::GROUP) {
+                std::hint::black_box(simulate_group(chunk, &s, &mut lws));
+            }
+            let rate = n as f64 / (cpu_now() - c0);
+            line += &format!("  {} {rate:.0}/s", p.name());
+            rates[k].push(rate);
+        }
+        println!("{line}");
+    }
+    force_simd(None).unwrap();
+    let first = median(rates[0].clone());
+    for (k, p) in paths.iter().enumerate() {
+        let m = median(rates[k].clone());
+        println!("median (per thread-CPU-second) {}: {m:.0}/s, {:.3}x {}", p.name(), m / first, paths[0].name());
+    }
+}
+
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(2000);
     let rounds: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(3);
+    if std::env::args().nth(3).as_deref() == Some("simd") {
+        return simd_paths(n, rounds);
+    }
     let cases = workload_cases(Some(n));
     let refs: Vec<_> = cases.iter().collect();
     let s = SolverSettings::default();

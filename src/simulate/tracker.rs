@@ -120,11 +120,15 @@ impl Tracker {
         tr
     }
 
+    /// (Plain comparisons, not `f64::min`/`max`, whose NaN handling costs three instructions
+    /// each: the states seen here are accepted or interpolated ones, always finite.)
     #[inline(always)]
     fn include(&mut self, y: &[f64; N_STATE]) {
-        self.v_abs_max = self.v_abs_max.max(y[V].abs());
-        self.pl = (self.pl.0.min(y[PL]), self.pl.1.max(y[PL]));
-        self.pu = (self.pu.0.min(y[PU]), self.pu.1.max(y[PU]));
+        let lo = |a: f64, b: f64| if b < a { b } else { a };
+        let hi = |a: f64, b: f64| if b > a { b } else { a };
+        self.v_abs_max = hi(self.v_abs_max, y[V].abs());
+        self.pl = (lo(self.pl.0, y[PL]), hi(self.pl.1, y[PL]));
+        self.pu = (lo(self.pu.0, y[PU]), hi(self.pu.1, y[PU]));
     }
 
     /// Look at one accepted step.

@@ -22,8 +22,8 @@ use super::output::{failed, nan_linear};
 use super::tracker::{Extremum, LaneStep, Tracker};
 use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
 use crate::model::linear;
-use crate::model::physics::{self, Coeffs, Lanes};
-use crate::model::{Cylinder, ValvePiece, N_STATE};
+use crate::model::physics::{self, Coeffs, Lanes, Real};
+use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepView};
 
 /// Transients per batch.
@@ -194,6 +194,57 @@ impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b
 
 type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);
 
+/// The running extremes of the lanes' trackers side by side, for [`Tracker::begin`] on all
+/// lanes at once; a lane's [`Tracker::events`] gets its values stored before and loaded after.
+struct Running {
+    v_abs_max: Lanes<LANES>,
+    pl_lo: Lanes<LANES>,
+    pl_hi: Lanes<LANES>,
+    pu_lo: Lanes<LANES>,
+    pu_hi: Lanes<LANES>,
+    v_swing: Lanes<LANES>,
+}
+
+impl Running {
+    #[inline(always)]
+    fn load(tr: &[Tracker; LANES]) -> Self {
+        let g = |f: fn(&Tracker) -> f64| Lanes(std::array::from_fn(|l| f(&tr[l])));
+        Running {
+            v_abs_max: g(|t| t.v_abs_max),
+            pl_lo: g(|t| t.pl.0),
+            pl_hi: g(|t| t.pl.1),
+            pu_lo: g(|t| t.pu.0),
+            pu_hi: g(|t| t.pu.1),
+            v_swing: g(|t| t.v_swing),
+        }
+    }
+    #[inline(always)]
+    fn load_lane(&mut self, t: &Tracker, l: usize) {
+        self.v_abs_max.0[l] = t.v_abs_max;
+        (self.pl_lo.0[l], self.pl_hi.0[l]) = t.pl;
+        (self.pu_lo.0[l], self.pu_hi.0[l]) = t.pu;
+        self.v_swing.0[l] = t.v_swing;
+    }
+    #[inline(always)]
+    fn store(&self, t: &mut Tracker, l: usize) {
+        t.v_abs_max = self.v_abs_max.0[l];
+        t.pl = (self.pl_lo.0[l], self.pl_hi.0[l]);
+        t.pu = (self.pu_lo.0[l], self.pu_hi.0[l]);
+        t.v_swing = self.v_swing.0[l];
+    }
+    /// `Tracker::include` of the step's end, lane by lane the same comparisons.
+    #[inline(always)]
+    fn include(&mut self, v: Lanes<LANES>, pl: Lanes<LANES>, pu: Lanes<LANES>) {
+        let lo = |a: Lanes<LANES>, b: Lanes<LANES>| Lanes::select(b.lt(a), b, a);
+        let hi = |a: Lanes<LANES>, b: Lanes<LANES>| Lanes::select(b.gt(a), b, a);
+        self.v_abs_max = hi(self.v_abs_max, v.abs());
+        self.pl_lo = lo(self.pl_lo, pl);
+        self.pl_hi = hi(self.pl_hi, pl);
+        self.pu_lo = lo(self.pu_lo, pu);
+        self.pu_hi = hi(self.pu_hi, pu);
+    }
+}
+
 /// The body of a batched run, expanded into each dispatch path ([`run_batch_avx2`],
 /// [`run_batch_generic`]) so that the observer closure, defined inside the function with the
 /// target features, inherits them (a closure defined in a shared `#[inline(always)]` helper
@@ -216,14 +267,55 @@ macro_rules! run_batch_body {
         for e in ext.iter_mut() {
             e.clear();
         }
+        let mut run = Running::load(&trackers);
+        let (t_move, terms) = (cyls[0].inputs.t_move, cyls[0].terms());
         let (end, stats) = ode::integrate_inline::<Batch<'_, { $ext_terms }>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
             let mut prep = |v: &mut StepView<'_, Batch<'_, { $ext_terms }>, Dop853<NB>, NB>| v.prepare();
+            let d = step.data;
+            let q = |a: &[f64; NB], k: usize| Lanes::<LANES>(std::array::from_fn(|l| a[k * LANES + l]));
+            let (v0, v1) = (q(&d.y0, V), q(&d.y1, V));
+            // `Tracker::begin` on all lanes at once (same operations, lane by lane).
+            run.include(v1, q(&d.y1, PL), q(&d.y1, PU));
+            if d.t1 == t_move {
+                for l in 0..LANES {
+                    trackers[l].x_stop = d.y1[X * LANES + l];
+                }
+            }
+            let post_stop = d.t0 >= t_move;
+            if post_stop && terms.friction {
+                run.v_swing = run.v_swing.max(v0.abs());
+            }
+            // The sign tests of `Tracker::events`, all lanes at once: a lane with none has
+            // nothing to do there (most steps of most lanes).
+            let flips = |g0: Lanes<LANES>, g1: Lanes<LANES>| (g0 * g1).lt(Lanes::splat(0.0));
+            let mut busy = flips(q(&d.f0, V), q(&d.f1, V));
+            let or = |a: &mut [bool; LANES], b: [bool; LANES]| (0..LANES).for_each(|l| a[l] |= b[l]);
+            if post_stop {
+                // An x extremum: v changes sign.
+                or(&mut busy, std::array::from_fn(|l| (v0.0[l] > 0.0 && v1.0[l] <= 0.0) || (v0.0[l] < 0.0 && v1.0[l] >= 0.0)));
+            }
+            if terms.flows() {
+                or(&mut busy, flips(q(&d.f0, PL), q(&d.f1, PL)));
+                or(&mut busy, flips(q(&d.f0, PU), q(&d.f1, PU)));
+            } else if !post_stop {
+                let (piece, c) = (*step.piece, &sys.coeffs);
+                let g0 = physics::valve::commanded_speed(c, piece.at(d.t0)) - v0;
+                let g1 = physics::valve::commanded_speed(c, piece.at(d.t1)) - v1;
+                or(&mut busy, flips(g0, g1));
+            }
             for l in 0..LANES {
-                let mut lv = LaneView { view: &mut *step, prep: &mut prep, lane: l, cyl: cyls[l] };
-                trackers[l].observe(&mut lv, &mut ext[l]);
+                if busy[l] {
+                    run.store(&mut trackers[l], l);
+                    let mut lv = LaneView { view: &mut *step, prep: &mut prep, lane: l, cyl: cyls[l] };
+                    trackers[l].events(&mut lv, &mut ext[l]);
+                    run.load_lane(&trackers[l], l);
+                }
             }
             Ok(())
         });
+        for (l, tr) in trackers.iter_mut().enumerate() {
+            run.store(tr, l);
+        }
         (end.map(|_| trackers), stats)
     }};
 }

@@ -131,24 +131,38 @@ impl Tracker {
         self.pu = (lo(self.pu.0, y[PU]), hi(self.pu.1, y[PU]));
     }
 
-    /// Look at one accepted step.
+    /// Look at one accepted step: [`Tracker::begin`], then [`Tracker::events`].
     #[inline(always)]
     pub(crate) fn observe<L: LaneStep>(&mut self, step: &mut L, extrema: &mut Vec<Extremum>) {
-        let (t0, t1) = (step.t0(), step.t1());
-        let piece: ValvePiece = step.piece();
         let y1: [f64; N_STATE] = [step.y1(0), step.y1(1), step.y1(2), step.y1(3)];
-        self.include(&y1);
+        self.begin(step.t0(), step.t1(), &y1, step.y0(V));
+        self.events(step, extrema);
+    }
+
+    /// The part of [`Tracker::observe`] every step needs: the step's end into the running
+    /// extremes, x(T), the creep filter's |v| (the batched lanes do it for all lanes at once,
+    /// the same operations: `super::batch`).
+    #[inline(always)]
+    pub(crate) fn begin(&mut self, t0: f64, t1: f64, y1: &[f64; N_STATE], v0: f64) {
+        self.include(y1);
         if t1 == self.t_move {
             self.x_stop = y1[X];
         }
-
-        let post_stop = t0 >= self.t_move;
-        let (v0, v1) = (step.y0(V), y1[V]);
-
-        let terms = self.terms;
-        if post_stop && terms.friction {
+        if t0 >= self.t_move && self.terms.friction {
             self.v_swing = self.v_swing.max(v0.abs());
         }
+    }
+
+    /// The events inside the step, after [`Tracker::begin`]. A step with none of the sign
+    /// changes tested here (v after the stop; dp/dt with flows, else v − s u v_s before the
+    /// stop; dv/dt) changes nothing, so a caller that tests them first may skip the call.
+    #[inline(always)]
+    pub(crate) fn events<L: LaneStep>(&mut self, step: &mut L, extrema: &mut Vec<Extremum>) {
+        let (t0, t1) = (step.t0(), step.t1());
+        let piece: ValvePiece = step.piece();
+        let post_stop = t0 >= self.t_move;
+        let (v0, v1) = (step.y0(V), step.y1(V));
+        let terms = self.terms;
         // x extrema in the post-stop window: v changes sign. With the valve closed the pressures
         // are stationary at the same instant (dp/dt ∝ −v), so this root serves them too.
         if post_stop {

@@ -194,15 +194,16 @@ const D: [[f64; 12]; 4] = [
 /// Dormand–Prince 8(5,3) with its 7th-order dense output.
 #[derive(Debug, Clone, Copy)]
 pub struct Dop853<const N: usize> {
-    /// Stages 2..=12 of the last attempt (`k[0]` is stage 2).
-    k: [[f64; N]; 11],
+    /// Stages 6..=12 of the last attempt (`k[0]` is stage 6), the ones the dense output needs;
+    /// written in place by the attempt (stages 2..=5 stay local).
+    k: [[f64; N]; 7],
     /// Dense coefficients 5..=8 of `CONTD8` (1..=4 are taken from the step's ends).
     r: [[f64; N]; 4],
 }
 
 impl<const N: usize> Default for Dop853<N> {
     fn default() -> Self {
-        Dop853 { k: [[0.0; N]; 11], r: [[0.0; N]; 4] }
+        Dop853 { k: [[0.0; N]; 7], r: [[0.0; N]; 4] }
     }
 }
 
@@ -227,6 +228,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         opts: &Options<N>,
         n_rhs: &mut u64,
     ) -> Attempt<N> {
+        let [k6, k7, k8, k9, k10, k11, k12] = &mut self.k;
         let mut s = [0.0; N];
         for i in 0..N {
             s[i] = y[i] + h * A21 * k1[i];
@@ -247,19 +249,19 @@ impl<const N: usize> Method<N> for Dop853<N> {
         for i in 0..N {
             s[i] = y[i] + h * (A61 * k1[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        let k6 = sys.rhs(piece, t + C6 * h, &s);
+        *k6 = sys.rhs(piece, t + C6 * h, &s);
         for i in 0..N {
             s[i] = y[i] + h * (A71 * k1[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        let k7 = sys.rhs(piece, t + C7 * h, &s);
+        *k7 = sys.rhs(piece, t + C7 * h, &s);
         for i in 0..N {
             s[i] = y[i] + h * (A81 * k1[i] + A84 * k4[i] + A85 * k5[i] + A86 * k6[i] + A87 * k7[i]);
         }
-        let k8 = sys.rhs(piece, t + C8 * h, &s);
+        *k8 = sys.rhs(piece, t + C8 * h, &s);
         for i in 0..N {
             s[i] = y[i] + h * (A91 * k1[i] + A94 * k4[i] + A95 * k5[i] + A96 * k6[i] + A97 * k7[i] + A98 * k8[i]);
         }
-        let k9 = sys.rhs(piece, t + C9 * h, &s);
+        *k9 = sys.rhs(piece, t + C9 * h, &s);
         for i in 0..N {
             s[i] = y[i]
                 + h * (A101 * k1[i]
@@ -270,7 +272,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + A108 * k8[i]
                     + A109 * k9[i]);
         }
-        let k10 = sys.rhs(piece, t + C10 * h, &s);
+        *k10 = sys.rhs(piece, t + C10 * h, &s);
         for i in 0..N {
             s[i] = y[i]
                 + h * (A111 * k1[i]
@@ -282,7 +284,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + A119 * k9[i]
                     + A1110 * k10[i]);
         }
-        let k11 = sys.rhs(piece, t + C11 * h, &s);
+        *k11 = sys.rhs(piece, t + C11 * h, &s);
         for i in 0..N {
             s[i] = y[i]
                 + h * (A121 * k1[i]
@@ -295,7 +297,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + A1210 * k10[i]
                     + A1211 * k11[i]);
         }
-        let k12 = sys.rhs(piece, t + h, &s);
+        *k12 = sys.rhs(piece, t + h, &s);
         *n_rhs += 11;
 
         // The 8th-order solution and the two error estimates, scaled as in `error_norm`, summed
@@ -306,6 +308,11 @@ impl<const N: usize> Method<N> for Dop853<N> {
         let mut y_new = [0.0; N];
         let mut sum5 = [0.0; MAX_LANES];
         let mut sum3 = [0.0; MAX_LANES];
+        // First element by element (straight-line vector arithmetic over all N), then the
+        // per-lane sums in the order of i (component i is in lane i % lanes): the same bits as
+        // one pass accumulating `sum[i % lanes]`, which compiles to scalar code.
+        let mut e5sq = [0.0; N];
+        let mut e3sq = [0.0; N];
         for i in 0..N {
             let bk = B1 * k1[i]
                 + B6 * k6[i]
@@ -328,8 +335,14 @@ impl<const N: usize> Method<N> for Dop853<N> {
                     + ER11 * k11[i]
                     + ER12 * k12[i])
                 / sc;
-            sum5[i % lanes] += e5 * e5;
-            sum3[i % lanes] += e3 * e3;
+            e5sq[i] = e5 * e5;
+            e3sq[i] = e3 * e3;
+        }
+        for q in 0..N / lanes {
+            for l in 0..lanes {
+                sum5[l] += e5sq[q * lanes + l];
+                sum3[l] += e3sq[q * lanes + l];
+            }
         }
         // Hairer: err = |h|·Σ5 / sqrt(N·(Σ5 + 0.01·Σ3)) with the sums over the stage combinations
         // without h. With the h-scaled RMS norms e5² = h²Σ5/N, e3² = h²Σ3/N this is exactly
@@ -352,7 +365,6 @@ impl<const N: usize> Method<N> for Dop853<N> {
             err = f64::NAN;
         }
 
-        self.k = [k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12];
         Attempt { y_new, err }
     }
 
@@ -369,12 +381,12 @@ impl<const N: usize> Method<N> for Dop853<N> {
         sys.rhs(piece, t_new, y_new)
     }
 
-    #[inline]
+    #[inline(always)]
     fn prepare_dense<S: OdeSystem<N>>(&mut self, sys: &S, piece: &S::Piece, st: &StepData<N>, n_rhs: &mut u64) {
         let (t, h, y) = (st.t0, st.h, &st.y0);
         let k1 = &st.f0;
         let k13 = &st.f1;
-        let [_, _, _, _, k6, k7, k8, k9, k10, k11, k12] = &self.k;
+        let [k6, k7, k8, k9, k10, k11, k12] = &self.k;
         let mut s = [0.0; N];
         for i in 0..N {
             s[i] = y[i]
@@ -441,7 +453,80 @@ impl<const N: usize> Method<N> for Dop853<N> {
         err.sqrt().sqrt().sqrt()
     }
 
-    #[inline]
+    /// Safeguarded Newton on the degree-7 polynomials of the continuous output in θ, each
+    /// component's value and slope evaluated together in the nested form of `CONTD8` (the
+    /// values are those of [`Method::dense_component`], bit for bit): from the secant guess,
+    /// quadratic convergence in ~3 evaluations where Illinois took ~8; a step leaving the
+    /// bracket bisects it instead. Stops when the correction is below 1e-13 of the step (the
+    /// Illinois tolerance was 1e-11).
+    #[inline(always)]
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(
+        &self,
+        st: &StepData<N>,
+        comps: [usize; K],
+        g: G,
+        g0: f64,
+        g1: f64,
+    ) -> f64 {
+        let h = st.h;
+        // Per component: y0, ydiff, bspl, r4..r8.
+        let coef: [[f64; 8]; K] = std::array::from_fn(|k| {
+            let i = comps[k];
+            let y0 = st.y0[i];
+            let ydiff = st.y1[i] - y0;
+            let bspl = h * st.f0[i] - ydiff;
+            let r4 = ydiff - h * st.f1[i] - bspl;
+            [y0, ydiff, bspl, r4, self.r[0][i], self.r[1][i], self.r[2][i], self.r[3][i]]
+        });
+        // p(θ) = y0 + θ(ydiff + θ'(bspl + θ(r4 + θ'(r5 + θ(r6 + θ'(r7 + θ r8)))))), θ' = 1 − θ;
+        // inside out, each level q ← c + m·q with m = θ or θ' (dm/dθ = ±1).
+        let eval = |s: f64| {
+            let s1 = 1.0 - s;
+            let mut val = [0.0; K];
+            let mut der = [0.0; K];
+            for k in 0..K {
+                let [y0, ydiff, bspl, r4, r5, r6, r7, r8] = coef[k];
+                let (q, dq) = (r7 + s * r8, r8);
+                let (q, dq) = (r6 + s1 * q, s1 * dq - q);
+                let (q, dq) = (r5 + s * q, q + s * dq);
+                let (q, dq) = (r4 + s1 * q, s1 * dq - q);
+                let (q, dq) = (bspl + s * q, q + s * dq);
+                let (q, dq) = (ydiff + s1 * q, s1 * dq - q);
+                val[k] = y0 + s * q;
+                der[k] = q + s * dq;
+            }
+            g(st.t0 + s * h, &val, &der)
+        };
+        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+        let positive_at_a = g0 > 0.0;
+        let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
+        if !(s > 0.0 && s < 1.0) {
+            s = 0.5;
+        }
+        for _ in 0..60 {
+            let (p, dp) = eval(s);
+            if p == 0.0 {
+                break;
+            }
+            if (p > 0.0) == positive_at_a {
+                a = s;
+            } else {
+                b = s;
+            }
+            let mut next = s - p / dp;
+            if !(next > a && next < b) {
+                next = 0.5 * (a + b);
+            }
+            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
+            s = next;
+            if done {
+                break;
+            }
+        }
+        (st.t0 + s * h).clamp(st.t0, st.t1)
+    }
+
+    #[inline(always)]
     fn dense_component(&self, st: &StepData<N>, theta: f64, i: usize) -> f64 {
         let (s, s1, h) = (theta, 1.0 - theta, st.h);
         let [r5, r6, r7, r8] = &self.r;
@@ -451,6 +536,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         st.y0[i] + s * (ydiff + s1 * (bspl + s * (r4 + s1 * (r5[i] + s * (r6[i] + s1 * (r7[i] + s * r8[i]))))))
     }
 
+    #[inline(always)]
     fn dense(&self, st: &StepData<N>, theta: f64) -> [f64; N] {
         let s = theta;
         let s1 = 1.0 - theta;

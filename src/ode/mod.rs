@@ -186,6 +186,35 @@ pub trait Method<const N: usize>: Default {
         self.dense(step, theta)[i]
     }
 
+    /// The time in the accepted step where g(t, y_c(t)) crosses zero, y_c the components
+    /// `comps` of the continuous output, g's values at the step's ends being `g0` and `g1` of
+    /// opposite signs; `prepare_dense` came first. `g(t, y_c, y_c')` returns g and its
+    /// derivative in θ = (t − t0)/h given those of the components (a method that has them may
+    /// use Newton). The default is Illinois ([`events::find_root`]) on the values alone.
+    #[inline]
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(
+        &self,
+        st: &StepData<N>,
+        comps: [usize; K],
+        g: G,
+        g0: f64,
+        g1: f64,
+    ) -> f64 {
+        events::find_root(st.t0, st.t1, g0, g1, |t| {
+            let y: [f64; K] = std::array::from_fn(|k| {
+                let i = comps[k];
+                if t == st.t0 {
+                    st.y0[i]
+                } else if t == st.t1 {
+                    st.y1[i]
+                } else {
+                    self.dense_component(st, (t - st.t0) / st.h, i)
+                }
+            });
+            g(t, &y, &[0.0; K]).0
+        })
+    }
+
     /// err^(ERR_EXPONENT − BETA_WEIGHT·β), the controller's power of the current error.
     /// A method may override it with something cheaper than `powf` (it runs every step).
     #[inline(always)]
@@ -256,6 +285,51 @@ impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
             self.dense_ready = true;
         }
         self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
+    }
+
+    /// Whether the continuous output of the step is ready ([`StepView::prepare`] has run).
+    #[inline(always)]
+    pub fn is_dense_ready(&self) -> bool {
+        self.dense_ready
+    }
+
+    /// Make the continuous output ready (what the first interior [`StepView::dense`] does), once
+    /// per step. For a caller that wants the preparation in a function of its own (compiled
+    /// with its target features) and the evaluations inline ([`StepView::dense_component_prepared`]).
+    #[inline(always)]
+    pub fn prepare(&mut self) {
+        if !self.dense_ready {
+            self.method.prepare_dense(self.sys, self.piece, self.data, self.n_rhs);
+            self.dense_ready = true;
+        }
+    }
+
+    /// [`StepView::dense_component`] when `t` is an end of the step or [`StepView::prepare`]
+    /// has run: the same value, without the preparation's code.
+    #[inline(always)]
+    pub fn dense_component_prepared(&self, t: f64, i: usize) -> f64 {
+        if t == self.data.t0 {
+            return self.data.y0[i];
+        }
+        if t == self.data.t1 {
+            return self.data.y1[i];
+        }
+        debug_assert!(self.dense_ready, "dense_component_prepared before prepare");
+        self.method.dense_component(self.data, (t - self.data.t0) / self.data.h, i)
+    }
+
+    /// Where g(t, y_c(t)) crosses zero inside the step ([`Method::dense_root`]).
+    #[inline]
+    pub fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        self.prepare();
+        self.method.dense_root(self.data, comps, g, g0, g1)
+    }
+
+    /// [`StepView::dense_root`] once [`StepView::prepare`] has run.
+    #[inline(always)]
+    pub fn dense_root_prepared<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        debug_assert!(self.dense_ready, "dense_root_prepared before prepare");
+        self.method.dense_root(self.data, comps, g, g0, g1)
     }
 
     /// The system being integrated.

@@ -10,7 +10,9 @@
 //! The right-hand side of each lane is bit-identical to the single-lane one; the lanes differ
 //! from single runs only through the shared step sequence.
 //!
-//! On x86-64 the batched step loop is compiled a second time with AVX2 and chosen at run time.
+//! On x86-64 the batched step loop (the integrator, the right-hand side, the dense output and
+//! the event tracking) is compiled once per instruction set (generic, AVX2, AVX-512) and chosen
+//! at run time ([`SimdPath`]; `HYDROSWEEP_SIMD` forces one). The lane count is the same on all.
 //!
 //! Grouping ([`simulate_group`]): consecutive cases of the slice with the same
 //! (t_ramp, t_move, t_end), `LANES` at a time; the rest run singly, and so do the lanes of a
@@ -20,9 +22,9 @@ use super::output::{failed, nan_linear};
 use super::tracker::{Extremum, LaneStep, Tracker};
 use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
 use crate::model::linear;
-use crate::model::physics::{self, Coeffs, Lanes};
-use crate::model::{Cylinder, ValvePiece, N_STATE};
-use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepData, StepView};
+use crate::model::physics::{self, Coeffs, Lanes, Real};
+use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
+use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepView};
 
 /// Transients per batch.
 pub const LANES: usize = 4;
@@ -30,18 +32,18 @@ pub const LANES: usize = 4;
 const NB: usize = N_STATE * LANES;
 
 /// `LANES` cylinders as one system, SoA: component `q·LANES + l` is state q of lane l.
-struct Batch<'a> {
+struct Batch<'a, const EXT: bool> {
     cyls: [&'a Cylinder; LANES],
     coeffs: Coeffs<Lanes<LANES>>,
 }
 
-impl<'a> Batch<'a> {
+impl<'a, const EXT: bool> Batch<'a, EXT> {
     fn new(cyls: [&'a Cylinder; LANES]) -> Self {
         Batch { cyls, coeffs: Coeffs::gather(std::array::from_fn(|l| &cyls[l].coeffs)) }
     }
 }
 
-impl OdeSystem<NB> for Batch<'_> {
+impl<const EXT: bool> OdeSystem<NB> for Batch<'_, EXT> {
     type Piece = ValvePiece;
     const LANES: usize = LANES;
 
@@ -55,12 +57,29 @@ impl OdeSystem<NB> for Batch<'_> {
     #[inline(always)]
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; NB]) -> [f64; NB] {
         let q = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| y[k * LANES + l]));
-        let f = physics::rhs(&self.coeffs, piece.at(t), piece.held, [q(0), q(1), q(2), q(3)]);
+        // `EXT` is `coeffs.extended`, fixed per batch: the paper model's loop has no branch.
+        let f = if EXT {
+            physics::rhs_extended(&self.coeffs, piece.at(t), piece.held, [q(0), q(1), q(2), q(3)])
+        } else {
+            physics::rhs_paper(&self.coeffs, piece.at(t), [q(0), q(1), q(2), q(3)])
+        };
         std::array::from_fn(|i| f[i / LANES].0[i % LANES])
     }
 
-    #[inline]
+    #[inline(always)]
     fn check(&self, t: f64, y: &[f64; NB]) -> Result<(), &'static str> {
+        if !EXT {
+            // The paper model's domain (`Cylinder::check`: both chamber volumes positive), on
+            // all lanes at once; only a batch that leaves it goes lane by lane for the message.
+            let c = &self.coeffs;
+            let ok = (0..LANES).fold(true, |ok, l| {
+                let x = y[l];
+                ok & (x + c.dead.0[l] > 0.0) & (c.stroke.0[l] - x + c.dead.0[l] > 0.0)
+            });
+            if ok {
+                return Ok(());
+            }
+        }
         for l in 0..LANES {
             self.cyls[l].check(t, &lane_of(y, l))?;
         }
@@ -90,18 +109,57 @@ fn lane_of(y: &[f64; NB], l: usize) -> [f64; N_STATE] {
     std::array::from_fn(|q| y[q * LANES + l])
 }
 
-/// One lane's view of a batched step, for [`Tracker::observe`].
-struct LaneView<'v, 'a, 'b, M: Method<NB>> {
-    view: &'v mut StepView<'a, Batch<'b>, M, NB>,
+/// One lane's view of a batched step, for [`Tracker::observe`]: reads the lane's components of
+/// the batch's SoA step in place, and its continuous output component by component (the same
+/// expression per component as the full dense output, so the same bits).
+/// `prep` makes the continuous output ready: a closure defined in the dispatch path, so the
+/// preparation (three stages) is compiled once per path with its target features, not inline
+/// at every evaluation.
+struct LaneView<'v, 'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b, EXT>, M, NB>)> {
+    view: &'v mut StepView<'a, Batch<'b, EXT>, M, NB>,
+    prep: &'v mut P,
     lane: usize,
-    data: StepData<N_STATE>,
     cyl: &'v Cylinder,
 }
 
-impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
+impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b, EXT>, M, NB>)> LaneView<'_, 'a, 'b, EXT, M, P> {
+    /// Make the continuous output ready unless `t` is an end of the step.
     #[inline(always)]
-    fn data(&self) -> &StepData<N_STATE> {
-        &self.data
+    fn ready_for(&mut self, t: f64) {
+        if t != self.view.data.t0 && t != self.view.data.t1 && !self.view.is_dense_ready() {
+            (self.prep)(&mut *self.view);
+        }
+    }
+}
+
+impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b, EXT>, M, NB>)> LaneStep for LaneView<'_, 'a, 'b, EXT, M, P> {
+    #[inline(always)]
+    fn t0(&self) -> f64 {
+        self.view.data.t0
+    }
+    #[inline(always)]
+    fn t1(&self) -> f64 {
+        self.view.data.t1
+    }
+    #[inline(always)]
+    fn h(&self) -> f64 {
+        self.view.data.h
+    }
+    #[inline(always)]
+    fn y0(&self, i: usize) -> f64 {
+        self.view.data.y0[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn y1(&self, i: usize) -> f64 {
+        self.view.data.y1[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn f0(&self, i: usize) -> f64 {
+        self.view.data.f0[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn f1(&self, i: usize) -> f64 {
+        self.view.data.f1[i * LANES + self.lane]
     }
     #[inline(always)]
     fn piece(&self) -> ValvePiece {
@@ -111,75 +169,315 @@ impl<M: Method<NB>> LaneStep for LaneView<'_, '_, '_, M> {
     fn cylinder(&self) -> &Cylinder {
         self.cyl
     }
-    #[inline]
+    #[inline(always)]
     fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        lane_of(&self.view.dense(t), self.lane)
+        self.ready_for(t);
+        // (An array literal, not `array::from_fn`, which is not always inlined: out of line it
+        // would be compiled without the dispatch path's target features.)
+        let (v, l) = (&*self.view, self.lane);
+        [
+            v.dense_component_prepared(t, l),
+            v.dense_component_prepared(t, LANES + l),
+            v.dense_component_prepared(t, 2 * LANES + l),
+            v.dense_component_prepared(t, 3 * LANES + l),
+        ]
     }
-    #[inline]
-    fn dense_component(&mut self, t: f64, i: usize) -> f64 {
-        self.view.dense_component(t, i * LANES + self.lane)
+    #[inline(always)]
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        if !self.view.is_dense_ready() {
+            (self.prep)(&mut *self.view);
+        }
+        let lane = self.lane;
+        self.view.dense_root_prepared(comps.map(|i| i * LANES + lane), g, g0, g1)
     }
 }
 
 type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);
 
-#[inline(always)]
-fn run_batch_body(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    let sys = Batch::new(cyls);
-    let single = settings.options();
-    let opts = Options::<NB> {
-        rtol: single.rtol,
-        atol: std::array::from_fn(|i| single.atol[i / LANES]),
-        max_steps: single.max_steps,
-        h_max: single.h_max,
-    };
-    let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
-    let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
-    let (bp, nbp) = cyls[0].breakpoints();
-    let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
-    for e in ext.iter_mut() {
-        e.clear();
-    }
-    let (end, stats) = ode::integrate_inline::<Batch<'_>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
-        for l in 0..LANES {
-            let d = step.data;
-            let data = StepData {
-                t0: d.t0,
-                t1: d.t1,
-                h: d.h,
-                y0: lane_of(&d.y0, l),
-                y1: lane_of(&d.y1, l),
-                f0: lane_of(&d.f0, l),
-                f1: lane_of(&d.f1, l),
-            };
-            let mut lv = LaneView { view: &mut *step, lane: l, data, cyl: cyls[l] };
-            trackers[l].observe(&mut lv, &mut ext[l]);
+/// The running extremes of the lanes' trackers side by side, for [`Tracker::begin`] on all
+/// lanes at once; a lane's [`Tracker::events`] gets its values stored before and loaded after.
+struct Running {
+    v_abs_max: Lanes<LANES>,
+    pl_lo: Lanes<LANES>,
+    pl_hi: Lanes<LANES>,
+    pu_lo: Lanes<LANES>,
+    pu_hi: Lanes<LANES>,
+    v_swing: Lanes<LANES>,
+}
+
+impl Running {
+    #[inline(always)]
+    fn load(tr: &[Tracker; LANES]) -> Self {
+        let g = |f: fn(&Tracker) -> f64| Lanes(std::array::from_fn(|l| f(&tr[l])));
+        Running {
+            v_abs_max: g(|t| t.v_abs_max),
+            pl_lo: g(|t| t.pl.0),
+            pl_hi: g(|t| t.pl.1),
+            pu_lo: g(|t| t.pu.0),
+            pu_hi: g(|t| t.pu.1),
+            v_swing: g(|t| t.v_swing),
         }
-        Ok(())
-    });
-    (end.map(|_| trackers), stats)
+    }
+    #[inline(always)]
+    fn load_lane(&mut self, t: &Tracker, l: usize) {
+        self.v_abs_max.0[l] = t.v_abs_max;
+        (self.pl_lo.0[l], self.pl_hi.0[l]) = t.pl;
+        (self.pu_lo.0[l], self.pu_hi.0[l]) = t.pu;
+        self.v_swing.0[l] = t.v_swing;
+    }
+    #[inline(always)]
+    fn store(&self, t: &mut Tracker, l: usize) {
+        t.v_abs_max = self.v_abs_max.0[l];
+        t.pl = (self.pl_lo.0[l], self.pl_hi.0[l]);
+        t.pu = (self.pu_lo.0[l], self.pu_hi.0[l]);
+        t.v_swing = self.v_swing.0[l];
+    }
+    /// `Tracker::include` of the step's end, lane by lane the same comparisons.
+    #[inline(always)]
+    fn include(&mut self, v: Lanes<LANES>, pl: Lanes<LANES>, pu: Lanes<LANES>) {
+        let lo = |a: Lanes<LANES>, b: Lanes<LANES>| Lanes::select(b.lt(a), b, a);
+        let hi = |a: Lanes<LANES>, b: Lanes<LANES>| Lanes::select(b.gt(a), b, a);
+        self.v_abs_max = hi(self.v_abs_max, v.abs());
+        self.pl_lo = lo(self.pl_lo, pl);
+        self.pl_hi = hi(self.pl_hi, pl);
+        self.pu_lo = lo(self.pu_lo, pu);
+        self.pu_hi = hi(self.pu_hi, pu);
+    }
+}
+
+/// The body of a batched run, expanded into each dispatch path ([`run_batch_avx2`],
+/// [`run_batch_generic`]) so that the observer closure, defined inside the function with the
+/// target features, inherits them (a closure defined in a shared `#[inline(always)]` helper
+/// would be compiled once, without them).
+macro_rules! run_batch_body {
+    ($ext_terms:expr, $cyls:expr, $settings:expr, $ext:expr) => {{
+        let (cyls, settings, ext): ([&Cylinder; LANES], &SolverSettings, &mut [Vec<Extremum>; LANES]) = ($cyls, $settings, $ext);
+        let sys = Batch::<{ $ext_terms }>::new(cyls);
+        let single = settings.options();
+        let opts = Options::<NB> {
+            rtol: single.rtol,
+            atol: std::array::from_fn(|i| single.atol[i / LANES]),
+            max_steps: single.max_steps,
+            h_max: single.h_max,
+        };
+        let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
+        let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
+        let (bp, nbp) = cyls[0].breakpoints();
+        let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
+        for e in ext.iter_mut() {
+            e.clear();
+        }
+        let mut run = Running::load(&trackers);
+        let (t_move, terms) = (cyls[0].inputs.t_move, cyls[0].terms());
+        let (end, stats) = ode::integrate_inline::<Batch<'_, { $ext_terms }>, Dop853<NB>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step| {
+            let mut prep = |v: &mut StepView<'_, Batch<'_, { $ext_terms }>, Dop853<NB>, NB>| v.prepare();
+            let d = step.data;
+            let q = |a: &[f64; NB], k: usize| Lanes::<LANES>(std::array::from_fn(|l| a[k * LANES + l]));
+            let (v0, v1) = (q(&d.y0, V), q(&d.y1, V));
+            // `Tracker::begin` on all lanes at once (same operations, lane by lane).
+            run.include(v1, q(&d.y1, PL), q(&d.y1, PU));
+            if d.t1 == t_move {
+                for l in 0..LANES {
+                    trackers[l].x_stop = d.y1[X * LANES + l];
+                }
+            }
+            let post_stop = d.t0 >= t_move;
+            if post_stop && terms.friction {
+                run.v_swing = run.v_swing.max(v0.abs());
+            }
+            // The sign tests of `Tracker::events`, all lanes at once: a lane with none has
+            // nothing to do there (most steps of most lanes).
+            let flips = |g0: Lanes<LANES>, g1: Lanes<LANES>| (g0 * g1).lt(Lanes::splat(0.0));
+            let mut busy = flips(q(&d.f0, V), q(&d.f1, V));
+            let or = |a: &mut [bool; LANES], b: [bool; LANES]| (0..LANES).for_each(|l| a[l] |= b[l]);
+            if post_stop {
+                // An x extremum: v changes sign.
+                or(&mut busy, std::array::from_fn(|l| (v0.0[l] > 0.0 && v1.0[l] <= 0.0) || (v0.0[l] < 0.0 && v1.0[l] >= 0.0)));
+            }
+            if terms.flows() {
+                or(&mut busy, flips(q(&d.f0, PL), q(&d.f1, PL)));
+                or(&mut busy, flips(q(&d.f0, PU), q(&d.f1, PU)));
+            } else if !post_stop {
+                let (piece, c) = (*step.piece, &sys.coeffs);
+                let g0 = physics::valve::commanded_speed(c, piece.at(d.t0)) - v0;
+                let g1 = physics::valve::commanded_speed(c, piece.at(d.t1)) - v1;
+                or(&mut busy, flips(g0, g1));
+            }
+            for l in 0..LANES {
+                if busy[l] {
+                    run.store(&mut trackers[l], l);
+                    let mut lv = LaneView { view: &mut *step, prep: &mut prep, lane: l, cyl: cyls[l] };
+                    trackers[l].events(&mut lv, &mut ext[l]);
+                    run.load_lane(&trackers[l], l);
+                }
+            }
+            Ok(())
+        });
+        for (l, tr) in trackers.iter_mut().enumerate() {
+            run.store(tr, l);
+        }
+        (end.map(|_| trackers), stats)
+    }};
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run_batch_avx2(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    run_batch_body(cyls, settings, ext)
+unsafe fn run_batch_avx2<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body!(EXT, cyls, settings, ext)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn run_batch_avx512<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body!(EXT, cyls, settings, ext)
 }
 
 #[inline(never)]
-fn run_batch_generic(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    run_batch_body(cyls, settings, ext)
+fn run_batch_generic<const EXT: bool>(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_body!(EXT, cyls, settings, ext)
+}
+
+/// The instruction-set paths of the batched step loop, chosen at run time ([`SimdPath::current`]).
+///
+/// The lane count ([`LANES`]) is the same on every path and every machine: the lanes share their
+/// steps, so the lane count decides the step sequence, and a fixed one gives the same dataset on
+/// every machine. A wider instruction set only computes the same lanes faster. Every path runs
+/// the same source with IEEE operations rounded per element (Rust never contracts a multiply
+/// and an add into an FMA), so all paths give the same bits (tests/lanes_paths.rs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimdPath {
+    /// Plain x86-64 (SSE2) or whatever the target's baseline is.
+    Generic,
+    /// AVX2 (x86-64).
+    Avx2,
+    /// AVX-512F (x86-64).
+    Avx512,
+}
+
+impl SimdPath {
+    /// Every path, from the narrowest.
+    pub const ALL: [SimdPath; 3] = [SimdPath::Generic, SimdPath::Avx2, SimdPath::Avx512];
+
+    /// The name `HYDROSWEEP_SIMD` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdPath::Generic => "generic",
+            SimdPath::Avx2 => "avx2",
+            SimdPath::Avx512 => "avx512",
+        }
+    }
+
+    /// The path named `s` (as [`SimdPath::name`] gives it).
+    pub fn parse(s: &str) -> Option<SimdPath> {
+        SimdPath::ALL.into_iter().find(|p| p.name() == s.trim().to_ascii_lowercase())
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn supported(self) -> bool {
+        match self {
+            SimdPath::Generic => true,
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The widest path this CPU runs.
+    pub fn best() -> SimdPath {
+        SimdPath::ALL.into_iter().rev().find(|p| p.supported()).unwrap_or(SimdPath::Generic)
+    }
+
+    /// What the environment asks for: `HYDROSWEEP_SIMD=generic|avx2|avx512`, or the older
+    /// `HYDROSWEEP_NO_AVX2` (any value: generic). `Err` names a value that is not a path.
+    pub fn requested() -> Result<Option<SimdPath>, String> {
+        if let Some(v) = std::env::var_os("HYDROSWEEP_SIMD") {
+            let v = v.to_string_lossy();
+            return SimdPath::parse(&v).map(Some).ok_or_else(|| format!("HYDROSWEEP_SIMD={v} is not one of generic, avx2, avx512"));
+        }
+        Ok(std::env::var_os("HYDROSWEEP_NO_AVX2").map(|_| SimdPath::Generic))
+    }
+
+    /// The path the batched runs take: [`force_simd`] if set, else the environment's request
+    /// ([`SimdPath::requested`]) if this CPU runs it, else [`SimdPath::best`]. A request this
+    /// CPU cannot run, or that is not a path, falls back to the best path with one warning on
+    /// stderr (the outputs are the same on every path).
+    pub fn current() -> SimdPath {
+        match FORCED.load(Ordering::Relaxed) {
+            1 => return SimdPath::Generic,
+            2 => return SimdPath::Avx2,
+            3 => return SimdPath::Avx512,
+            _ => {}
+        }
+        *FROM_ENV.get_or_init(|| {
+            let best = SimdPath::best();
+            match SimdPath::requested() {
+                Ok(None) => best,
+                Ok(Some(p)) if p.supported() => p,
+                Ok(Some(p)) => {
+                    eprintln!("hydrosweep: HYDROSWEEP_SIMD={}: this CPU cannot run it; using {}", p.name(), best.name());
+                    best
+                }
+                Err(msg) => {
+                    eprintln!("hydrosweep: {msg}; using {}", best.name());
+                    best
+                }
+            }
+        })
+    }
+}
+
+use std::sync::atomic::{AtomicU8, Ordering};
+static FORCED: AtomicU8 = AtomicU8::new(0);
+static FROM_ENV: std::sync::OnceLock<SimdPath> = std::sync::OnceLock::new();
+
+/// Force the path of every batched run in this process (`None`: back to the environment's or
+/// the best). `Err` if this CPU cannot run it. For tests and comparisons; not thread-local.
+pub fn force_simd(path: Option<SimdPath>) -> Result<(), String> {
+    let code = match path {
+        None => 0,
+        Some(p) if !p.supported() => return Err(format!("this CPU cannot run the {} path", p.name())),
+        Some(SimdPath::Generic) => 1,
+        Some(SimdPath::Avx2) => 2,
+        Some(SimdPath::Avx512) => 3,
+    };
+    FORCED.store(code, Ordering::Relaxed);
+    Ok(())
 }
 
 fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::env::var_os("HYDROSWEEP_NO_AVX2").is_none() && is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { run_batch_avx2(cyls, settings, ext) };
+    // The lanes share their terms (`same_schedule`), so lane 0 says whether the batch runs the
+    // paper model or the extended one.
+    let extended = cyls[0].coeffs.extended;
+    match SimdPath::current() {
+        // SAFETY: `current` only returns a path the CPU supports.
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx2 => unsafe {
+            if extended {
+                run_batch_avx2::<true>(cyls, settings, ext)
+            } else {
+                run_batch_avx2::<false>(cyls, settings, ext)
+            }
+        },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        SimdPath::Avx512 => unsafe {
+            if extended {
+                run_batch_avx512::<true>(cyls, settings, ext)
+            } else {
+                run_batch_avx512::<false>(cyls, settings, ext)
+            }
+        },
+        _ => {
+            if extended {
+                run_batch_generic::<true>(cyls, settings, ext)
+            } else {
+                run_batch_generic::<false>(cyls, settings, ext)
+            }
         }
     }
-    run_batch_generic(cyls, settings, ext)
 }
 
 /// Reusable buffers of a worker that runs batches.

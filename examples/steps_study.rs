@@ -27,6 +27,9 @@ impl OdeSystem<N_STATE> for Rec<'_> {
     fn rhs(&self, p: &ValvePiece, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
         OdeSystem::rhs(self.cyl, p, t, y)
     }
+    fn max_step(&self, piece: &ValvePiece) -> f64 {
+        OdeSystem::max_step(self.cyl, piece)
+    }
     fn check(&self, t: f64, y: &[f64; N_STATE]) -> Result<(), &'static str> {
         self.trials.borrow_mut().push(t);
         OdeSystem::check(self.cyl, t, y)
@@ -50,9 +53,9 @@ fn mode_lanes(cases: &[Cylinder], s: &SolverSettings) {
     println!("batched    : {bs:.1} steps {br:.1} rejected per transient (x{:.3} the single steps)", bs / ss);
     // Max of the singles in each batch of the natural order, and with each GROUP sorted by the
     // single-lane steps (an oracle), by f_d_lin, by k_hyd/m.
-    let maxbatch = |order: &dyn Fn(&[usize]) -> Vec<usize>| {
+    let maxbatch_w = |w: usize, order: &dyn Fn(&[usize]) -> Vec<usize>| {
         let mut tot = 0u64;
-        for g in (0..cases.len()).collect::<Vec<_>>().chunks(64) {
+        for g in (0..cases.len()).collect::<Vec<_>>().chunks(w) {
             let o = order(g);
             for b in o.chunks(LANES) {
                 let m = b.iter().map(|&i| singles[i].0).max().unwrap();
@@ -61,6 +64,7 @@ fn mode_lanes(cases: &[Cylinder], s: &SolverSettings) {
         }
         tot as f64 / n
     };
+    let maxbatch = |order: &dyn Fn(&[usize]) -> Vec<usize>| maxbatch_w(64, order);
     let lin: Vec<f64> = cases.iter().map(|c| hydrosweep::model::linear::analyse(c).map(|l| l.f_d_lin).unwrap_or(0.0)).collect();
     println!("max-of-singles per batch, natural order : {:.1}", maxbatch(&|g| g.to_vec()));
     println!(
@@ -79,6 +83,36 @@ fn mode_lanes(cases: &[Cylinder], s: &SolverSettings) {
             v
         })
     );
+    let w2: Vec<f64> = cases
+        .iter()
+        .map(|c| {
+            let a = hydrosweep::model::linear::hold_matrix(c);
+            -(a[0][1] * a[1][0] + a[0][2] * a[2][0])
+        })
+        .collect();
+    println!(
+        "max-of-singles per batch, k_hyd/m sort  : {:.1}",
+        maxbatch(&|g| {
+            let mut v = g.to_vec();
+            v.sort_by(|&a, &b| w2[a].total_cmp(&w2[b]));
+            v
+        })
+    );
+    for w in [128, 256, 1024, cases.len()] {
+        println!(
+            "window {w}: oracle {:.1}, k_hyd/m {:.1}",
+            maxbatch_w(w, &|g| {
+                let mut v = g.to_vec();
+                v.sort_by_key(|&i| singles[i].0);
+                v
+            }),
+            maxbatch_w(w, &|g| {
+                let mut v = g.to_vec();
+                v.sort_by(|&a, &b| w2[a].total_cmp(&w2[b]));
+                v
+            })
+        );
+    }
     // Correlation of steps with f_d_lin.
     let mut pairs: Vec<(f64, u64)> = lin.iter().zip(&singles).map(|(&f, s)| (f, s.0)).collect();
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -137,17 +171,45 @@ fn mode_phases(cases: &[Cylinder], s: &SolverSettings) {
 }
 
 fn mode_acc(cases: &[Cylinder], s: &SolverSettings, stride: usize) {
-    let batched: Vec<(u64, u64)> = simulate_par(cases, s, |c| c, |_, _, o| (o.stats.n_steps, o.stats.n_rejected));
+    let batched: Vec<(u64, u64, u64)> = simulate_par(cases, s, |c| c, |_, _, o| (o.stats.n_steps, o.stats.n_rejected, o.stats.n_rhs));
     let n = cases.len() as f64;
+    let rhs = batched.iter().map(|x| x.2).sum::<u64>() as f64 / n;
     let st = batched.iter().map(|x| x.0).sum::<u64>() as f64 / n;
     let rj = batched.iter().map(|x| x.1).sum::<u64>() as f64 / n;
     let a = accuracy_batched(cases, s, &SolverSettings::reference(s.method), stride);
+    if stride == 1 {
+        // The full workload without the three cases near a null of the swing (x_amplitude ≈ 1.7 µm
+        // at x ≈ 6 m: 4941..=4943), where any absolute error is a large relative one.
+        let outs: Vec<_> = simulate_par(cases, s, |c| c, |_, _, o| o);
+        let r = SolverSettings::reference(s.method);
+        let b = (0..cases.len())
+            .into_par_iter()
+            .filter(|k| !(4941..=4943).contains(k))
+            .map_init(Workspace::default, |ws, k| hydrosweep::bench::compare(&outs[k], &simulate_with(&cases[k], &r, ws, None)))
+            .reduce(hydrosweep::bench::Accuracy::default, hydrosweep::bench::Accuracy::max);
+        println!(
+            "   batched without 4941..=4943: ok={} f {:.2e} zeta {:.2e} amp {:.2e} ctr {:.2e} p {:.2e} v {:.2e}",
+            b.within_bounds(), b.f_sim, b.zeta_sim, b.x_amplitude, b.x_center, b.p_extremes, b.v_max
+        );
+    }
     println!(
-        "rtol {:.1e} atol ({:.1e},{:.1e},{:.1e}): steps {st:.1} rej {rj:.1} | ok={} f {:.2e} zeta {:.2e} amp {:.2e} ctr {:.2e} p {:.2e} v {:.2e}",
+        "rtol {:.1e} atol ({:.1e},{:.1e},{:.1e}): steps {st:.1} rej {rj:.1} rhs {rhs:.0} | ok={} f {:.2e} zeta {:.2e} amp {:.2e} ctr {:.2e} p {:.2e} v {:.2e}",
         s.rtol,
         s.atol_x,
         s.atol_v,
         s.atol_p,
+        a.within_bounds(),
+        a.f_sim,
+        a.zeta_sim,
+        a.x_amplitude,
+        a.x_center,
+        a.p_extremes,
+        a.v_max
+    );
+    let sub: Vec<Cylinder> = cases.iter().step_by(stride).cloned().collect();
+    let a = hydrosweep::bench::accuracy(&sub, s, &SolverSettings::reference(s.method));
+    println!(
+        "   single lane: ok={} f {:.2e} zeta {:.2e} amp {:.2e} ctr {:.2e} p {:.2e} v {:.2e}",
         a.within_bounds(),
         a.f_sim,
         a.zeta_sim,
@@ -174,6 +236,23 @@ fn mode_worst(cases: &[Cylinder], s: &SolverSettings) {
             (a.zeta_sim, a1.zeta_sim, at.zeta_sim, b.zeta_sim, b.linear.f_d_lin, a.x_amplitude, outs[k].stats.n_steps, k as f64)
         })
         .collect();
+    // Distribution: zeta error × (1e-5 / zeta_ref) would be flat if ζ_num were the same everywhere.
+    for (lo, hi) in [(0.0, 1e-6), (1e-6, 3e-6), (3e-6, 1e-5), (1e-5, 3e-5), (3e-5, 1e-4), (1e-4, 1.0)] {
+        let sel: Vec<_> = rows.iter().filter(|r| r.3 >= lo && r.3 < hi).collect();
+        if sel.is_empty() { continue; }
+        let mx = sel.iter().map(|r| r.0).fold(0.0, f64::max);
+        let znum = sel.iter().map(|r| r.0 * r.3).fold(0.0, f64::max);
+        let st = sel.iter().map(|r| r.6).sum::<u64>() as f64 / sel.len() as f64;
+        let amp = sel.iter().map(|r| r.5).fold(0.0, f64::max);
+        println!("zeta_ref [{lo:.0e},{hi:.0e}): {} cases, max zeta err {mx:.2e}, max |dzeta| {znum:.2e}, max amp err {amp:.2e}, mean steps {st:.0}", sel.len());
+    }
+    let mut r2 = rows.clone();
+    r2.sort_by(|a, b| b.1.total_cmp(&a.1));
+    println!("worst single-lane zeta:");
+    for r in r2.iter().take(12) {
+        let c = &cases[r.7 as usize];
+        println!("{:.2e} {:.2e} {:.2e} {:.2e} {:.3} {:.2e} {} {} | H {} bore {} kd {} kl {} {:?}", r.0, r.1, r.2, r.3, r.4, r.5, r.6, r.7, c.inputs.h, c.inputs.bore, c.inputs.k_delta, c.inputs.k_l, c.inputs.direction);
+    }
     rows.sort_by(|a, b| b.0.total_cmp(&a.0));
     println!("zeta err batched | single | single rtol/10 | zeta_ref | f_d_lin | amp err | steps | case");
     for r in rows.iter().take(15) {
@@ -198,6 +277,20 @@ fn main() {
             mode_acc(&cases, &s2, stride);
         }
         "worst" => mode_worst(&cases, &s),
+        "case" => {
+            let k: usize = args[2].parse().unwrap();
+            let c = &cases[k];
+            let mut ws = Workspace::default();
+            let a = simulate_with(c, &s, &mut ws, None);
+            let ea = ws.extrema.clone();
+            let b = simulate_with(c, &SolverSettings::reference(s.method), &mut ws, None);
+            let eb = ws.extrema.clone();
+            println!("default: {} extrema zeta {:e} amp {:e} | reference: {} extrema zeta {:e} amp {:e}", ea.len(), a.zeta_sim, a.x_amplitude, eb.len(), b.zeta_sim, b.x_amplitude);
+            for i in 0..ea.len().max(eb.len()).min(args.get(3).and_then(|x| x.parse().ok()).unwrap_or(12)) {
+                let f = |e: Option<&hydrosweep::simulate::Extremum>| e.map(|e| format!("{:.9} {:.12} {}", e.t, e.x, if e.is_max { "max" } else { "min" })).unwrap_or_default();
+                println!("{i:3} {} | {}", f(ea.get(i)), f(eb.get(i)));
+            }
+        }
         _ => eprintln!("modes: lanes, phases, acc, worst"),
     }
 }

@@ -22,6 +22,29 @@ pub use physics::{Terms, ValvePiece};
 use physics::{valve, Coeffs};
 use std::f64::consts::PI;
 
+/// The largest ω·h the integrator may take on a cylinder after the stop (valve closed), ω the
+/// linearized hold's angular frequency ([`crate::ode::OdeSystem::max_step`]): at least
+/// 2π/0.75 ≈ 8.4 steps per period of the hold oscillation, whatever the tolerances.
+///
+/// The binding accuracy bound is zeta_sim: the numerical damping of the hold oscillation must
+/// stay far below the physical ζ ~ 1e-6..1e-4. DOP853's damping per radian on an oscillator
+/// grows as (ω h)^9, and the step controller, which equalizes the local error estimate, lets h
+/// swing with the phase of the oscillation (long steps where the estimate passes through small
+/// values, then rejections): for the same number of steps that costs several times the damping
+/// of a steady step, and an oscillation too small for the tolerances to see (a swing of µm at
+/// x of m) is not resolved at all. With the cap the step is steady through the swing,
+/// rejections nearly vanish and zeta_sim is set by the cap, not by the tolerances
+/// (examples/steps_study.rs, mode `acc`, bench workload: zeta error 5e-4 at 0.6, 2e-3 at 0.7,
+/// 4e-3 at 0.75, 6e-3 at 0.8, against 5e-3 uncapped at rtol 2e-8).
+pub const MAX_OMEGA_H_HOLD: f64 = 0.75;
+
+/// [`MAX_OMEGA_H_HOLD`] while the valve is open (before the stop), with the same ω. The swing
+/// after the stop is the difference of the state at the stop from the hold equilibrium; where
+/// that nearly cancels (bench cases with x_amplitude ≈ 1.7 µm at x ≈ 6 m) its relative error
+/// is set by the error of the moving phase: at 0.55 the x_amplitude error of the bench
+/// workload is 3.5e-5 (7e-5 at 0.6, 2e-4 at 0.7, 4e-4 uncapped at rtol 2e-8).
+pub const MAX_OMEGA_H_MOVING: f64 = 0.55;
+
 /// The four states y = (x, v, p_L, p_U).
 pub const N_STATE: usize = 4;
 /// Index of the position x (m, up positive).
@@ -214,6 +237,21 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
     fn rhs(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE]) -> [f64; N_STATE] {
         self.rhs_on(piece, t, y)
     }
+    /// [`MAX_OMEGA_H_HOLD`] / ω after the stop, [`MAX_OMEGA_H_MOVING`] / ω before it, with
+    /// ω² = k_hyd/m of the linearized hold ([`linear::hold_matrix`]: the coupling of v with the
+    /// two pressures, no eigen solve); no cap when ω² is not positive.
+    #[inline]
+    fn max_step(&self, piece: &ValvePiece) -> f64 {
+        let a = linear::hold_matrix(self);
+        let w2 = -(a[0][1] * a[1][0] + a[0][2] * a[2][0]);
+        let nu = if piece.held { MAX_OMEGA_H_HOLD } else { MAX_OMEGA_H_MOVING };
+        if w2 > 0.0 && w2.is_finite() {
+            nu / w2.sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// With end stops (MODEL-EXTENSIONS.md) the contact instants are state events: g_0 = x
     /// (the lower stop) and g_1 = x − S (the upper one). None without.
     #[inline]

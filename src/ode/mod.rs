@@ -11,6 +11,8 @@
 //! - The integration interval is cut at breakpoints where the right-hand side is not smooth. The
 //!   integrator lands exactly on each, re-evaluates f there and restarts (PI memory reset, first
 //!   step from `HINIT` capped by the last proposed step). No step ever crosses a breakpoint.
+//! - The step size is capped by `Options::h_max` and by the system's own [`OdeSystem::max_step`]
+//!   (for an oscillator, a fixed fraction of its period).
 //! - Every accepted step is shown to an observer, which can evaluate the continuous output
 //!   anywhere in the step ([`StepView::dense`]).
 //! - Statistics: accepted steps, rejected steps, RHS evaluations.
@@ -77,6 +79,16 @@ pub trait OdeSystem<const N: usize> {
     #[inline]
     fn diagnose(&self, _y: &[f64; N]) -> Option<&'static str> {
         None
+    }
+
+    /// The largest step size the system allows on `piece`, s, on top of [`Options::h_max`] (the
+    /// smaller wins). For a system that oscillates at a known angular frequency ω: ν/ω, so that
+    /// every period takes at least 2π/ν steps whatever the tolerances see, and the step stays
+    /// steady through the phases of the swing (for the cylinder:
+    /// [`crate::model::MAX_OMEGA_H_HOLD`]). `f64::INFINITY`, the default, for none.
+    #[inline]
+    fn max_step(&self, _piece: &Self::Piece) -> f64 {
+        f64::INFINITY
     }
 }
 
@@ -387,7 +399,7 @@ where
         // Restart: f at the breakpoint, a fresh first step, PI memory cleared.
         let mut f = sys.rhs(&piece, t, &y);
         stats.n_rhs += 1;
-        let h_max = opts.h_max.min(tb - ta);
+        let h_max = opts.h_max.min(sys.max_step(&piece)).min(tb - ta);
         let mut h = initial_step::<S, N>(sys, &piece, t, &y, &f, opts, M::ORDER, h_max, &mut stats.n_rhs).min(h_prev);
         let mut err_old = 1e-4_f64;
         let mut last_rejected = false;

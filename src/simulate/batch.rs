@@ -102,6 +102,12 @@ impl<const EXT: bool> OdeSystem<NB> for Batch<'_, EXT> {
     fn diagnose(&self, y: &[f64; NB]) -> Option<&'static str> {
         (0..LANES).find_map(|l| self.cyls[l].diagnose(&lane_of(y, l)))
     }
+
+    /// The smallest of the lanes' (the step is shared).
+    #[inline]
+    fn max_step(&self, piece: &ValvePiece) -> f64 {
+        self.cyls.iter().map(|c| c.max_step(piece)).fold(f64::INFINITY, f64::min)
+    }
 }
 
 #[inline(always)]

@@ -6,7 +6,7 @@
 //! - `phases`: single-lane runs with every attempt recorded: accepted/rejected per phase
 //!   (moving, hold), rejections in the first attempts after each restart, the restart step.
 //! - `acc RTOL [AX AV AP]`: batched steps and accuracy (every STRIDE-th case) at given tolerances.
-use hydrosweep::bench::{accuracy_batched, workload_cases};
+use hydrosweep::bench::accuracy_batched;
 use hydrosweep::model::{Cylinder, ValvePiece, N_STATE};
 use hydrosweep::ode::{self, Dop853, OdeSystem};
 use hydrosweep::simulate::{simulate_par, simulate_with, SolverSettings, Workspace, LANES};
@@ -263,7 +263,11 @@ fn mode_worst(cases: &[Cylinder], s: &SolverSettings) {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mode = args.get(1).map(|s| s.as_str()).unwrap_or("lanes");
-    let cases = workload_cases(None);
+    // STUDY_SET="key=value,key=value": overrides on every case (as `bench --set`).
+    let sets: Vec<(String, String)> = std::env::var("STUDY_SET")
+        .map(|v| v.split(',').filter_map(|kv| kv.split_once('=')).map(|(k, v)| (k.to_string(), v.to_string())).collect())
+        .unwrap_or_default();
+    let cases = hydrosweep::bench::workload_cases_with(None, &sets).expect("valid overrides");
     let s = SolverSettings::default();
     match mode {
         "lanes" => mode_lanes(&cases, &s),

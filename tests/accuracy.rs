@@ -17,6 +17,20 @@ fn defaults_meet_the_accuracy_bounds_on_the_bench_workload() {
 }
 
 #[test]
+fn cases_near_a_null_of_the_swing_meet_the_bounds() {
+    // Bench cases 4941..=4943 (lower from H = 6.2 m, bore 0.25, k_delta 2e3): the state at the
+    // stop nearly equals the hold equilibrium, so the swing is 1.7 µm at x ≈ 6 m, too small for
+    // the tolerances to see. Without the step cap (model::MAX_OMEGA_H_HOLD/_MOVING) a single
+    // run took ~7 steps per period and missed zeta_sim by 7× and x_amplitude by 3.7×.
+    let cases: Vec<_> = workload_cases(None).into_iter().skip(4941).take(3).collect();
+    assert!(cases.iter().all(|c| c.inputs.h > 6.19 && c.inputs.h < 6.21 && c.inputs.bore == 0.25));
+    let s = SolverSettings::default();
+    let a = accuracy(&cases, &s, &SolverSettings::reference(s.method));
+    println!("{a:?}");
+    assert!(a.within_bounds(), "{a:?}");
+}
+
+#[test]
 fn the_same_tolerance_on_dopri5_misses_the_zeta_bound() {
     // Why the default method is DOP853: at the default tolerances DOPRI5's numerical damping
     // per period is of the order of the physical damping (ζ ~ 1e-5..1e-4), so zeta_sim misses
@@ -53,5 +67,7 @@ fn step_statistics_of_the_reference_case() {
     assert!(dense_steps * 5 > st.n_steps, "{st:?}");
 }
 
-const STEPS_BOUND: u64 = 600; // measured 503
-const REJECT_BOUND: u64 = 62; // measured 51
+// Measured 2026-12 with the step cap (model::MAX_OMEGA_H_HOLD): 549 steps, 0 rejected, 6,985 RHS
+// (without it: 503 steps, 51 rejected, 6,994 RHS).
+const STEPS_BOUND: u64 = 660; // measured 549
+const REJECT_BOUND: u64 = 10; // measured 0

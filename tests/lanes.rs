@@ -2,7 +2,7 @@
 //! with the single-lane path where it must agree exactly.
 
 use hydrosweep::bench::{accuracy_batched, workload_cases};
-use hydrosweep::simulate::{simulate_chunk, simulate_group, simulate_par, LaneWorkspace, GROUP, LANES};
+use hydrosweep::simulate::{simulate_group, simulate_par, LaneWorkspace, GROUP, LANES};
 use hydrosweep::simulate::{simulate, RunOutput, SolverSettings};
 use hydrosweep::model::{Direction, OilCatalog, Params};
 
@@ -40,7 +40,7 @@ fn batched_results_depend_only_on_the_case_order() {
     assert_eq!(one, run(3));
     // And serially, in one workspace reused across chunks.
     let mut ws = LaneWorkspace::default();
-    let serial: Vec<RunOutput> = refs.chunks(GROUP).flat_map(|c| simulate_chunk(c, &s, &mut ws)).collect();
+    let serial: Vec<RunOutput> = refs.chunks(GROUP).flat_map(|c| simulate_group(c, &s, &mut ws)).collect();
     assert_eq!(one, bits(&serial));
 }
 

@@ -239,12 +239,18 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
     }
     /// [`MAX_OMEGA_H_HOLD`] / ω after the stop, [`MAX_OMEGA_H_MOVING`] / ω before it, with
     /// ω² = k_hyd/m of the linearized hold ([`linear::hold_matrix`]: the coupling of v with the
-    /// two pressures, no eigen solve); no cap when ω² is not positive.
+    /// two pressures, no eigen solve); no cap when ω² is not positive, nor with seal friction or
+    /// end stops: there the swing dies (stick) or is cut by contacts, and a cap would only hold
+    /// the step down on the still piston (bench workload with `friction_coulomb = 5000`: +11 %
+    /// RHS evaluations with the cap).
     #[inline]
     fn max_step(&self, piece: &ValvePiece) -> f64 {
         let a = linear::hold_matrix(self);
         let w2 = -(a[0][1] * a[1][0] + a[0][2] * a[2][0]);
         let nu = if piece.held { MAX_OMEGA_H_HOLD } else { MAX_OMEGA_H_MOVING };
+        if self.coeffs.terms.friction || self.coeffs.terms.stops {
+            return f64::INFINITY;
+        }
         if w2 > 0.0 && w2.is_finite() {
             nu / w2.sqrt()
         } else {

@@ -35,52 +35,9 @@ use tracker::Tracker;
 /// of threads.
 pub const GROUP: usize = 64;
 
-/// The order in which [`simulate_chunk`] hands the cases of one group to [`simulate_group`]:
-/// the lanes of a batch share one step size, set by the lane that needs the smallest, so cases
-/// of similar frequency go together. Cases are kept in classes of the same valve schedule and
-/// extension terms (in the order each class first appears, so classes that can share a batch
-/// stay together); within a class they are sorted by the linear hold's ω² = k_hyd/m (from
-/// [`linear::hold_matrix`], no eigen solve), ties in input order. A permutation of
-/// `0..cyls.len()` that depends only on the cases.
-///
-/// On the bench workload this cuts the batched steps from 5 % above the single-lane steps of
-/// the same cases to 2 % (examples/steps_study.rs, mode `lanes`).
-pub fn lane_order(cyls: &[&Cylinder]) -> Vec<usize> {
-    let n = cyls.len();
-    let same_class = |a: &Cylinder, b: &Cylinder| {
-        let (p, q) = (&a.inputs, &b.inputs);
-        p.t_ramp == q.t_ramp && p.t_move == q.t_move && p.t_end == q.t_end && a.terms() == b.terms()
-    };
-    let class: Vec<usize> = (0..n).map(|i| (0..=i).find(|&j| same_class(cyls[j], cyls[i])).unwrap_or(i)).collect();
-    let omega2: Vec<f64> = cyls
-        .iter()
-        .map(|c| {
-            let a = linear::hold_matrix(c);
-            -(a[0][1] * a[1][0] + a[0][2] * a[2][0])
-        })
-        .collect();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| class[a].cmp(&class[b]).then(omega2[a].total_cmp(&omega2[b])).then(a.cmp(&b)));
-    order
-}
-
-/// One group of cases through [`simulate_group`] in [`lane_order`], the outputs returned in
-/// the order of `cyls`. What [`simulate_par`] does with each group of [`GROUP`] cases.
-pub fn simulate_chunk(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut LaneWorkspace) -> Vec<RunOutput> {
-    let order = lane_order(cyls);
-    let sorted: Vec<&Cylinder> = order.iter().map(|&i| cyls[i]).collect();
-    let outs = simulate_group(&sorted, settings, ws);
-    let mut slots: Vec<Option<RunOutput>> = (0..cyls.len()).map(|_| None).collect();
-    for (i, out) in order.into_iter().zip(outs) {
-        slots[i] = Some(out);
-    }
-    slots.into_iter().map(|o| o.expect("simulate_group returns one output per case")).collect()
-}
-
 /// Simulate `items` on the current rayon pool, in order: each item becomes a case (`case`), the
-/// cases go in fixed groups of [`GROUP`] through [`simulate_chunk`] (reordered by
-/// [`lane_order`], then batched through SIMD lanes where they can be by [`simulate_group`]),
-/// and `done` turns each (item, case, output) into a result.
+/// cases go in fixed groups of [`GROUP`] through [`simulate_group`] (batched through SIMD
+/// lanes where they can be), and `done` turns each (item, case, output) into a result.
 /// The one place the parallel, batched dispatch is written (the runner and the benchmark use it).
 pub fn simulate_par<'a, T, C, R>(
     items: &'a [T],
@@ -99,7 +56,7 @@ where
             let cases: Vec<C> = group.iter().map(&case).collect();
             let outs = {
                 let refs: Vec<&Cylinder> = cases.iter().map(|c| c.borrow()).collect();
-                simulate_chunk(&refs, settings, ws)
+                simulate_group(&refs, settings, ws)
             };
             group.iter().zip(cases).zip(outs).map(|((item, c), out)| done(item, c, out)).collect::<Vec<R>>()
         })

@@ -52,15 +52,15 @@ pub struct SolverSettings {
 
 impl Default for SolverSettings {
     /// The fastest combination found to meet the accuracy bounds of issue #2 on the bench
-    /// workload (measured with `examples/tune.rs` and `examples/steps_study.rs`; checked by
-    /// `tests/accuracy.rs`): DOP853 at rtol 4e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa).
-    /// The step cap of the cylinder ([`crate::model::MAX_OMEGA_H_HOLD`]) sets the accuracy of
-    /// the hold oscillation; the tolerances govern the transients (issue #12: rtol 2e-8 → 4e-8
-    /// saves 3 % of the RHS evaluations with the cap on, and every bound keeps a margin ≥ 2.5×
-    /// on the whole workload). DOPRI5 needs rtol ≤ 1e-9 for the zeta_sim bound and then takes
-    /// about 6× the steps.
+    /// workload (measured with `examples/tune.rs`; checked by `tests/accuracy.rs`): DOP853 at
+    /// rtol 2e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa). DOPRI5 needs rtol ≤ 1e-9 for the
+    /// zeta_sim bound and then takes about 6× the steps. With the cylinder's step cap
+    /// ([`crate::model::MAX_OMEGA_H_HOLD`]) the hold oscillation's accuracy no longer depends on
+    /// the tolerances; rtol 4e-8 would still meet every bound of the paper model with a margin
+    /// ≥ 2.5× (examples/steps_study.rs), but with friction and air on (no cap) the pressure
+    /// extremes then leave their bound (1.2e-4 against 6.2e-5 at 2e-8), so the default stays.
     fn default() -> Self {
-        SolverSettings { method: MethodKind::Dop853, rtol: 4e-8, atol_x: 4e-9, atol_v: 4e-10, atol_p: 4e-2, max_steps: 1_000_000 }
+        SolverSettings { method: MethodKind::Dop853, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
     }
 }
 

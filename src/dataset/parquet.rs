@@ -23,7 +23,11 @@ use std::sync::Arc;
 /// are located by Newton on DOP853's dense polynomials (issue #12) instead of Illinois: on the
 /// bench workload f_sim moves by ≤ 7e-14 and zeta_sim by ≤ 8e-12 relative, the pressure
 /// extremes by ≤ 7e-14 and v_max by ≤ 3e-16; the other columns are unchanged.
-pub const MODEL_VERSION: &str = "3";
+/// "4": a step-size cap from each case's linear hold frequency (ω·h ≤ 0.75 after the stop,
+/// ≤ 0.55 before; none with friction or end stops, whose values are unchanged): rejected steps
+/// fall from 101 to 2 per bench transient and every error against the rtol 1e-12 reference
+/// shrinks (zeta_sim 5.2e-3 → 3.1e-3, x_amplitude 5.5e-5 → 4.8e-6 on the whole workload).
+pub const MODEL_VERSION: &str = "4";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

@@ -107,6 +107,12 @@ fn adding_values_to_grid_axes_computes_only_the_new_runs() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("the solver settings differ"), "{}", text(&o));
     assert_eq!(rows(&out, "runs"), ext);
+    // --force discards, even with --resume: everything is computed again, nothing kept.
+    let f = write_spec(d.path(), "f.toml", &std::fs::read_to_string(&b).unwrap().replace("k_l = [1.0, 1.5]", "k_l = [1.0, 1.5, 2.0]"));
+    let o = go(&["run", s(&f), "--out", s(&out), "--resume", "--force"]);
+    assert!(text(&o).contains("runs: 24 done (0 already present, 24 in the plan)"), "{}", text(&o));
+    assert!(!out.join(".previous").exists());
+    assert_eq!(rows(&out, "runs").len(), 24);
 }
 
 #[test]

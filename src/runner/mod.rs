@@ -219,7 +219,7 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
             extend::move_aside(ext, &out.join(".tmp"))?;
         }
         match same_spec {
-            Some(false) if extension.is_some() && opts.resume => {}
+            Some(false) if extension.is_some() && opts.resume && !opts.force => {}
             Some(false) if !opts.force => {
                 let m = existing.expect("manifest present");
                 let relation = match &job.extends {

@@ -107,11 +107,13 @@ def test_small_study_figure_and_agreement(tmp_path):
     tight = by[("scipy DOP853", 1e-10)]
     assert float(tight["f_sim_max"]) <= 1e-6 and float(tight["x_amplitude_max"]) <= 1e-4, tight
     assert float(tight["zeta_sim_max"]) <= 1e-2, tight
-    # The same method (Hairer's DOP853) and tolerances on the same model make the same errors:
-    # at rtol 1e-6 scipy's and hydrosweep's errors agree within a factor of 2.
+    # The same method (Hairer's DOP853) and tolerances on the same model: hydrosweep's steps are
+    # scipy's, further capped by the hold frequency (omega*h <= 0.75, docs/MODEL.md, Solver), so at
+    # rtol 1e-6 its errors are never more than 2x scipy's (before the cap they agreed within 2x;
+    # with it they are 1-20x smaller).
     for m in wp.METRICS:
         a, b = float(by[("scipy DOP853", 1e-6)][f"{m}_median"]), float(by[("hydrosweep DOP853", 1e-6)][f"{m}_median"])
-        assert 0.5 < a / b < 2.0, (m, a, b)
+        assert b < 2.0 * a, (m, a, b)
     # Tighter is more accurate, for every solver.
     for lab, (lo, hi) in {"hydrosweep DOP853": (1e-9, 1e-6), "hydrosweep DOPRI5": (1e-9, 1e-6),
                           "scipy LSODA": (1e-8, 1e-6)}.items():

@@ -45,6 +45,13 @@ pub const MAX_OMEGA_H_HOLD: f64 = 0.75;
 /// workload is 3.5e-5 (7e-5 at 0.6, 2e-4 at 0.7, 4e-4 uncapped at rtol 2e-8).
 pub const MAX_OMEGA_H_MOVING: f64 = 0.55;
 
+/// The Taylor-series method's step cap: ω·h ≤ this, ω² = E (A_L/(x + L0) + A_U/(S − x + L0))/m
+/// the local angular frequency of the oil springs at the step's start (k_hyd/m of Eq. 7 at x),
+/// before and after the stop. At order 20 the truncation error per step is about
+/// θ^21/21! ≈ 4e-12 of the swing at θ = 2.5, and a step spans less than half a period (π),
+/// so the sign tests at step ends see every turning point of the swing.
+pub const MAX_OMEGA_H_TAYLOR: f64 = 2.5;
+
 /// The four states y = (x, v, p_L, p_U).
 pub const N_STATE: usize = 4;
 /// Index of the position x (m, up positive).
@@ -223,6 +230,22 @@ impl Cylinder {
     #[inline]
     pub fn commanded_speed(&self, piece: &ValvePiece, t: f64) -> f64 {
         valve::commanded_speed(&self.coeffs, piece.at(t))
+    }
+}
+
+/// The paper model's expansion ([`physics::taylor::series`]), capped at
+/// [`MAX_OMEGA_H_TAYLOR`] / ω. The extension terms have no expansion: a case with any of them on
+/// is integrated by DOP853 (`crate::simulate`).
+impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
+    #[inline(always)]
+    fn series(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE], out: &mut crate::ode::taylor::Series<N_STATE>) -> f64 {
+        debug_assert!(!self.coeffs.extended, "the Taylor expansion is the paper model's");
+        let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out);
+        if w2 > 0.0 {
+            MAX_OMEGA_H_TAYLOR / w2.sqrt()
+        } else {
+            f64::INFINITY
+        }
     }
 }
 

@@ -16,6 +16,8 @@
 //! - Every accepted step is shown to an observer, which can evaluate the continuous output
 //!   anywhere in the step ([`StepView::dense`]).
 //! - Statistics: accepted steps, rejected steps, RHS evaluations.
+//! - [`taylor`]: a Taylor-series integrator of order 20 for systems that can expand their
+//!   solution ([`taylor::TaylorSystem`]), with the same breakpoints, domain checks and failures.
 //!
 //! The design keeps everything a step does in straight-line array arithmetic over `N` lanes, with
 //! the control logic outside: a later batched variant can run several transients through SIMD
@@ -30,6 +32,7 @@ pub use dopri5::Dopri5;
 pub mod control;
 pub mod error;
 pub mod events;
+pub mod taylor;
 
 pub use error::{IntegrateError, SolverOptionError};
 use control::initial_step;

@@ -24,6 +24,8 @@ use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
 use crate::model::linear;
 use crate::model::physics::{self, Coeffs, Lanes, Real};
 use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
+use crate::model::MAX_OMEGA_H_TAYLOR;
+use crate::ode::taylor::{integrate_taylor, Series, TaylorStep, TaylorSystem, ORDER};
 use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepView};
 
 /// Transients per batch.
@@ -107,6 +109,26 @@ impl<const EXT: bool> OdeSystem<NB> for Batch<'_, EXT> {
     #[inline]
     fn max_step(&self, piece: &ValvePiece) -> f64 {
         self.cyls.iter().map(|c| c.max_step(piece)).fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The paper model's expansion on all lanes at once ([`physics::taylor::series`] on
+/// `Lanes<LANES>`), capped by the fastest lane: [`MAX_OMEGA_H_TAYLOR`] / max ω.
+impl TaylorSystem<NB> for Batch<'_, false> {
+    #[inline(always)]
+    fn series(&self, piece: &ValvePiece, t: f64, y: &[f64; NB], out: &mut Series<NB>) -> f64 {
+        let q = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| y[k * LANES + l]));
+        // SAFETY: `Lanes<LANES>` is `repr(transparent)` over `[f64; LANES]`, so
+        // `[[Lanes<LANES>; N_STATE]; ORDER + 1]` has the size, alignment and layout of
+        // `[[f64; NB]; ORDER + 1]`: row k holds all lanes of x, then of v, p_L, p_U (SoA).
+        let lanes: &mut [[Lanes<LANES>; N_STATE]; ORDER + 1] = unsafe { &mut *(out as *mut Series<NB>).cast() };
+        let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, [q(0), q(1), q(2), q(3)], lanes);
+        let w2max = w2.0.iter().fold(0.0_f64, |m, &w| if w > m { w } else { m });
+        if w2max > 0.0 {
+            MAX_OMEGA_H_TAYLOR / w2max.sqrt()
+        } else {
+            f64::INFINITY
+        }
     }
 }
 
@@ -195,6 +217,63 @@ impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b
         }
         let lane = self.lane;
         self.view.dense_root_prepared(comps.map(|i| i * LANES + lane), g, g0, g1)
+    }
+}
+
+/// One lane's view of a batched Taylor step, for [`Tracker::observe`]: the lane's components of
+/// the step and of its series, read in place.
+struct TaylorLaneView<'v, 'a, 'b> {
+    step: &'v TaylorStep<'a, Batch<'b, false>, NB>,
+    lane: usize,
+    cyl: &'v Cylinder,
+}
+
+impl LaneStep for TaylorLaneView<'_, '_, '_> {
+    #[inline(always)]
+    fn t0(&self) -> f64 {
+        self.step.data.t0
+    }
+    #[inline(always)]
+    fn t1(&self) -> f64 {
+        self.step.data.t1
+    }
+    #[inline(always)]
+    fn h(&self) -> f64 {
+        self.step.data.h
+    }
+    #[inline(always)]
+    fn y0(&self, i: usize) -> f64 {
+        self.step.data.y0[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn y1(&self, i: usize) -> f64 {
+        self.step.data.y1[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn f0(&self, i: usize) -> f64 {
+        self.step.data.f0[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn f1(&self, i: usize) -> f64 {
+        self.step.data.f1[i * LANES + self.lane]
+    }
+    #[inline(always)]
+    fn piece(&self) -> ValvePiece {
+        *self.step.piece
+    }
+    #[inline(always)]
+    fn cylinder(&self) -> &Cylinder {
+        self.cyl
+    }
+    #[inline(always)]
+    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
+        let (s, l) = (self.step, self.lane);
+        [s.dense_component(t, l), s.dense_component(t, LANES + l), s.dense_component(t, 2 * LANES + l), s.dense_component(t, 3 * LANES + l)]
+    }
+    #[inline(always)]
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        let lane = self.lane;
+        self.step.dense_root(comps.map(|i| i * LANES + lane), g, g0, g1)
     }
 }
 
@@ -324,6 +403,84 @@ macro_rules! run_batch_body {
         }
         (end.map(|_| trackers), stats)
     }};
+}
+
+/// [`run_batch_body`] for the Taylor-series method on the paper model (no extension terms:
+/// no flows, no friction, no end stops), expanded into each dispatch path the same way.
+macro_rules! run_batch_taylor_body {
+    ($cyls:expr, $settings:expr, $ext:expr) => {{
+        let (cyls, settings, ext): ([&Cylinder; LANES], &SolverSettings, &mut [Vec<Extremum>; LANES]) = ($cyls, $settings, $ext);
+        let sys = Batch::<false>::new(cyls);
+        let single = settings.options();
+        let opts = Options::<NB> {
+            rtol: single.rtol,
+            atol: std::array::from_fn(|i| single.atol[i / LANES]),
+            max_steps: single.max_steps,
+            h_max: single.h_max,
+        };
+        let y0s: [[f64; N_STATE]; LANES] = std::array::from_fn(|l| cyls[l].initial_state());
+        let y0: [f64; NB] = std::array::from_fn(|i| y0s[i % LANES][i / LANES]);
+        let (bp, nbp) = cyls[0].breakpoints();
+        let mut trackers: [Tracker; LANES] = std::array::from_fn(|l| Tracker::new(cyls[l].inputs.t_move, &y0s[l], cyls[l].terms()));
+        for e in ext.iter_mut() {
+            e.clear();
+        }
+        let mut run = Running::load(&trackers);
+        let t_move = cyls[0].inputs.t_move;
+        let (end, stats) = integrate_taylor::<Batch<'_, false>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Batch<'_, false>, NB>| {
+            let d = step.data;
+            let q = |a: &[f64; NB], k: usize| Lanes::<LANES>(std::array::from_fn(|l| a[k * LANES + l]));
+            let (v0, v1) = (q(&d.y0, V), q(&d.y1, V));
+            run.include(v1, q(&d.y1, PL), q(&d.y1, PU));
+            if d.t1 == t_move {
+                for l in 0..LANES {
+                    trackers[l].x_stop = d.y1[X * LANES + l];
+                }
+            }
+            let post_stop = d.t0 >= t_move;
+            let flips = |g0: Lanes<LANES>, g1: Lanes<LANES>| (g0 * g1).lt(Lanes::splat(0.0));
+            let mut busy = flips(q(&d.f0, V), q(&d.f1, V));
+            let or = |a: &mut [bool; LANES], b: [bool; LANES]| (0..LANES).for_each(|l| a[l] |= b[l]);
+            if post_stop {
+                or(&mut busy, std::array::from_fn(|l| (v0.0[l] > 0.0 && v1.0[l] <= 0.0) || (v0.0[l] < 0.0 && v1.0[l] >= 0.0)));
+            } else {
+                let (piece, c) = (*step.piece, &sys.coeffs);
+                let g0 = physics::valve::commanded_speed(c, piece.at(d.t0)) - v0;
+                let g1 = physics::valve::commanded_speed(c, piece.at(d.t1)) - v1;
+                or(&mut busy, flips(g0, g1));
+            }
+            for l in 0..LANES {
+                if busy[l] {
+                    run.store(&mut trackers[l], l);
+                    let mut lv = TaylorLaneView { step: &*step, lane: l, cyl: cyls[l] };
+                    trackers[l].events(&mut lv, &mut ext[l]);
+                    run.load_lane(&trackers[l], l);
+                }
+            }
+            Ok(())
+        });
+        for (l, tr) in trackers.iter_mut().enumerate() {
+            run.store(tr, l);
+        }
+        (end.map(|_| trackers), stats)
+    }};
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_batch_taylor_avx2(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_taylor_body!(cyls, settings, ext)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn run_batch_taylor_avx512(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_taylor_body!(cyls, settings, ext)
+}
+
+#[inline(never)]
+fn run_batch_taylor_generic(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec<Extremum>; LANES]) -> BatchResult {
+    run_batch_taylor_body!(cyls, settings, ext)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -457,6 +614,17 @@ fn run_batch(cyls: [&Cylinder; LANES], settings: &SolverSettings, ext: &mut [Vec
     // The lanes share their terms (`same_schedule`), so lane 0 says whether the batch runs the
     // paper model or the extended one.
     let extended = cyls[0].coeffs.extended;
+    if settings.method == MethodKind::Taylor && !extended {
+        return match SimdPath::current() {
+            // SAFETY: `current` only returns a path the CPU supports.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => unsafe { run_batch_taylor_avx2(cyls, settings, ext) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => unsafe { run_batch_taylor_avx512(cyls, settings, ext) },
+            _ => run_batch_taylor_generic(cyls, settings, ext),
+        };
+    }
     match SimdPath::current() {
         // SAFETY: `current` only returns a path the CPU supports.
         #[cfg(target_arch = "x86_64")]
@@ -504,13 +672,14 @@ fn same_schedule(a: &Cylinder, b: &Cylinder) -> bool {
 }
 
 /// Simulate `cyls` in order, batching runs of `LANES` consecutive cases with the same schedule
-/// (DOP853 only; other methods run singly). A batch with any failure is rerun lane by lane.
+/// (DOP853 and the Taylor series; DOPRI5 runs singly). With the Taylor method a batch of the
+/// paper model takes the series, a batch with extension terms DOP853. A batch with any failure is rerun lane by lane.
 /// Deterministic in the slice: the same cases in the same order give the same outputs.
 pub fn simulate_group(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut LaneWorkspace) -> Vec<RunOutput> {
     let mut out = Vec::with_capacity(cyls.len());
     let mut i = 0;
     while i < cyls.len() {
-        let batchable = settings.method == MethodKind::Dop853
+        let batchable = matches!(settings.method, MethodKind::Dop853 | MethodKind::Taylor)
             && i + LANES <= cyls.len()
             && cyls[i + 1..i + LANES].iter().all(|c| same_schedule(cyls[i], c));
         if !batchable {

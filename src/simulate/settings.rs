@@ -11,6 +11,9 @@ pub enum MethodKind {
     Dopri5,
     /// Dormand–Prince 8(5,3).
     Dop853,
+    /// The Taylor series of order 20 ([`crate::ode::taylor`]) for the paper model; a case with
+    /// any extension term on (which has no expansion) is integrated by DOP853.
+    Taylor,
 }
 
 impl MethodKind {
@@ -19,6 +22,7 @@ impl MethodKind {
         match s {
             "dopri5" => Some(MethodKind::Dopri5),
             "dop853" => Some(MethodKind::Dop853),
+            "taylor" => Some(MethodKind::Taylor),
             _ => None,
         }
     }
@@ -27,10 +31,11 @@ impl MethodKind {
         match self {
             MethodKind::Dopri5 => "dopri5",
             MethodKind::Dop853 => "dop853",
+            MethodKind::Taylor => "taylor",
         }
     }
     /// Every method name [`MethodKind::parse`] accepts.
-    pub const ALL: &'static [&'static str] = &["dopri5", "dop853"];
+    pub const ALL: &'static [&'static str] = &["taylor", "dop853", "dopri5"];
 }
 
 /// Solver settings of a run: the method and its tolerances.
@@ -60,13 +65,15 @@ impl Default for SolverSettings {
     /// ≥ 2.5× (examples/steps_study.rs), but with friction and air on (no cap) the pressure
     /// extremes then leave their bound (1.2e-4 against 6.2e-5 at 2e-8), so the default stays.
     fn default() -> Self {
-        SolverSettings { method: MethodKind::Dop853, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
+        SolverSettings { method: MethodKind::Taylor, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
     }
 }
 
 impl SolverSettings {
-    /// The same method at tight tolerances (a reference solution).
+    /// The same method at tight tolerances (a reference solution). The reference of the Taylor
+    /// method is DOP853's, so that the accuracy tests compare two different methods.
     pub fn reference(method: MethodKind) -> Self {
+        let method = if method == MethodKind::Taylor { MethodKind::Dop853 } else { method };
         SolverSettings { method, rtol: 1e-12, atol_x: 1e-14, atol_v: 1e-14, atol_p: 1e-6, max_steps: 50_000_000 }
     }
 

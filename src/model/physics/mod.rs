@@ -12,6 +12,8 @@
 //!   effective bulk modulus), [`leakage`] (internal and external leakage, the vented rod
 //!   chamber), [`friction`] (seal friction), [`stops`] (end stops).
 //!
+//! - [`taylor`]: the Taylor coefficients of the paper model's solution (the Taylor-series method).
+//!
 //! [`rhs`] composes them into dy/dt for y = (x, v, p_L, p_U). With every extension term off it
 //! takes the paper's path, operation for operation: the terms are branches not taken, never
 //! zeros multiplied, so the paper model stays bit-identical.
@@ -23,6 +25,7 @@ pub mod leakage;
 pub mod piston;
 pub mod real;
 pub mod stops;
+pub mod taylor;
 pub mod valve;
 
 pub use real::{Lanes, Real};

@@ -1,0 +1,108 @@
+//! The Taylor coefficients of the paper model's solution (Eq. 1-3), for the Taylor-series
+//! integrator ([`crate::ode::taylor`]). Generic over [`Real`], like [`super::rhs`], so one source
+//! serves a single run and the batched lanes.
+//!
+//! With y(t0 + τ) = Σ_k (X_k, V_k, PL_k, PU_k) τ^k, the valve command u(t0 + τ) = u + u'τ on a
+//! smooth piece, and the commanded speed q = s·u·v_s:
+//!
+//! ```text
+//!     dx/dt   = v                           X_{k+1}  = V_k / (k+1)
+//!     m dv/dt = p_L A_L − p_U A_U − m g − c v
+//!                                           V_{k+1}  = (A_L PL_k − A_U PU_k − c V_k − m g [k = 0]) / (m (k+1))
+//!     w = q − v                             w_0 = s u v_s − V_0,  w_1 = s u' v_s − V_1,  w_k = −V_k
+//!     dp_L/dt = E w / a,  a = x + L0        α = w/a:  α_k = (w_k − Σ_{j=1..k} X_j α_{k−j}) / a_0
+//!                                           PL_{k+1} = E α_k / (k+1)                                     (Eq. 2)
+//!     dp_U/dt = −E w / b, b = S − x + L0    β = w/b:  β_k = (w_k + Σ_{j=1..k} X_j β_{k−j}) / b_0
+//!                                           PU_{k+1} = −E β_k / (k+1)                                    (Eq. 3)
+//! ```
+//!
+//! (a_j = X_j and b_j = −X_j for j ≥ 1.) The two quotients are the only divisions, one each
+//! per expansion; the rest is 2k multiply-adds per order k, about 2K² in all.
+
+use super::{chamber, valve, Coeffs, Real};
+use crate::ode::taylor::{INV, ORDER};
+
+/// The expansion of the paper model's solution through `y` with the valve command `u` and its
+/// slope `du` (1/s) on the piece: `out[k]` = the k-th coefficients of (x, v, p_L, p_U), `out[0]`
+/// = y. Returns ω² = E (A_L/(x + L0) + A_U/(S − x + L0)) / m, the square of the local
+/// angular frequency of the oil springs (k_hyd/m of Eq. 7 at x), for the step cap.
+#[inline(always)]
+pub fn series<R: Real>(c: &Coeffs<R>, u: f64, du: f64, y: [R; 4], out: &mut [[R; 4]; ORDER + 1]) -> R {
+    let zero = R::splat(0.0);
+    let [x, v, _, _] = y;
+    out[0] = y;
+    let (a0, b0) = chamber::lengths(c, x);
+    let inv_a = R::splat(1.0) / a0;
+    let inv_b = R::splat(1.0) / b0;
+    let q0 = valve::commanded_speed(c, u);
+    let dq = valve::commanded_speed(c, du);
+    let mut alpha = [zero; ORDER];
+    let mut beta = [zero; ORDER];
+    for k in 0..ORDER {
+        let inv_k1 = R::splat(INV[k + 1]);
+        let w = match k {
+            0 => q0 - v,
+            1 => dq - out[1][1],
+            _ => -out[k][1],
+        };
+        let (mut sa, mut sb) = (w, w);
+        for j in 1..=k {
+            let xj = out[j][0];
+            sa = sa - xj * alpha[k - j];
+            sb = sb + xj * beta[k - j];
+        }
+        let (ak, bk) = (sa * inv_a, sb * inv_b);
+        alpha[k] = ak;
+        beta[k] = bk;
+        let [_, vk, plk, puk] = out[k];
+        let mut force = plk * c.area_lower - puk * c.area_upper - c.damping * vk;
+        if k == 0 {
+            force = force - c.weight;
+        }
+        out[k + 1] = [
+            vk * inv_k1,                     // dx/dt = v
+            force * c.inv_mass * inv_k1,     // Eq. (1)
+            c.bulk * ak * inv_k1,            // Eq. (2)
+            -(c.bulk * bk) * inv_k1,         // Eq. (3)
+        ];
+    }
+    c.bulk * c.inv_mass * (c.area_lower * inv_a + c.area_upper * inv_b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Cylinder, Direction, OilCatalog, Params, ValvePiece};
+
+    fn cylinder(h: f64, dir: Direction) -> Cylinder {
+        Params::new(h, dir).resolve(&OilCatalog::default()).unwrap()
+    }
+
+    /// The first coefficient is the right-hand side, and the second is its time derivative
+    /// (by a central difference of f along the solution), on both sides of the stop.
+    #[test]
+    fn coefficients_are_the_derivatives() {
+        for (h, dir) in [(0.3, Direction::Hoist), (5.0, Direction::Lower), (9.5, Direction::Lower)] {
+            let cyl = cylinder(h, dir);
+            for piece in [ValvePiece { u0: 1.0, slope: 0.0, held: false }, ValvePiece { u0: 0.3, slope: 0.5, held: false }, ValvePiece { u0: 0.0, slope: 0.0, held: true }] {
+                let t = 0.4;
+                let y = [h + 0.01, 0.02, cyl.initial_state()[2] * 1.01, 1.2e6];
+                let mut s = [[0.0; 4]; ORDER + 1];
+                series(&cyl.coeffs, piece.at(t), piece.slope, y, &mut s);
+                let f = cyl.rhs_on(&piece, t, &y);
+                for i in 0..4 {
+                    assert!((s[1][i] - f[i]).abs() <= 1e-12 * f[i].abs().max(1e-30), "c1[{i}] {} vs f {}", s[1][i], f[i]);
+                }
+                // y'' = J f + ∂f/∂t, by central differences along y ± ε f.
+                let eps = 1e-6;
+                let yp: [f64; 4] = std::array::from_fn(|i| y[i] + eps * f[i]);
+                let ym: [f64; 4] = std::array::from_fn(|i| y[i] - eps * f[i]);
+                let (fp, fm) = (cyl.rhs_on(&piece, t + eps, &yp), cyl.rhs_on(&piece, t - eps, &ym));
+                for i in 0..4 {
+                    let d2 = (fp[i] - fm[i]) / (2.0 * eps);
+                    assert!((2.0 * s[2][i] - d2).abs() <= 1e-5 * d2.abs().max(1e-9 * f[i].abs().max(1.0)), "c2[{i}] {} vs {}", 2.0 * s[2][i], d2);
+                }
+            }
+        }
+    }
+}

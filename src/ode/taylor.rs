@@ -1,0 +1,391 @@
+//! A Taylor-series integrator of fixed order [`ORDER`] for systems whose right-hand side has
+//! cheap Taylor coefficients ([`TaylorSystem`]: for a rational right-hand side they follow from
+//! the state by the recurrences of automatic differentiation, a few multiply-adds per order).
+//!
+//! One step from (t, y):
+//! 1. the system expands the solution through (t, y): c_k = y^(k)(t)/k!, k = 0..=ORDER;
+//! 2. the step size is the smallest of
+//!    - the error bound: the last two terms each within the tolerance,
+//!      max_i |c_{K,i}| h^K / tol_i ≤ 1 and the same for K − 1 (Jorba and Zou, 2005), with
+//!      tol_i = atol_i + rtol·|y_i|, over every component (all lanes of a batch);
+//!    - the system's own cap (returned by [`TaylorSystem::series`]: for an oscillator θ/ω, a
+//!      fixed angle per step);
+//!    - `Options::h_max` and the breakpoints (landed on exactly, as in [`super::integrate`]);
+//! 3. y(t + h) = Σ c_k h^k (Horner). A state outside the system's domain halves h, a
+//!    non-finite one divides it by 10; the expansion is kept, so such a retry costs one
+//!    polynomial evaluation. There is no error test to fail: the step size comes from the
+//!    expansion before the step, so no step is rejected for accuracy.
+//!
+//! The continuous output of a step is the polynomial itself, exact to the order of the method
+//! anywhere in the step, and root finding on it is Newton on a polynomial
+//! ([`TaylorStep::dense_root`]).
+//!
+//! Why it pays on an oscillator: the truncation error per step of a series of order K at ω·h = θ
+//! is about θ^(K+1)/(K+1)! of the amplitude. At K = 20 and θ = 2.5 that is 4e-12 per step, with
+//! 2.5 steps per period, where an explicit Runge–Kutta pair needs ~8 steps per period for the
+//! same numerical damping. An expansion costs about 2K² multiply-adds for the two divisions of
+//! a rational right-hand side, about what DOP853's 12 stages cost.
+//!
+//! Statistics: `n_rhs` counts right-hand-side evaluations (one at each step end, for the slopes
+//! the observer sees, and one at each piece's start) plus one per expansion.
+
+use super::{IntegrateError, OdeSystem, Options, StepData, Stats};
+
+/// The order K of the series: terms c_0 … c_K.
+pub const ORDER: usize = 20;
+
+/// The terms c_0 … c_K of the expansion of every component: `series[k][i]` = y_i^(k)(t)/k!.
+pub type Series<const N: usize> = [[f64; N]; ORDER + 1];
+
+/// 1/k for k = 0..=ORDER + 1 (0 at k = 0), as the recurrences need them.
+pub const INV: [f64; ORDER + 2] = {
+    let mut t = [0.0; ORDER + 2];
+    let mut k = 1;
+    while k < ORDER + 2 {
+        t[k] = 1.0 / k as f64;
+        k += 1;
+    }
+    t
+};
+
+/// A system that can expand its solution in a Taylor series.
+pub trait TaylorSystem<const N: usize>: OdeSystem<N> {
+    /// The Taylor coefficients of the solution through (t, y) on `piece`: `out[k][i]` =
+    /// y_i^(k)(t)/k!, `out[0]` = y. Returns the largest step the system allows from there, s
+    /// (for an oscillator a fixed angle over its local angular frequency; `f64::INFINITY` for
+    /// none).
+    fn series(&self, piece: &Self::Piece, t: f64, y: &[f64; N], out: &mut Series<N>) -> f64;
+}
+
+/// What an observer sees of one accepted Taylor step: its ends and slopes, and the series.
+pub struct TaylorStep<'a, S: OdeSystem<N>, const N: usize> {
+    /// The accepted step: ends, states, slopes f(t0, y0) and f(t1, y1) (both from the
+    /// right-hand side on the step's piece).
+    pub data: &'a StepData<N>,
+    /// The smooth piece the step lies on.
+    pub piece: &'a S::Piece,
+    /// The expansion at t0 the step was taken with.
+    pub series: &'a Series<N>,
+    sys: &'a S,
+}
+
+impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
+    /// Component `i` of the continuous output at time t ∈ [t0, t1]: the series (the step's
+    /// ends are returned as stored).
+    #[inline(always)]
+    pub fn dense_component(&self, t: f64, i: usize) -> f64 {
+        if t == self.data.t0 {
+            return self.data.y0[i];
+        }
+        if t == self.data.t1 {
+            return self.data.y1[i];
+        }
+        horner(self.series, i, t - self.data.t0)
+    }
+
+    /// The continuous output at time t ∈ [t0, t1].
+    #[inline(always)]
+    pub fn dense(&self, t: f64) -> [f64; N] {
+        std::array::from_fn(|i| self.dense_component(t, i))
+    }
+
+    /// Where g(t, y_c(t)) crosses zero inside the step, y_c the components `comps` of the
+    /// series, g's values at the step's ends `g0` and `g1` of opposite signs. `g(t, y_c, y_c')`
+    /// returns g and its derivative in θ = (t − t0)/h given those of the components.
+    /// Safeguarded Newton in θ from the secant guess (a step leaving the bracket bisects it),
+    /// stopping when the correction is below 1e-13 of the step, as DOP853's.
+    #[inline(always)]
+    pub fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        let st = self.data;
+        let h = st.h;
+        let eval = |s: f64| {
+            let tau = s * h;
+            let mut val = [0.0; K];
+            let mut der = [0.0; K];
+            for k in 0..K {
+                let (p, dp) = horner_d(self.series, comps[k], tau);
+                val[k] = p;
+                der[k] = dp * h;
+            }
+            g(st.t0 + tau, &val, &der)
+        };
+        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+        let positive_at_a = g0 > 0.0;
+        let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
+        if !(s > 0.0 && s < 1.0) {
+            s = 0.5;
+        }
+        for _ in 0..60 {
+            let (p, dp) = eval(s);
+            if p == 0.0 {
+                break;
+            }
+            if (p > 0.0) == positive_at_a {
+                a = s;
+            } else {
+                b = s;
+            }
+            let mut next = s - p / dp;
+            if !(next > a && next < b) {
+                next = 0.5 * (a + b);
+            }
+            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
+            s = next;
+            if done {
+                break;
+            }
+        }
+        (st.t0 + s * h).clamp(st.t0, st.t1)
+    }
+
+    /// The system being integrated.
+    #[inline(always)]
+    pub fn system(&self) -> &S {
+        self.sys
+    }
+}
+
+/// Σ_k series[k][i] τ^k.
+#[inline(always)]
+pub fn horner<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> f64 {
+    let mut p = series[ORDER][i];
+    for k in (0..ORDER).rev() {
+        p = p * tau + series[k][i];
+    }
+    p
+}
+
+/// (Σ_k series[k][i] τ^k, its derivative in τ).
+#[inline(always)]
+pub fn horner_d<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64) {
+    let mut p = series[ORDER][i];
+    let mut d = 0.0;
+    for k in (0..ORDER).rev() {
+        d = d * tau + p;
+        p = p * tau + series[k][i];
+    }
+    (p, d)
+}
+
+/// The step size of the error bound: the largest h with max_i |c_{k,i}| h^k / tol_i ≤ 1 for
+/// k = K − 1 and K (infinite when both terms vanish, NaN when the series is not finite).
+#[inline(always)]
+pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Options<N>) -> f64 {
+    let (mut m1, mut m2) = (0.0_f64, 0.0_f64);
+    for i in 0..N {
+        let inv = 1.0 / (opts.atol[i] + opts.rtol * y[i].abs());
+        let a = series[ORDER - 1][i].abs() * inv;
+        let b = series[ORDER][i].abs() * inv;
+        // (NaN-propagating maxima: a non-finite series must not look harmless.)
+        m1 = if a > m1 || a.is_nan() { a } else { m1 };
+        m2 = if b > m2 || b.is_nan() { b } else { m2 };
+    }
+    let h1 = m1.powf(-1.0 / (ORDER - 1) as f64);
+    let h2 = m2.powf(-1.0 / ORDER as f64);
+    if h1.is_nan() || h2.is_nan() {
+        return f64::NAN;
+    }
+    h1.min(h2)
+}
+
+/// Integrate `sys` over the breakpoints `t_points` (as [`super::integrate`]) with the Taylor
+/// series of order [`ORDER`]; `observe` sees every accepted step. The statistics are returned
+/// whether or not the integration reached the end.
+#[inline(always)]
+pub fn integrate_taylor<S, O, const N: usize>(
+    sys: &S,
+    y0: [f64; N],
+    t_points: &[f64],
+    opts: &Options<N>,
+    observe: &mut O,
+) -> (Result<[f64; N], IntegrateError>, Stats)
+where
+    S: TaylorSystem<N>,
+    O: FnMut(&mut TaylorStep<'_, S, N>) -> Result<(), &'static str>,
+{
+    let mut stats = Stats::default();
+    let mut y = y0;
+    let mut series: Series<N> = [[0.0; N]; ORDER + 1];
+    let t_first = t_points.first().copied().unwrap_or(0.0);
+    for w in t_points.windows(2) {
+        let (ta, tb) = (w[0], w[1]);
+        if !(tb > ta) {
+            continue;
+        }
+        let piece = sys.piece(ta, tb);
+        let mut t = ta;
+        let mut f = sys.rhs(&piece, t, &y);
+        stats.n_rhs += 1;
+        let scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
+        let h_cap = opts.h_max.min(tb - ta);
+        loop {
+            let h_sys = sys.series(&piece, t, &y, &mut series);
+            stats.n_rhs += 1;
+            let mut h = error_step(&series, &y, opts).min(h_sys).min(h_cap);
+            if h.is_nan() {
+                return (Err(IntegrateError::NonFinite { t }), stats);
+            }
+            let (y_new, t_new) = loop {
+                if stats.n_steps + stats.n_rejected >= opts.max_steps {
+                    return (Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }), stats);
+                }
+                if 0.1 * h <= scale_t * f64::EPSILON {
+                    return match sys.diagnose(&y) {
+                        Some(reason) => (Err(IntegrateError::Model { t, reason }), stats),
+                        None => (Err(IntegrateError::StepSizeUnderflow { t, h }), stats),
+                    };
+                }
+                // Land exactly on the breakpoint; a remainder between one and two steps is split
+                // into two equal steps (no sliver).
+                let landing = t + 1.01 * h >= tb;
+                if landing {
+                    h = tb - t;
+                } else if t + 2.0 * h > tb {
+                    h = 0.5 * (tb - t);
+                }
+                let y_new: [f64; N] = std::array::from_fn(|i| horner(&series, i, h));
+                if !y_new.iter().all(|v| v.is_finite()) {
+                    stats.n_rejected += 1;
+                    h *= 0.1;
+                    if 0.1 * h <= scale_t * f64::EPSILON {
+                        return (Err(IntegrateError::NonFinite { t }), stats);
+                    }
+                    continue;
+                }
+                let t_new = if landing { tb } else { t + h };
+                if let Err(reason) = sys.check(t_new, &y_new) {
+                    stats.n_rejected += 1;
+                    h *= 0.5;
+                    if 0.1 * h <= scale_t * f64::EPSILON {
+                        return (Err(IntegrateError::Model { t, reason }), stats);
+                    }
+                    continue;
+                }
+                break (y_new, t_new);
+            };
+            let f_new = sys.rhs(&piece, t_new, &y_new);
+            stats.n_rhs += 1;
+            stats.n_steps += 1;
+            let data = StepData { t0: t, t1: t_new, h, y0: y, y1: y_new, f0: f, f1: f_new };
+            let mut view = TaylorStep { data: &data, piece: &piece, series: &series, sys };
+            if let Err(reason) = observe(&mut view) {
+                return (Err(IntegrateError::Model { t: t_new, reason }), stats);
+            }
+            y = y_new;
+            f = f_new;
+            t = t_new;
+            if t_new == tb {
+                break;
+            }
+        }
+    }
+    (Ok(y), stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The harmonic oscillator x'' = −ω² x as a Taylor system: c_{k+1} = (v_k, −ω² x_k)/(k+1).
+    struct Osc {
+        w: f64,
+        theta: f64,
+    }
+
+    impl OdeSystem<2> for Osc {
+        type Piece = ();
+        fn piece(&self, _t0: f64, _t1: f64) {}
+        fn rhs(&self, _p: &(), _t: f64, y: &[f64; 2]) -> [f64; 2] {
+            [y[1], -self.w * self.w * y[0]]
+        }
+    }
+
+    impl TaylorSystem<2> for Osc {
+        fn series(&self, _p: &(), _t: f64, y: &[f64; 2], out: &mut Series<2>) -> f64 {
+            out[0] = *y;
+            for k in 0..ORDER {
+                out[k + 1] = [out[k][1] * INV[k + 1], -self.w * self.w * out[k][0] * INV[k + 1]];
+            }
+            self.theta / self.w
+        }
+    }
+
+    fn opts() -> Options<2> {
+        Options { rtol: 1e-8, atol: [1e-10; 2], max_steps: 1_000_000, h_max: f64::INFINITY }
+    }
+
+    /// Over 100 periods at 2.5 rad per step, the amplitude and the phase are kept to 1e-9 and
+    /// the energy to 5e-9 (the truncation error θ^21/21! ≈ 4e-12 per step): a numerical
+    /// damping of ~1e-12 per period, far below anything an oscillation's measured ζ could see.
+    #[test]
+    fn oscillator_keeps_amplitude_and_phase() {
+        let w = 7.0;
+        let sys = Osc { w, theta: 2.5 };
+        let t_end = 100.0 * 2.0 * std::f64::consts::PI / w;
+        let mut steps = 0;
+        let (end, stats) = integrate_taylor(&sys, [1.0, 0.0], &[0.0, t_end], &opts(), &mut |_s: &mut TaylorStep<'_, Osc, 2>| {
+            steps += 1;
+            Ok(())
+        });
+        let y = end.unwrap();
+        let exact = [(w * t_end).cos(), -w * (w * t_end).sin()];
+        assert!((y[0] - exact[0]).abs() < 1e-9, "{y:?} vs {exact:?}");
+        assert!((y[1] - exact[1]).abs() < 1e-9 * w);
+        let energy = y[0] * y[0] + y[1] * y[1] / (w * w);
+        assert!((energy - 1.0).abs() < 5e-9, "energy {energy}");
+        // The cap sets the steps: 2π/2.5 per period.
+        let expected = (100.0 * 2.0 * std::f64::consts::PI / 2.5_f64).ceil() as u64;
+        assert!(stats.n_steps >= expected && stats.n_steps <= expected + 2, "{} steps, expected {expected}", stats.n_steps);
+        assert_eq!(stats.n_rejected, 0);
+        assert_eq!(steps as u64, stats.n_steps);
+    }
+
+    /// Without a cap the error bound sets the step, and the global error follows the tolerance.
+    #[test]
+    fn error_bound_controls_the_step() {
+        let w = 3.0;
+        let t_end = 20.0;
+        let mut errs = vec![];
+        for rtol in [1e-6, 1e-10] {
+            let o = Options { rtol, atol: [rtol * 1e-2; 2], ..opts() };
+            let sys = Osc { w, theta: f64::INFINITY };
+            let (end, stats) = integrate_taylor(&sys, [1.0, 0.0], &[0.0, t_end], &o, &mut |_s: &mut TaylorStep<'_, Osc, 2>| Ok(()));
+            let y = end.unwrap();
+            errs.push(((y[0] - (w * t_end).cos()).abs(), stats.n_steps));
+        }
+        // Tighter tolerance: more steps and a smaller error, and each within ~its tolerance
+        // times the steps.
+        assert!(errs[1].1 > errs[0].1, "{errs:?}");
+        assert!(errs[0].0 < 1e-6 * errs[0].1 as f64, "{errs:?}");
+        assert!(errs[1].0 < 1e-10 * errs[1].1 as f64 + 1e-13, "{errs:?}");
+    }
+
+    /// The continuous output and its roots: the zeros of x = cos(ω t) inside steps are found to
+    /// the accumulated phase error (2e-12 per radian), and the dense state matches the closed
+    /// form everywhere in a step.
+    #[test]
+    fn dense_output_and_roots() {
+        let w = 5.0;
+        let sys = Osc { w, theta: 2.5 };
+        let mut roots = vec![];
+        let mut worst: f64 = 0.0;
+        let (end, _) = integrate_taylor(&sys, [1.0, 0.0], &[0.0, 10.0], &opts(), &mut |s: &mut TaylorStep<'_, Osc, 2>| {
+            for j in 1..10 {
+                let t = s.data.t0 + j as f64 * 0.1 * s.data.h;
+                worst = worst.max((s.dense(t)[0] - (w * t).cos()).abs());
+            }
+            let (g0, g1) = (s.data.y0[0], s.data.y1[0]);
+            if g0 * g1 < 0.0 {
+                roots.push(s.dense_root([0], |_, y, d| (y[0], d[0]), g0, g1));
+            }
+            Ok(())
+        });
+        end.unwrap();
+        assert!(worst < 1e-10, "dense error {worst}");
+        assert_eq!(roots.len(), (10.0 * w / std::f64::consts::PI + 0.5).floor() as usize);
+        for (k, r) in roots.iter().enumerate() {
+            let exact = (k as f64 + 0.5) * std::f64::consts::PI / w;
+            assert!((r - exact).abs() < 2e-12 * (1.0 + w * exact), "root {k}: {r} vs {exact}");
+        }
+    }
+}

@@ -138,6 +138,42 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
         (st.t0 + s * h).clamp(st.t0, st.t1)
     }
 
+    /// Where the derivative of component `i` changes sign inside the step, from `d0` at t0 to
+    /// `d1` at t1 (f0 and f1 of component `i`): safeguarded Newton on the derivative of its
+    /// series, with its second derivative, as [`TaylorStep::dense_root`].
+    #[inline(always)]
+    pub fn slope_root(&self, i: usize, d0: f64, d1: f64) -> f64 {
+        let st = self.data;
+        let h = st.h;
+        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+        let positive_at_a = d0 > 0.0;
+        let mut s = (d0 / (d0 - d1)).clamp(0.0, 1.0);
+        if !(s > 0.0 && s < 1.0) {
+            s = 0.5;
+        }
+        for _ in 0..60 {
+            let (_, p, dp) = horner_d2(self.series, i, s * h);
+            if p == 0.0 {
+                break;
+            }
+            if (p > 0.0) == positive_at_a {
+                a = s;
+            } else {
+                b = s;
+            }
+            let mut next = s - p / (dp * h);
+            if !(next > a && next < b) {
+                next = 0.5 * (a + b);
+            }
+            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
+            s = next;
+            if done {
+                break;
+            }
+        }
+        (st.t0 + s * h).clamp(st.t0, st.t1)
+    }
+
     /// The system being integrated.
     #[inline(always)]
     pub fn system(&self) -> &S {
@@ -155,6 +191,19 @@ pub fn horner<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> f64 {
     p
 }
 
+/// Σ_k series[k] τ^k for every component at once (row by row, so the components' Horner
+/// recurrences run side by side in SIMD registers).
+#[inline(always)]
+pub fn horner_all<const N: usize>(series: &Series<N>, tau: f64) -> [f64; N] {
+    let mut p = series[ORDER];
+    for k in (0..ORDER).rev() {
+        for i in 0..N {
+            p[i] = p[i] * tau + series[k][i];
+        }
+    }
+    p
+}
+
 /// (Σ_k series[k][i] τ^k, its derivative in τ).
 #[inline(always)]
 pub fn horner_d<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64) {
@@ -167,10 +216,24 @@ pub fn horner_d<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64,
     (p, d)
 }
 
-/// The step size of the error bound: the largest h with max_i |c_{k,i}| h^k / tol_i ≤ 1 for
-/// k = K − 1 and K (infinite when both terms vanish, NaN when the series is not finite).
+/// (Σ_k series[k][i] τ^k, its first and its second derivative in τ).
 #[inline(always)]
-pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Options<N>) -> f64 {
+pub fn horner_d2<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64, f64) {
+    let mut p = series[ORDER][i];
+    let (mut d, mut d2) = (0.0, 0.0);
+    for k in (0..ORDER).rev() {
+        d2 = d2 * tau + d;
+        d = d * tau + p;
+        p = p * tau + series[k][i];
+    }
+    (p, d, 2.0 * d2)
+}
+
+/// The step size of the error bound, at most `cap`: the largest h ≤ cap with
+/// max_i |c_{k,i}| h^k / tol_i ≤ 1 for k = K − 1 and K (NaN when the series is not finite).
+/// When the cap passes the bound (the usual case), no root is taken.
+#[inline(always)]
+pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Options<N>, cap: f64) -> f64 {
     let (mut m1, mut m2) = (0.0_f64, 0.0_f64);
     for i in 0..N {
         let inv = 1.0 / (opts.atol[i] + opts.rtol * y[i].abs());
@@ -180,12 +243,21 @@ pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Optio
         m1 = if a > m1 || a.is_nan() { a } else { m1 };
         m2 = if b > m2 || b.is_nan() { b } else { m2 };
     }
-    let h1 = m1.powf(-1.0 / (ORDER - 1) as f64);
-    let h2 = m2.powf(-1.0 / ORDER as f64);
-    if h1.is_nan() || h2.is_nan() {
+    if m1.is_nan() || m2.is_nan() {
         return f64::NAN;
     }
-    h1.min(h2)
+    if cap.is_finite() {
+        let mut p = cap; // cap^(K−1), then cap^K
+        for _ in 1..ORDER - 1 {
+            p *= cap;
+        }
+        if m1 * p <= 1.0 && m2 * p * cap <= 1.0 {
+            return cap;
+        }
+    }
+    let h1 = m1.powf(-1.0 / (ORDER - 1) as f64);
+    let h2 = m2.powf(-1.0 / ORDER as f64);
+    h1.min(h2).min(cap)
 }
 
 /// Integrate `sys` over the breakpoints `t_points` (as [`super::integrate`]) with the Taylor
@@ -221,7 +293,7 @@ where
         loop {
             let h_sys = sys.series(&piece, t, &y, &mut series);
             stats.n_rhs += 1;
-            let mut h = error_step(&series, &y, opts).min(h_sys).min(h_cap);
+            let mut h = error_step(&series, &y, opts, h_sys.min(h_cap));
             if h.is_nan() {
                 return (Err(IntegrateError::NonFinite { t }), stats);
             }
@@ -243,7 +315,7 @@ where
                 } else if t + 2.0 * h > tb {
                     h = 0.5 * (tb - t);
                 }
-                let y_new: [f64; N] = std::array::from_fn(|i| horner(&series, i, h));
+                let y_new: [f64; N] = horner_all(&series, h);
                 if !y_new.iter().all(|v| v.is_finite()) {
                     stats.n_rejected += 1;
                     h *= 0.1;

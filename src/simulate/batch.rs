@@ -220,61 +220,118 @@ impl<'a, 'b, const EXT: bool, M: Method<NB>, P: FnMut(&mut StepView<'a, Batch<'b
     }
 }
 
-/// One lane's view of a batched Taylor step, for [`Tracker::observe`]: the lane's components of
-/// the step and of its series, read in place.
-struct TaylorLaneView<'v, 'a, 'b> {
-    step: &'v TaylorStep<'a, Batch<'b, false>, NB>,
-    lane: usize,
-    cyl: &'v Cylinder,
+/// The function whose root [`lane_roots`] finds, from v's series: v itself (x extrema), dv/dt
+/// (|v| extrema), or s·u(t)·v_s − v (the pressures' stationary points before the stop).
+#[derive(Clone, Copy)]
+enum Root<'c> {
+    Value,
+    Slope,
+    Speed { t0: f64, piece: ValvePiece, c: &'c Coeffs<Lanes<LANES>> },
 }
 
-impl LaneStep for TaylorLaneView<'_, '_, '_> {
-    #[inline(always)]
-    fn t0(&self) -> f64 {
-        self.step.data.t0
+/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ²), as [`crate::ode::taylor::horner_d2`] lane
+/// by lane (the same operations).
+#[inline(always)]
+fn lanes_horner_v(series: &Series<NB>, tau: Lanes<LANES>) -> (Lanes<LANES>, Lanes<LANES>, Lanes<LANES>) {
+    let row = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| series[k][V * LANES + l]));
+    let zero = Lanes::splat(0.0);
+    let (mut p, mut d1, mut d2) = (row(ORDER), zero, zero);
+    for k in (0..ORDER).rev() {
+        d2 = d2 * tau + d1;
+        d1 = d1 * tau + p;
+        p = p * tau + row(k);
     }
-    #[inline(always)]
-    fn t1(&self) -> f64 {
-        self.step.data.t1
+    (p, d1, Lanes::splat(2.0) * d2)
+}
+
+/// The roots in τ ∈ [0, h] of `g` on the `active` lanes (g from `g0` to `g1` of opposite signs
+/// over the step), all lanes at once: the safeguarded Newton of [`TaylorStep::dense_root`], in τ,
+/// each lane stopping on its own test (a lane that stopped keeps its value). Inactive lanes
+/// give h/2, unused.
+#[inline(always)]
+fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANES>, g1: Lanes<LANES>, g: Root<'_>) -> Lanes<LANES> {
+    let mut s = [0.5 * h; LANES];
+    let (mut a, mut b) = ([0.0; LANES], [h; LANES]);
+    let mut done = active.map(|x| !x);
+    for l in 0..LANES {
+        let guess = (g0.0[l] / (g0.0[l] - g1.0[l])).clamp(0.0, 1.0);
+        if guess > 0.0 && guess < 1.0 {
+            s[l] = guess * h;
+        }
     }
-    #[inline(always)]
-    fn h(&self) -> f64 {
-        self.step.data.h
+    let tol = 1e-13 * h;
+    for _ in 0..60 {
+        let tau = Lanes(s);
+        let (p, d1, d2) = lanes_horner_v(series, tau);
+        let (gv, gd) = match g {
+            Root::Value => (p, d1),
+            Root::Slope => (d1, d2),
+            Root::Speed { t0, piece, c } => {
+                let u = Lanes(std::array::from_fn(|l| piece.u0 + piece.slope * (t0 + s[l])));
+                (c.sign * u * c.speed - p, c.sign * Lanes::splat(piece.slope) * c.speed - d1)
+            }
+        };
+        for l in 0..LANES {
+            if done[l] {
+                continue;
+            }
+            let (p, dp) = (gv.0[l], gd.0[l]);
+            if p == 0.0 {
+                done[l] = true;
+                continue;
+            }
+            if (p > 0.0) == (g0.0[l] > 0.0) {
+                a[l] = s[l];
+            } else {
+                b[l] = s[l];
+            }
+            let mut next = s[l] - p / dp;
+            if !(next > a[l] && next < b[l]) {
+                next = 0.5 * (a[l] + b[l]);
+            }
+            done[l] = (next - s[l]).abs() < tol || (b[l] - a[l]) < tol;
+            s[l] = next;
+        }
+        if done.iter().all(|&x| x) {
+            break;
+        }
     }
-    #[inline(always)]
-    fn y0(&self, i: usize) -> f64 {
-        self.step.data.y0[i * LANES + self.lane]
+    Lanes(s)
+}
+
+/// The instants t0 + τ (clamped to the step) and the state there on all lanes, from the
+/// series; a lane at an end of the step (or `at_end`) gets that end's stored state, as
+/// [`TaylorStep::dense`] does.
+#[inline(always)]
+fn lane_state(d: &ode::StepData<NB>, series: &Series<NB>, tau: Lanes<LANES>, at_end: [bool; LANES]) -> ([f64; LANES], [Lanes<LANES>; N_STATE]) {
+    let t: [f64; LANES] = std::array::from_fn(|l| if at_end[l] { d.t1 } else { (d.t0 + tau.0[l]).clamp(d.t0, d.t1) });
+    let tau = Lanes(std::array::from_fn(|l| t[l] - d.t0));
+    let row = |k: usize, q: usize| Lanes::<LANES>(std::array::from_fn(|l| series[k][q * LANES + l]));
+    let mut y = [row(ORDER, X), row(ORDER, V), row(ORDER, PL), row(ORDER, PU)];
+    for k in (0..ORDER).rev() {
+        for (q, yq) in y.iter_mut().enumerate() {
+            *yq = *yq * tau + row(k, q);
+        }
     }
-    #[inline(always)]
-    fn y1(&self, i: usize) -> f64 {
-        self.step.data.y1[i * LANES + self.lane]
+    for l in 0..LANES {
+        if t[l] == d.t0 || t[l] == d.t1 {
+            let end = if t[l] == d.t0 { &d.y0 } else { &d.y1 };
+            for (q, yq) in y.iter_mut().enumerate() {
+                yq.0[l] = end[q * LANES + l];
+            }
+        }
     }
-    #[inline(always)]
-    fn f0(&self, i: usize) -> f64 {
-        self.step.data.f0[i * LANES + self.lane]
-    }
-    #[inline(always)]
-    fn f1(&self, i: usize) -> f64 {
-        self.step.data.f1[i * LANES + self.lane]
-    }
-    #[inline(always)]
-    fn piece(&self) -> ValvePiece {
-        *self.step.piece
-    }
-    #[inline(always)]
-    fn cylinder(&self) -> &Cylinder {
-        self.cyl
-    }
-    #[inline(always)]
-    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        let (s, l) = (self.step, self.lane);
-        [s.dense_component(t, l), s.dense_component(t, LANES + l), s.dense_component(t, 2 * LANES + l), s.dense_component(t, 3 * LANES + l)]
-    }
-    #[inline(always)]
-    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
-        let lane = self.lane;
-        self.step.dense_root(comps.map(|i| i * LANES + lane), g, g0, g1)
-    }
+    (t, y)
+}
+
+/// [`Tracker::could_extend`] for lane `l` of a batched step.
+#[inline(always)]
+fn could_extend(d: &ode::StepData<NB>, i: usize, l: usize, (lo, hi): (f64, f64)) -> bool {
+    let k = i * LANES + l;
+    let (d0, d1) = (d.h * d.f0[k], d.h * d.f1[k]);
+    let (emin, emax) = ode::events::hermite_range(d.y0[k], d.y1[k], d0, d1);
+    let margin = 0.05 * (d0.abs() + d1.abs());
+    emax + margin > hi || emin - margin < lo
 }
 
 type BatchResult = (Result<[Tracker; LANES], IntegrateError>, Stats);
@@ -316,6 +373,17 @@ impl Running {
         t.pl = (self.pl_lo.0[l], self.pl_hi.0[l]);
         t.pu = (self.pu_lo.0[l], self.pu_hi.0[l]);
         t.v_swing = self.v_swing.0[l];
+    }
+    /// `Tracker::include` of a state on the lanes of `mask` only.
+    #[inline(always)]
+    fn include_masked(&mut self, mask: [bool; LANES], v: Lanes<LANES>, pl: Lanes<LANES>, pu: Lanes<LANES>) {
+        let lo = |a: Lanes<LANES>, b: Lanes<LANES>| Lanes::select(std::array::from_fn(|l| mask[l] && b.0[l] < a.0[l]), b, a);
+        let hi = |a: Lanes<LANES>, b: Lanes<LANES>| Lanes::select(std::array::from_fn(|l| mask[l] && b.0[l] > a.0[l]), b, a);
+        self.v_abs_max = hi(self.v_abs_max, v.abs());
+        self.pl_lo = lo(self.pl_lo, pl);
+        self.pl_hi = hi(self.pl_hi, pl);
+        self.pu_lo = lo(self.pu_lo, pu);
+        self.pu_hi = hi(self.pu_hi, pu);
     }
     /// `Tracker::include` of the step's end, lane by lane the same comparisons.
     #[inline(always)]
@@ -428,7 +496,7 @@ macro_rules! run_batch_taylor_body {
         let mut run = Running::load(&trackers);
         let t_move = cyls[0].inputs.t_move;
         let (end, stats) = integrate_taylor::<Batch<'_, false>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Batch<'_, false>, NB>| {
-            let d = step.data;
+            let (d, series) = (step.data, step.series);
             let q = |a: &[f64; NB], k: usize| Lanes::<LANES>(std::array::from_fn(|l| a[k * LANES + l]));
             let (v0, v1) = (q(&d.y0, V), q(&d.y1, V));
             run.include(v1, q(&d.y1, PL), q(&d.y1, PU));
@@ -437,25 +505,45 @@ macro_rules! run_batch_taylor_body {
                     trackers[l].x_stop = d.y1[X * LANES + l];
                 }
             }
-            let post_stop = d.t0 >= t_move;
-            let flips = |g0: Lanes<LANES>, g1: Lanes<LANES>| (g0 * g1).lt(Lanes::splat(0.0));
-            let mut busy = flips(q(&d.f0, V), q(&d.f1, V));
-            let or = |a: &mut [bool; LANES], b: [bool; LANES]| (0..LANES).for_each(|l| a[l] |= b[l]);
-            if post_stop {
-                or(&mut busy, std::array::from_fn(|l| (v0.0[l] > 0.0 && v1.0[l] <= 0.0) || (v0.0[l] < 0.0 && v1.0[l] >= 0.0)));
+            // `Tracker::events` of the paper model on all lanes at once: the same events and
+            // tests in the same order, each root found on all lanes that have one together.
+            if d.t0 >= t_move {
+                // x extrema: v changes sign (the pressures are stationary there too).
+                let is_max: [bool; LANES] = std::array::from_fn(|l| v0.0[l] > 0.0 && v1.0[l] <= 0.0);
+                let active: [bool; LANES] = std::array::from_fn(|l| is_max[l] || (v0.0[l] < 0.0 && v1.0[l] >= 0.0));
+                if active.iter().any(|&a| a) {
+                    let at_end: [bool; LANES] = std::array::from_fn(|l| v1.0[l] == 0.0);
+                    let tau = lane_roots(series, d.h, std::array::from_fn(|l| active[l] && !at_end[l]), v0, v1, Root::Value);
+                    let (t, y) = lane_state(d, series, tau, at_end);
+                    for l in 0..LANES {
+                        if active[l] {
+                            ext[l].push(Extremum { t: t[l], x: y[X].0[l], is_max: is_max[l] });
+                        }
+                    }
+                    run.include_masked(active, y[V], y[PL], y[PU]);
+                }
             } else {
+                // Pressure extrema before the stop: v = s u v_s inside the step (Eq. 2-3).
                 let (piece, c) = (*step.piece, &sys.coeffs);
                 let g0 = physics::valve::commanded_speed(c, piece.at(d.t0)) - v0;
                 let g1 = physics::valve::commanded_speed(c, piece.at(d.t1)) - v1;
-                or(&mut busy, flips(g0, g1));
-            }
-            for l in 0..LANES {
-                if busy[l] {
-                    run.store(&mut trackers[l], l);
-                    let mut lv = TaylorLaneView { step: &*step, lane: l, cyl: cyls[l] };
-                    trackers[l].events(&mut lv, &mut ext[l]);
-                    run.load_lane(&trackers[l], l);
+                let active: [bool; LANES] = std::array::from_fn(|l| {
+                    g0.0[l] * g1.0[l] < 0.0
+                        && (could_extend(d, PL, l, (run.pl_lo.0[l], run.pl_hi.0[l])) || could_extend(d, PU, l, (run.pu_lo.0[l], run.pu_hi.0[l])))
+                });
+                if active.iter().any(|&a| a) {
+                    let tau = lane_roots(series, d.h, active, g0, g1, Root::Speed { t0: d.t0, piece, c });
+                    let (_, y) = lane_state(d, series, tau, [false; LANES]);
+                    run.include_masked(active, y[V], y[PL], y[PU]);
                 }
+            }
+            // |v| extrema: the acceleration changes sign inside the step.
+            let (a0, a1) = (q(&d.f0, V), q(&d.f1, V));
+            let active: [bool; LANES] = std::array::from_fn(|l| a0.0[l] * a1.0[l] < 0.0 && could_extend(d, V, l, (-run.v_abs_max.0[l], run.v_abs_max.0[l])));
+            if active.iter().any(|&a| a) {
+                let tau = lane_roots(series, d.h, active, a0, a1, Root::Slope);
+                let (_, y) = lane_state(d, series, tau, [false; LANES]);
+                run.include_masked(active, y[V], y[PL], y[PU]);
             }
             Ok(())
         });

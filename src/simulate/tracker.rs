@@ -52,6 +52,23 @@ pub(crate) trait LaneStep {
     /// and its derivative in θ = (t − t0)/h from those of the components
     /// ([`crate::ode::Method::dense_root`]).
     fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64;
+
+    /// Where the paper model's acceleration (Eq. 1) changes sign inside the step, from `a0` at
+    /// t0 to `a1` at t1. The acceleration is linear in (v, p_L, p_U): Newton on their dense
+    /// polynomials ([`piston::acceleration`](crate::model::physics::piston::acceleration), the
+    /// same operations). A method whose continuous output is the solution's own series
+    /// overrides this with the root of dv/dt of that series.
+    #[inline(always)]
+    fn acceleration_root(&mut self, a0: f64, a1: f64) -> f64 {
+        let c = &self.cylinder().coeffs;
+        let (al, au, w, damp, inv_m) = (c.area_lower, c.area_upper, c.weight, c.damping, c.inv_mass);
+        self.dense_root(
+            [V, PL, PU],
+            |_, y, d| ((y[1] * al - y[2] * au - w - damp * y[0]) * inv_m, (d[1] * al - d[2] * au - damp * d[0]) * inv_m),
+            a0,
+            a1,
+        )
+    }
 }
 
 impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
@@ -145,6 +162,11 @@ impl LaneStep for TaylorStep<'_, Cylinder, N_STATE> {
     #[inline(always)]
     fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         TaylorStep::dense_root(self, comps, g, g0, g1)
+    }
+    /// The root of dv/dt of v's series: one polynomial, not three.
+    #[inline(always)]
+    fn acceleration_root(&mut self, a0: f64, a1: f64) -> f64 {
+        TaylorStep::slope_root(self, V, a0, a1)
     }
 }
 
@@ -274,16 +296,7 @@ impl Tracker {
                     step.cylinder().rhs_on(&piece, t, &y)[V]
                 })
             } else {
-                // The paper model's acceleration (piston::acceleration, the same operations) is
-                // linear in (v, p_L, p_U): Newton on the dense polynomials.
-                let c = &step.cylinder().coeffs;
-                let (al, au, w, damp, inv_m) = (c.area_lower, c.area_upper, c.weight, c.damping, c.inv_mass);
-                step.dense_root(
-                    [V, PL, PU],
-                    |_, y, d| ((y[1] * al - y[2] * au - w - damp * y[0]) * inv_m, (d[1] * al - d[2] * au - damp * d[0]) * inv_m),
-                    a0,
-                    a1,
-                )
+                step.acceleration_root(a0, a1)
             };
             let y = step.dense(t);
             self.include(&y);

@@ -45,13 +45,24 @@ pub fn series<R: Real>(c: &Coeffs<R>, u: f64, du: f64, y: [R; 4], out: &mut [[R;
             1 => dq - out[1][1],
             _ => -out[k][1],
         };
-        let (mut sa, mut sb) = (w, w);
-        for j in 1..=k {
-            let xj = out[j][0];
-            sa = sa - xj * alpha[k - j];
-            sb = sb + xj * beta[k - j];
+        // Σ_{j=1..k} X_j α_{k−j} and Σ X_j β_{k−j}, in two interleaved partial sums each (by
+        // the parity of j) so that the additions do not wait on one another.
+        let (mut sa0, mut sa1, mut sb0, mut sb1) = (zero, zero, zero, zero);
+        let mut j = 1;
+        while j + 1 <= k {
+            let (x0, x1) = (out[j][0], out[j + 1][0]);
+            sa0 = sa0 + x0 * alpha[k - j];
+            sb0 = sb0 + x0 * beta[k - j];
+            sa1 = sa1 + x1 * alpha[k - j - 1];
+            sb1 = sb1 + x1 * beta[k - j - 1];
+            j += 2;
         }
-        let (ak, bk) = (sa * inv_a, sb * inv_b);
+        if j == k {
+            let x0 = out[j][0];
+            sa0 = sa0 + x0 * alpha[0];
+            sb0 = sb0 + x0 * beta[0];
+        }
+        let (ak, bk) = ((w - (sa0 + sa1)) * inv_a, (w + (sb0 + sb1)) * inv_b);
         alpha[k] = ak;
         beta[k] = bk;
         let [_, vk, plk, puk] = out[k];

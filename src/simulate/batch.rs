@@ -125,7 +125,7 @@ impl TaylorSystem<NB> for Batch<'_, false> {
         let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, [q(0), q(1), q(2), q(3)], lanes);
         let w2max = w2.0.iter().fold(0.0_f64, |m, &w| if w > m { w } else { m });
         if w2max > 0.0 {
-            MAX_OMEGA_H_TAYLOR / w2max.sqrt()
+            theta_dbg() / w2max.sqrt()
         } else {
             f64::INFINITY
         }
@@ -229,25 +229,27 @@ enum Root<'c> {
     Speed { t0: f64, piece: ValvePiece, c: &'c Coeffs<Lanes<LANES>> },
 }
 
-/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ²), as [`crate::ode::taylor::horner_d2`] lane
-/// by lane (the same operations).
+/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ², d³v/dτ³) in one pass of Horner.
 #[inline(always)]
-fn lanes_horner_v(series: &Series<NB>, tau: Lanes<LANES>) -> (Lanes<LANES>, Lanes<LANES>, Lanes<LANES>) {
+fn lanes_horner_v(series: &Series<NB>, tau: Lanes<LANES>) -> [Lanes<LANES>; 4] {
     let row = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| series[k][V * LANES + l]));
     let zero = Lanes::splat(0.0);
-    let (mut p, mut d1, mut d2) = (row(ORDER), zero, zero);
+    let (mut p, mut d1, mut d2, mut d3) = (row(ORDER), zero, zero, zero);
     for k in (0..ORDER).rev() {
+        d3 = d3 * tau + d2;
         d2 = d2 * tau + d1;
         d1 = d1 * tau + p;
         p = p * tau + row(k);
     }
-    (p, d1, Lanes::splat(2.0) * d2)
+    [p, d1, Lanes::splat(2.0) * d2, Lanes::splat(6.0) * d3]
 }
 
 /// The roots in τ ∈ [0, h] of `g` on the `active` lanes (g from `g0` to `g1` of opposite signs
-/// over the step), all lanes at once: the safeguarded Newton of [`TaylorStep::dense_root`], in τ,
-/// each lane stopping on its own test (a lane that stopped keeps its value). Inactive lanes
-/// give h/2, unused.
+/// over the step), all lanes at once. Safeguarded Halley iteration (cubic convergence; g, g'
+/// and g'' come from one pass over v's series) from the secant guess: a step that leaves the
+/// bracket bisects it instead. A lane stops when its correction is below 1e-6 of the step
+/// (the cubic convergence leaves an error of order 1e-18 of the step then) or its bracket is
+/// below 1e-13 of it; a lane that stopped keeps its value. Inactive lanes give h/2, unused.
 #[inline(always)]
 fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANES>, g1: Lanes<LANES>, g: Root<'_>) -> Lanes<LANES> {
     let mut s = [0.5 * h; LANES];
@@ -259,37 +261,38 @@ fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANE
             s[l] = guess * h;
         }
     }
-    let tol = 1e-13 * h;
+    let (tol_step, tol_bracket) = (1e-6 * h, 1e-13 * h);
     for _ in 0..60 {
         let tau = Lanes(s);
-        let (p, d1, d2) = lanes_horner_v(series, tau);
-        let (gv, gd) = match g {
-            Root::Value => (p, d1),
-            Root::Slope => (d1, d2),
+        let [p, d1, d2, d3] = lanes_horner_v(series, tau);
+        let (gv, gd, gdd) = match g {
+            Root::Value => (p, d1, d2),
+            Root::Slope => (d1, d2, d3),
             Root::Speed { t0, piece, c } => {
                 let u = Lanes(std::array::from_fn(|l| piece.u0 + piece.slope * (t0 + s[l])));
-                (c.sign * u * c.speed - p, c.sign * Lanes::splat(piece.slope) * c.speed - d1)
+                (c.sign * u * c.speed - p, c.sign * Lanes::splat(piece.slope) * c.speed - d1, -d2)
             }
         };
         for l in 0..LANES {
             if done[l] {
                 continue;
             }
-            let (p, dp) = (gv.0[l], gd.0[l]);
-            if p == 0.0 {
+            let (f, df, ddf) = (gv.0[l], gd.0[l], gdd.0[l]);
+            if f == 0.0 {
                 done[l] = true;
                 continue;
             }
-            if (p > 0.0) == (g0.0[l] > 0.0) {
+            if (f > 0.0) == (g0.0[l] > 0.0) {
                 a[l] = s[l];
             } else {
                 b[l] = s[l];
             }
-            let mut next = s[l] - p / dp;
+            // Halley: τ − 2 f f' / (2 f'² − f f'').
+            let mut next = s[l] - 2.0 * f * df / (2.0 * df * df - f * ddf);
             if !(next > a[l] && next < b[l]) {
                 next = 0.5 * (a[l] + b[l]);
             }
-            done[l] = (next - s[l]).abs() < tol || (b[l] - a[l]) < tol;
+            done[l] = (next - s[l]).abs() < tol_step || (b[l] - a[l]) < tol_bracket;
             s[l] = next;
         }
         if done.iter().all(|&x| x) {
@@ -324,7 +327,7 @@ fn lane_state(d: &ode::StepData<NB>, series: &Series<NB>, tau: Lanes<LANES>, at_
     (t, y)
 }
 
-/// [`Tracker::could_extend`] for lane `l` of a batched step.
+/// [`Tracker::could_extend`] for lane `l` of a batched step (the same operations).
 #[inline(always)]
 fn could_extend(d: &ode::StepData<NB>, i: usize, l: usize, (lo, hi): (f64, f64)) -> bool {
     let k = i * LANES + l;
@@ -796,3 +799,6 @@ pub fn simulate_group(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut La
     }
     out
 }
+
+#[allow(missing_docs)]
+pub fn theta_dbg() -> f64 { static T: std::sync::OnceLock<f64> = std::sync::OnceLock::new(); *T.get_or_init(|| std::env::var("HS_THETA").ok().and_then(|v| v.parse().ok()).unwrap_or(MAX_OMEGA_H_TAYLOR)) }

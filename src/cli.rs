@@ -109,7 +109,7 @@ pub struct StatusArgs {
 /// Solver settings shared by every command that simulates.
 #[derive(Debug, Clone, Args)]
 pub struct SolverArgs {
-    /// Runge–Kutta pair: dopri5 or dop853.
+    /// Method: taylor (the default: the Taylor series of order 20; DOP853 for cases with extension terms), dop853 or dopri5.
     #[arg(long)]
     pub method: Option<String>,
     /// Relative tolerance.

@@ -27,7 +27,11 @@ use std::sync::Arc;
 /// ≤ 0.55 before; none with friction or end stops, whose values are unchanged): rejected steps
 /// fall from 101 to 2 per bench transient and every error against the rtol 1e-12 reference
 /// shrinks (zeta_sim 5.2e-3 → 3.1e-3, x_amplitude 5.5e-5 → 4.8e-6 on the whole workload).
-pub const MODEL_VERSION: &str = "4";
+/// "5": the default method is the Taylor series of order 20 for the paper model
+/// (`ode::taylor`, issue #12; the extension terms keep DOP853 and their values): ~211 steps per
+/// bench transient instead of ~810, and every error against the rtol 1e-12 DOP853 reference
+/// shrinks (whole workload, batched: f_sim 6.1e-9, zeta_sim 6.1e-4, x_amplitude 5.6e-7).
+pub const MODEL_VERSION: &str = "5";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

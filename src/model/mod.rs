@@ -242,7 +242,7 @@ impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
         debug_assert!(!self.coeffs.extended, "the Taylor expansion is the paper model's");
         let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out);
         if w2 > 0.0 {
-            theta_dbg() / w2.sqrt()
+            MAX_OMEGA_H_TAYLOR / w2.sqrt()
         } else {
             f64::INFINITY
         }
@@ -343,5 +343,3 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
     }
 }
 
-#[allow(missing_docs)]
-pub fn theta_dbg() -> f64 { static T: std::sync::OnceLock<f64> = std::sync::OnceLock::new(); *T.get_or_init(|| std::env::var("HS_THETA").ok().and_then(|v| v.parse().ok()).unwrap_or(MAX_OMEGA_H_TAYLOR)) }

@@ -125,7 +125,7 @@ impl TaylorSystem<NB> for Batch<'_, false> {
         let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, [q(0), q(1), q(2), q(3)], lanes);
         let w2max = w2.0.iter().fold(0.0_f64, |m, &w| if w > m { w } else { m });
         if w2max > 0.0 {
-            theta_dbg() / w2max.sqrt()
+            MAX_OMEGA_H_TAYLOR / w2max.sqrt()
         } else {
             f64::INFINITY
         }
@@ -800,5 +800,3 @@ pub fn simulate_group(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut La
     out
 }
 
-#[allow(missing_docs)]
-pub fn theta_dbg() -> f64 { static T: std::sync::OnceLock<f64> = std::sync::OnceLock::new(); *T.get_or_init(|| std::env::var("HS_THETA").ok().and_then(|v| v.parse().ok()).unwrap_or(MAX_OMEGA_H_TAYLOR)) }

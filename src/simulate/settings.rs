@@ -3,7 +3,7 @@
 use crate::model::N_STATE;
 use crate::ode::{Options, SolverOptionError};
 
-/// The Runge–Kutta pair to use.
+/// The integration method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MethodKind {
@@ -41,7 +41,7 @@ impl MethodKind {
 /// Solver settings of a run: the method and its tolerances.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SolverSettings {
-    /// The Runge–Kutta pair.
+    /// The method.
     pub method: MethodKind,
     /// Relative tolerance.
     pub rtol: f64,
@@ -56,14 +56,17 @@ pub struct SolverSettings {
 }
 
 impl Default for SolverSettings {
-    /// The fastest combination found to meet the accuracy bounds of issue #2 on the bench
-    /// workload (measured with `examples/tune.rs`; checked by `tests/accuracy.rs`): DOP853 at
-    /// rtol 2e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa). DOPRI5 needs rtol ≤ 1e-9 for the
-    /// zeta_sim bound and then takes about 6× the steps. With the cylinder's step cap
-    /// ([`crate::model::MAX_OMEGA_H_HOLD`]) the hold oscillation's accuracy no longer depends on
-    /// the tolerances; rtol 4e-8 would still meet every bound of the paper model with a margin
-    /// ≥ 2.5× (examples/steps_study.rs), but with friction and air on (no cap) the pressure
-    /// extremes then leave their bound (1.2e-4 against 6.2e-5 at 2e-8), so the default stays.
+    /// The Taylor series of order 20 ([`crate::ode::taylor`]) for the paper model, DOP853 for a
+    /// case with extension terms, at rtol 2e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa).
+    ///
+    /// The tolerances were chosen for DOP853 as the fastest that meet the accuracy bounds of
+    /// issue #2 on the bench workload with a margin ≥ 2× (examples/tune.rs; tests/accuracy.rs).
+    /// DOPRI5 needs rtol ≤ 1e-9 for the zeta_sim bound and then takes about 6× the steps. With
+    /// friction and air on (DOP853, no step cap) rtol 4e-8 would take the pressure extremes out
+    /// of their bound (1.2e-4 against 6.2e-5 at 2e-8), so they stay. The Taylor series at the
+    /// same tolerances (its step from the last two terms, capped at ω·h ≤ 2.5,
+    /// [`crate::model::MAX_OMEGA_H_TAYLOR`]) is 10–100× more accurate than DOP853 on every
+    /// metric with a quarter of the steps (examples/taylor_study.rs).
     fn default() -> Self {
         SolverSettings { method: MethodKind::Taylor, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
     }

@@ -26,58 +26,83 @@ use crate::ode::taylor::{INV, ORDER};
 /// slope `du` (1/s) on the piece: `out[k]` = the k-th coefficients of (x, v, p_L, p_U), `out[0]`
 /// = y. Returns ω² = E (A_L/(x + L0) + A_U/(S − x + L0)) / m, the square of the local
 /// angular frequency of the oil springs (k_hyd/m of Eq. 7 at x), for the step cap.
+///
+/// The orders are written out one by one ([`order`] for K = 0, 1, …, [`ORDER`] − 1), so that
+/// each convolution has a constant length: straight-line code with no loop control and no
+/// bounds checks.
 #[inline(always)]
 pub fn series<R: Real>(c: &Coeffs<R>, u: f64, du: f64, y: [R; 4], out: &mut [[R; 4]; ORDER + 1]) -> R {
     let zero = R::splat(0.0);
-    let [x, v, _, _] = y;
+    let x = y[0];
     out[0] = y;
     let (a0, b0) = chamber::lengths(c, x);
-    let inv_a = R::splat(1.0) / a0;
-    let inv_b = R::splat(1.0) / b0;
-    let q0 = valve::commanded_speed(c, u);
-    let dq = valve::commanded_speed(c, du);
+    let e = Expansion {
+        inv_a: R::splat(1.0) / a0,
+        inv_b: R::splat(1.0) / b0,
+        q0: valve::commanded_speed(c, u),
+        dq: valve::commanded_speed(c, du),
+    };
     let mut alpha = [zero; ORDER];
     let mut beta = [zero; ORDER];
-    for k in 0..ORDER {
-        let inv_k1 = R::splat(INV[k + 1]);
-        let w = match k {
-            0 => q0 - v,
-            1 => dq - out[1][1],
-            _ => -out[k][1],
+    macro_rules! orders {
+        ($($k:literal)*) => {
+            const { assert!([$($k),*].len() == ORDER) };
+            $( order::<R, $k>(c, &e, out, &mut alpha, &mut beta); )*
         };
-        // Σ_{j=1..k} X_j α_{k−j} and Σ X_j β_{k−j}, in two interleaved partial sums each (by
-        // the parity of j) so that the additions do not wait on one another.
-        let (mut sa0, mut sa1, mut sb0, mut sb1) = (zero, zero, zero, zero);
-        let mut j = 1;
-        while j + 1 <= k {
-            let (x0, x1) = (out[j][0], out[j + 1][0]);
-            sa0 = sa0 + x0 * alpha[k - j];
-            sb0 = sb0 + x0 * beta[k - j];
-            sa1 = sa1 + x1 * alpha[k - j - 1];
-            sb1 = sb1 + x1 * beta[k - j - 1];
-            j += 2;
-        }
-        if j == k {
-            let x0 = out[j][0];
-            sa0 = sa0 + x0 * alpha[0];
-            sb0 = sb0 + x0 * beta[0];
-        }
-        let (ak, bk) = ((w - (sa0 + sa1)) * inv_a, (w + (sb0 + sb1)) * inv_b);
-        alpha[k] = ak;
-        beta[k] = bk;
-        let [_, vk, plk, puk] = out[k];
-        let mut force = plk * c.area_lower - puk * c.area_upper - c.damping * vk;
-        if k == 0 {
-            force = force - c.weight;
-        }
-        out[k + 1] = [
-            vk * inv_k1,                     // dx/dt = v
-            force * c.inv_mass * inv_k1,     // Eq. (1)
-            c.bulk * ak * inv_k1,            // Eq. (2)
-            -(c.bulk * bk) * inv_k1,         // Eq. (3)
-        ];
     }
-    c.bulk * c.inv_mass * (c.area_lower * inv_a + c.area_upper * inv_b)
+    orders!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19);
+    c.bulk * c.inv_mass * (c.area_lower * e.inv_a + c.area_upper * e.inv_b)
+}
+
+/// What every order of one expansion shares.
+struct Expansion<R> {
+    inv_a: R,
+    inv_b: R,
+    q0: R,
+    dq: R,
+}
+
+/// Order K → K + 1 of the recurrences (the table in the module docs).
+#[inline(always)]
+fn order<R: Real, const K: usize>(c: &Coeffs<R>, e: &Expansion<R>, out: &mut [[R; 4]; ORDER + 1], alpha: &mut [R; ORDER], beta: &mut [R; ORDER]) {
+    let zero = R::splat(0.0);
+    let inv_k1 = R::splat(INV[K + 1]);
+    let w = match K {
+        0 => e.q0 - out[0][1],
+        1 => e.dq - out[1][1],
+        _ => -out[K][1],
+    };
+    // Σ_{j=1..K} X_j α_{K−j} and Σ X_j β_{K−j}, in two interleaved partial sums each (by the
+    // parity of j) so that the additions do not wait on one another.
+    let (mut sa0, mut sa1, mut sb0, mut sb1) = (zero, zero, zero, zero);
+    let mut j = 1;
+    while j + 1 <= K {
+        let (x0, x1) = (out[j][0], out[j + 1][0]);
+        sa0 = sa0 + x0 * alpha[K - j];
+        sb0 = sb0 + x0 * beta[K - j];
+        sa1 = sa1 + x1 * alpha[K - j - 1];
+        sb1 = sb1 + x1 * beta[K - j - 1];
+        j += 2;
+    }
+    if j == K {
+        let x0 = out[j][0];
+        sa0 = sa0 + x0 * alpha[0];
+        sb0 = sb0 + x0 * beta[0];
+    }
+    let (ak, bk) = ((w - (sa0 + sa1)) * e.inv_a, (w + (sb0 + sb1)) * e.inv_b);
+    alpha[K] = ak;
+    beta[K] = bk;
+    let [_, vk, plk, puk] = out[K];
+    let mut force = plk * c.area_lower - puk * c.area_upper - c.damping * vk;
+    if K == 0 {
+        force = force - c.weight;
+    }
+    out[K + 1] = [
+        vk * inv_k1,                 // dx/dt = v
+        force * c.inv_mass * inv_k1, // Eq. (1)
+        c.bulk * ak * inv_k1,        // Eq. (2)
+        -(c.bulk * bk) * inv_k1,     // Eq. (3)
+    ];
 }
 
 #[cfg(test)]

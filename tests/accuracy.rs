@@ -1,5 +1,6 @@
-//! Accuracy of the default solver settings against the same code at rtol 1e-12, on a spread of
-//! the bench workload, and the cost of the defaults (so an efficiency regression fails).
+//! Accuracy of the default solver settings (the Taylor series for the paper model) against
+//! DOP853 at rtol 1e-12, on a spread of the bench workload, and the cost of the defaults and of
+//! DOP853 (so an efficiency regression fails).
 
 use hydrosweep::bench::{accuracy, workload_cases};
 use hydrosweep::simulate::{simulate, MethodKind, SolverSettings};
@@ -47,13 +48,13 @@ fn the_same_tolerance_on_dopri5_misses_the_zeta_bound() {
 }
 
 #[test]
-fn step_statistics_of_the_reference_case() {
+fn dop853_step_statistics_of_the_reference_case() {
     // Hoist from H = 5 m, ISO VG32, defaults: ~55 periods of 3.7 Hz in 15 s. Measured 2026-12:
     // n_steps and rejections below; the bounds sit ~20 % above them so that an efficiency
     // regression fails here. The accounting identity is exact for DOP853: 11 stages per attempt,
     // 1 per accepted step, 2 per segment (restart f and the first-step probe), 3 per dense step.
     let c = Params::new(5.0, Direction::Hoist).resolve(&OilCatalog::default()).unwrap();
-    let o = simulate(&c, &SolverSettings::default());
+    let o = simulate(&c, &SolverSettings { method: MethodKind::Dop853, ..SolverSettings::default() });
     let st = o.stats;
     println!("{st:?}");
     assert!(st.n_steps <= STEPS_BOUND, "{st:?}");
@@ -71,3 +72,28 @@ fn step_statistics_of_the_reference_case() {
 // (without it: 503 steps, 51 rejected, 6,994 RHS).
 const STEPS_BOUND: u64 = 660; // measured 549
 const REJECT_BOUND: u64 = 10; // measured 0
+
+#[test]
+fn taylor_steps_follow_the_oscillation() {
+    // The same case with the default method, the Taylor series: its step is at most
+    // MAX_OMEGA_H_TAYLOR / ω (ω the local angular frequency of the oil springs, within a few %
+    // of the hold's 2π f_n_lin over this record), otherwise set by the last two terms against
+    // the tolerances. So the steps are at least 15 s · ω / 2.5 (measured 2026-12: 140 against
+    // 139.9), none is rejected, and the accounting is exact: one expansion and one f(t1) per
+    // step, one f at the start of each of the 2 pieces.
+    let c = Params::new(5.0, Direction::Hoist).resolve(&OilCatalog::default()).unwrap();
+    let s = SolverSettings::default();
+    assert_eq!(s.method, MethodKind::Taylor);
+    let o = simulate(&c, &s);
+    let st = o.stats;
+    println!("{st:?}");
+    let omega = 2.0 * std::f64::consts::PI * o.linear.f_n_lin;
+    let least = c.inputs.t_end * omega / hydrosweep::model::MAX_OMEGA_H_TAYLOR;
+    assert!(st.n_steps as f64 >= 0.97 * least, "{st:?}, at least {least}");
+    assert!((st.n_steps as f64) <= 1.15 * least, "{st:?}: more than 15 % above the cap's {least}");
+    assert_eq!(st.n_rejected, 0, "{st:?}");
+    assert_eq!(st.n_rhs, 2 * st.n_steps + 2, "{st:?}");
+    // And a quarter of DOP853's steps on the same case.
+    let d = simulate(&c, &SolverSettings { method: MethodKind::Dop853, ..s });
+    assert!(4 * st.n_steps < d.stats.n_steps + d.stats.n_steps / 10, "{st:?} vs DOP853 {:?}", d.stats);
+}

@@ -136,6 +136,8 @@ k_delta = { loguniform = [2e3, 4e4] }
 bulk_modulus = { normal = [1.25e9, 5e7], truncate = [1.0e9, 1.5e9] }
 
 [solver]
+# DOP853, whose step counts the max-steps guard below was set against (some runs fail).
+method = "dop853"
 max_steps = MAX_STEPS
 
 [output]

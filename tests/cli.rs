@@ -123,7 +123,7 @@ fn bench_reports_both_passes_with_the_same_work() {
     let (code, out, err) = hydrosweep(&["bench", "--runs", "64", "--repeat", "1", "--threads", "2"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.starts_with("workload: 64 transients"), "{out}");
-    assert!(out.contains("method dop853 rtol 2e-8; median of 1"), "{out}");
+    assert!(out.contains("method taylor rtol 2e-8; median of 1"), "{out}");
     // "threads   N:  <rate> transients/s  <rhs> RHS/s  <steps> steps/transient  <rej> rejected/transient  <s> s  failures F"
     let pass = |n: &str| -> Vec<String> {
         let line = out.lines().find(|l| l.split(':').next().map(str::split_whitespace).map(|mut w| (w.next(), w.next()) == (Some("threads"), Some(n))).unwrap_or(false));

@@ -192,7 +192,7 @@ t_end = [400.0]
 [[grid]]
 H = [7.0]
 [solver]
-max_steps = 5000
+max_steps = 2000
 "#,
     );
     let out = d.path().join("out");

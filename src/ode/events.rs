@@ -99,4 +99,25 @@ mod tests {
         // A monotone cubic: the range is its end values.
         assert_eq!(hermite_range(0.0, 1.0, 1.0, 1.0), (0.0, 1.0));
     }
+
+    /// The events' pre-test (the cubic Hermite range widened by 5 % of |h f0| + |h f1|) must
+    /// cover the true range of a swing over a step: checked for a sinusoid over steps of θ rad
+    /// at 400 phases, up to the Taylor method's cap (2.5) and beyond. The least excess, as a
+    /// fraction of the amplitude, is 2.6 % at 0.75 (DOP853's cap), 7.5 % at 2.5, 2.1 % at 3.0.
+    #[test]
+    fn hermite_pretest_covers_a_swing_up_to_three_radians_per_step() {
+        for (theta, least) in [(0.75, 0.02), (1.5, 0.05), (2.5, 0.07), (3.0, 0.015)] {
+            let mut worst = f64::INFINITY;
+            for k in 0..400 {
+                let phi = k as f64 / 400.0 * 2.0 * std::f64::consts::PI;
+                let (y0, y1) = (phi.cos(), (phi + theta).cos());
+                let (d0, d1) = (-theta * phi.sin(), -theta * (phi + theta).sin());
+                let (lo, hi) = hermite_range(y0, y1, d0, d1);
+                let m = 0.05 * (d0.abs() + d1.abs());
+                let (true_lo, true_hi) = (0..=1000).map(|j| (phi + theta * j as f64 / 1000.0).cos()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+                worst = worst.min(hi + m - true_hi).min(true_lo - (lo - m));
+            }
+            assert!(worst > least, "θ = {theta}: the pre-test misses by {worst}");
+        }
+    }
 }

@@ -35,7 +35,7 @@ impl MethodKind {
         }
     }
     /// Every method name [`MethodKind::parse`] accepts.
-    pub const ALL: &'static [&'static str] = &["taylor", "dop853", "dopri5"];
+    pub const ALL: &'static [&'static str] = &["dopri5", "dop853", "taylor"];
 }
 
 /// Solver settings of a run: the method and its tolerances.

@@ -47,10 +47,14 @@ pub const MAX_OMEGA_H_MOVING: f64 = 0.55;
 
 /// The Taylor-series method's step cap: ω·h ≤ this, ω² = E (A_L/(x + L0) + A_U/(S − x + L0))/m
 /// the local angular frequency of the oil springs at the step's start (k_hyd/m of Eq. 7 at x),
-/// before and after the stop. At order 20 the truncation error per step is about
-/// θ^21/21! ≈ 4e-12 of the swing at θ = 2.5, and a step spans less than half a period (π),
-/// so the sign tests at step ends see every turning point of the swing.
-pub const MAX_OMEGA_H_TAYLOR: f64 = 2.5;
+/// before and after the stop. At order 22 the truncation error per step is about
+/// θ^23/23! ≈ 7e-13 of the swing at θ = 2.8; a step spans less than half a period (π), so the
+/// sign tests at step ends see every turning point, and the events' cubic Hermite pre-test
+/// still over-covers a swing's range in a step (by ≥ 4 % of its amplitude at 2.8,
+/// `ode::events` tests). Measured on the bench workload (orders 16-24, caps 2.0-3.0,
+/// examples/taylor_study.rs and `hydrosweep bench`): the fastest that keeps every error at
+/// least 10× inside its bound.
+pub const MAX_OMEGA_H_TAYLOR: f64 = 2.8;
 
 /// The four states y = (x, v, p_L, p_U).
 pub const N_STATE: usize = 4;

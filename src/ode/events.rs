@@ -103,10 +103,11 @@ mod tests {
     /// The events' pre-test (the cubic Hermite range widened by 5 % of |h f0| + |h f1|) must
     /// cover the true range of a swing over a step: checked for a sinusoid over steps of θ rad
     /// at 400 phases, up to the Taylor method's cap (2.5) and beyond. The least excess, as a
-    /// fraction of the amplitude, is 2.6 % at 0.75 (DOP853's cap), 7.5 % at 2.5, 2.1 % at 3.0.
+    /// fraction of the amplitude, is 2.6 % at 0.75 (DOP853's cap), 7.5 % at 2.5, 4.7 % at 2.8
+    /// (the Taylor method's cap), 2.1 % at 3.0.
     #[test]
     fn hermite_pretest_covers_a_swing_up_to_three_radians_per_step() {
-        for (theta, least) in [(0.75, 0.02), (1.5, 0.05), (2.5, 0.07), (3.0, 0.015)] {
+        for (theta, least) in [(0.75, 0.02), (1.5, 0.05), (2.5, 0.07), (2.8, 0.04), (3.0, 0.015)] {
             let mut worst = f64::INFINITY;
             for k in 0..400 {
                 let phi = k as f64 / 400.0 * 2.0 * std::f64::consts::PI;

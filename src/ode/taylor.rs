@@ -7,7 +7,8 @@
 //! 2. the step size is the smallest of
 //!    - the error bound: the last two terms each within the tolerance,
 //!      max_i |c_{K,i}| h^K / tol_i ≤ 1 and the same for K − 1 (Jorba and Zou, 2005), with
-//!      tol_i = atol_i + rtol·|y_i|, over every component (all lanes of a batch);
+//!      tol_i = atol_i + rtol·|y_i|, over every component (all lanes of a batch), found without
+//!      `powf` near the cap ([`error_step`]);
 //!    - the system's own cap (returned by [`TaylorSystem::series`]: for an oscillator θ/ω, a
 //!      fixed angle per step);
 //!    - `Options::h_max` and the breakpoints (landed on exactly, as in [`super::integrate`]);
@@ -32,7 +33,8 @@
 use super::{IntegrateError, OdeSystem, Options, StepData, Stats};
 
 /// The order K of the series: terms c_0 … c_K.
-pub const ORDER: usize = 20;
+pub const ORDER: usize = 22;
+
 
 /// The terms c_0 … c_K of the expansion of every component: `series[k][i]` = y_i^(k)(t)/k!.
 pub type Series<const N: usize> = [[f64; N]; ORDER + 1];
@@ -229,14 +231,34 @@ pub fn horner_d2<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
     (p, d, 2.0 * d2)
 }
 
-/// The step size of the error bound, at most `cap`: the largest h ≤ cap with
+/// The step size of the error bound, at most `cap`: an h ≤ cap with
 /// max_i |c_{k,i}| h^k / tol_i ≤ 1 for k = K − 1 and K (NaN when the series is not finite).
-/// When the cap passes the bound (the usual case), no root is taken.
+///
+/// - When the cap passes the bound (|c_{k,i}| cap^k ≤ tol_i for both terms and every i, tested
+///   without a division), the cap is the step.
+/// - Otherwise z = max over both terms of max_i |c_{k,i}| cap^k / tol_i > 1, and a term of
+///   order k needs h ≤ cap·z^(−1/k). Up to z = 1e3 the step is cap·z^(−1/16), four square
+///   roots, which is at most that for both k (19 and 20 ≥ 16) and at most 9 % below it: IEEE
+///   square roots give the same bits on every machine, where `powf` may not.
+/// - Beyond (far from the cap: an uncapped system, or tight tolerances), the exact
+///   min_k (max_i |c_{k,i}|/tol_i)^(−1/k) by `powf`.
 #[inline(always)]
 pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Options<N>, cap: f64) -> f64 {
+    let tol: [f64; N] = std::array::from_fn(|i| opts.atol[i] + opts.rtol * y[i].abs());
+    if cap.is_finite() {
+        let p = powi_k1(cap); // cap^(K−1), then cap^K
+        let pk = p * cap;
+        let mut fits = true;
+        for i in 0..N {
+            fits &= series[ORDER - 1][i].abs() * p <= tol[i] && series[ORDER][i].abs() * pk <= tol[i];
+        }
+        if fits {
+            return cap;
+        }
+    }
     let (mut m1, mut m2) = (0.0_f64, 0.0_f64);
     for i in 0..N {
-        let inv = 1.0 / (opts.atol[i] + opts.rtol * y[i].abs());
+        let inv = 1.0 / tol[i];
         let a = series[ORDER - 1][i].abs() * inv;
         let b = series[ORDER][i].abs() * inv;
         // (NaN-propagating maxima: a non-finite series must not look harmless.)
@@ -247,17 +269,29 @@ pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Optio
         return f64::NAN;
     }
     if cap.is_finite() {
-        let mut p = cap; // cap^(K−1), then cap^K
-        for _ in 1..ORDER - 1 {
-            p *= cap;
-        }
-        if m1 * p <= 1.0 && m2 * p * cap <= 1.0 {
-            return cap;
+        let p = powi_k1(cap);
+        let z = (m1 * p).max(m2 * p * cap);
+        if z > 1.0 && z <= 1e3 {
+            return cap / z.sqrt().sqrt().sqrt().sqrt();
         }
     }
     let h1 = m1.powf(-1.0 / (ORDER - 1) as f64);
     let h2 = m2.powf(-1.0 / ORDER as f64);
     h1.min(h2).min(cap)
+}
+
+/// x^(K−1) by squaring (for K − 1 = 19: x^16 · x^2 · x, 6 multiplications, 4 in a chain).
+#[inline(always)]
+fn powi_k1(x: f64) -> f64 {
+    let (mut e, mut base, mut acc) = (ORDER - 1, x, 1.0);
+    while e > 0 {
+        if e & 1 == 1 {
+            acc *= base;
+        }
+        base *= base;
+        e >>= 1;
+    }
+    acc
 }
 
 /// Integrate `sys` over the breakpoints `t_points` (as [`super::integrate`]) with the Taylor
@@ -461,3 +495,4 @@ mod tests {
         }
     }
 }
+

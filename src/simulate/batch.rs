@@ -23,8 +23,7 @@ use super::tracker::{Extremum, LaneStep, Tracker};
 use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
 use crate::model::linear;
 use crate::model::physics::{self, Coeffs, Lanes, Real};
-use crate::model::{Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
-use crate::model::MAX_OMEGA_H_TAYLOR;
+use crate::model::{Cylinder, ValvePiece, MAX_OMEGA_H_TAYLOR, N_STATE, PL, PU, V, X};
 use crate::ode::taylor::{integrate_taylor, Series, TaylorStep, TaylorSystem, ORDER};
 use crate::ode::{self, Dop853, IntegrateError, Method, OdeSystem, Options, Stats, StepView};
 
@@ -229,14 +228,17 @@ enum Root<'c> {
     Speed { t0: f64, piece: ValvePiece, c: &'c Coeffs<Lanes<LANES>> },
 }
 
-/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ², d³v/dτ³) in one pass of Horner.
+/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ², d³v/dτ³) in one pass of
+/// Horner; the third derivative only if `THIRD` (otherwise 0).
 #[inline(always)]
-fn lanes_horner_v(series: &Series<NB>, tau: Lanes<LANES>) -> [Lanes<LANES>; 4] {
+fn lanes_horner_v<const THIRD: bool>(series: &Series<NB>, tau: Lanes<LANES>) -> [Lanes<LANES>; 4] {
     let row = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| series[k][V * LANES + l]));
     let zero = Lanes::splat(0.0);
     let (mut p, mut d1, mut d2, mut d3) = (row(ORDER), zero, zero, zero);
     for k in (0..ORDER).rev() {
-        d3 = d3 * tau + d2;
+        if THIRD {
+            d3 = d3 * tau + d2;
+        }
         d2 = d2 * tau + d1;
         d1 = d1 * tau + p;
         p = p * tau + row(k);
@@ -250,21 +252,25 @@ fn lanes_horner_v(series: &Series<NB>, tau: Lanes<LANES>) -> [Lanes<LANES>; 4] {
 /// bracket bisects it instead. A lane stops when its correction is below 1e-6 of the step
 /// (the cubic convergence leaves an error of order 1e-18 of the step then) or its bracket is
 /// below 1e-13 of it; a lane that stopped keeps its value. Inactive lanes give h/2, unused.
+/// A lane starts from its `hint` (τ of the predicted root, [`Recent::predict`]) when that lies
+/// inside the step: one iteration then usually suffices.
 #[inline(always)]
-fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANES>, g1: Lanes<LANES>, g: Root<'_>) -> Lanes<LANES> {
+fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANES>, g1: Lanes<LANES>, g: Root<'_>, hint: [f64; LANES]) -> Lanes<LANES> {
     let mut s = [0.5 * h; LANES];
     let (mut a, mut b) = ([0.0; LANES], [h; LANES]);
     let mut done = active.map(|x| !x);
     for l in 0..LANES {
         let guess = (g0.0[l] / (g0.0[l] - g1.0[l])).clamp(0.0, 1.0);
-        if guess > 0.0 && guess < 1.0 {
+        if hint[l] > 0.0 && hint[l] < h {
+            s[l] = hint[l];
+        } else if guess > 0.0 && guess < 1.0 {
             s[l] = guess * h;
         }
     }
-    let (tol_step, tol_bracket) = (1e-6 * h, 1e-13 * h);
+    let (tol_step, tol_bracket) = (1e-4 * h, 1e-13 * h);
     for _ in 0..60 {
         let tau = Lanes(s);
-        let [p, d1, d2, d3] = lanes_horner_v(series, tau);
+        let [p, d1, d2, d3] = lanes_horner_v::<true>(series, tau);
         let (gv, gd, gdd) = match g {
             Root::Value => (p, d1, d2),
             Root::Slope => (d1, d2, d3),
@@ -300,6 +306,44 @@ fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANE
         }
     }
     Lanes(s)
+}
+
+/// The last two roots of one kind (x extrema, |v| extrema, pre-stop pressure extrema) on each
+/// lane: on an oscillation the next one is about the spacing of those two later, which makes
+/// a good starting point for [`lane_roots`] (only the starting point: the root is the same
+/// wherever the iteration starts, up to its tolerance).
+#[derive(Clone, Copy)]
+struct Recent {
+    t: [[f64; 2]; LANES],
+}
+
+impl Recent {
+    fn new() -> Self {
+        Recent { t: [[f64::NAN; 2]; LANES] }
+    }
+    /// τ in the step [t0, t0 + h] of the predicted root on each lane: the last root plus a
+    /// whole number of the last spacing, the one nearest the step's midpoint (NaN for none).
+    #[inline(always)]
+    fn predict(&self, t0: f64, h: f64) -> [f64; LANES] {
+        std::array::from_fn(|l| {
+            let [prev, last] = self.t[l];
+            let gap = last - prev;
+            if !(gap > 0.0) {
+                return f64::NAN;
+            }
+            let n = ((t0 + 0.5 * h - last) / gap).round().max(1.0);
+            last + n * gap - t0
+        })
+    }
+    /// Record the roots `t` of the `active` lanes.
+    #[inline(always)]
+    fn push(&mut self, active: [bool; LANES], t: [f64; LANES]) {
+        for l in 0..LANES {
+            if active[l] {
+                self.t[l] = [self.t[l][1], t[l]];
+            }
+        }
+    }
 }
 
 /// The instants t0 + τ (clamped to the step) and the state there on all lanes, from the
@@ -498,6 +542,7 @@ macro_rules! run_batch_taylor_body {
         }
         let mut run = Running::load(&trackers);
         let t_move = cyls[0].inputs.t_move;
+        let (mut recent_x, mut recent_p, mut recent_v) = (Recent::new(), Recent::new(), Recent::new());
         let (end, stats) = integrate_taylor::<Batch<'_, false>, _, NB>(&sys, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Batch<'_, false>, NB>| {
             let (d, series) = (step.data, step.series);
             let q = |a: &[f64; NB], k: usize| Lanes::<LANES>(std::array::from_fn(|l| a[k * LANES + l]));
@@ -516,8 +561,9 @@ macro_rules! run_batch_taylor_body {
                 let active: [bool; LANES] = std::array::from_fn(|l| is_max[l] || (v0.0[l] < 0.0 && v1.0[l] >= 0.0));
                 if active.iter().any(|&a| a) {
                     let at_end: [bool; LANES] = std::array::from_fn(|l| v1.0[l] == 0.0);
-                    let tau = lane_roots(series, d.h, std::array::from_fn(|l| active[l] && !at_end[l]), v0, v1, Root::Value);
+                    let tau = lane_roots(series, d.h, std::array::from_fn(|l| active[l] && !at_end[l]), v0, v1, Root::Value, recent_x.predict(d.t0, d.h));
                     let (t, y) = lane_state(d, series, tau, at_end);
+                    recent_x.push(active, t);
                     for l in 0..LANES {
                         if active[l] {
                             ext[l].push(Extremum { t: t[l], x: y[X].0[l], is_max: is_max[l] });
@@ -535,8 +581,9 @@ macro_rules! run_batch_taylor_body {
                         && (could_extend(d, PL, l, (run.pl_lo.0[l], run.pl_hi.0[l])) || could_extend(d, PU, l, (run.pu_lo.0[l], run.pu_hi.0[l])))
                 });
                 if active.iter().any(|&a| a) {
-                    let tau = lane_roots(series, d.h, active, g0, g1, Root::Speed { t0: d.t0, piece, c });
-                    let (_, y) = lane_state(d, series, tau, [false; LANES]);
+                    let tau = lane_roots(series, d.h, active, g0, g1, Root::Speed { t0: d.t0, piece, c }, recent_p.predict(d.t0, d.h));
+                    let (t, y) = lane_state(d, series, tau, [false; LANES]);
+                    recent_p.push(active, t);
                     run.include_masked(active, y[V], y[PL], y[PU]);
                 }
             }
@@ -544,8 +591,9 @@ macro_rules! run_batch_taylor_body {
             let (a0, a1) = (q(&d.f0, V), q(&d.f1, V));
             let active: [bool; LANES] = std::array::from_fn(|l| a0.0[l] * a1.0[l] < 0.0 && could_extend(d, V, l, (-run.v_abs_max.0[l], run.v_abs_max.0[l])));
             if active.iter().any(|&a| a) {
-                let tau = lane_roots(series, d.h, active, a0, a1, Root::Slope);
-                let (_, y) = lane_state(d, series, tau, [false; LANES]);
+                let tau = lane_roots(series, d.h, active, a0, a1, Root::Slope, recent_v.predict(d.t0, d.h));
+                let (t, y) = lane_state(d, series, tau, [false; LANES]);
+                recent_v.push(active, t);
                 run.include_masked(active, y[V], y[PL], y[PU]);
             }
             Ok(())

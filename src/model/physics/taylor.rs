@@ -50,7 +50,7 @@ pub fn series<R: Real>(c: &Coeffs<R>, u: f64, du: f64, y: [R; 4], out: &mut [[R;
             $( order::<R, $k>(c, &e, out, &mut alpha, &mut beta); )*
         };
     }
-    orders!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19);
+    orders!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21);
     c.bulk * c.inv_mass * (c.area_lower * e.inv_a + c.area_upper * e.inv_b)
 }
 
@@ -72,11 +72,13 @@ fn order<R: Real, const K: usize>(c: &Coeffs<R>, e: &Expansion<R>, out: &mut [[R
         1 => e.dq - out[1][1],
         _ => -out[K][1],
     };
-    // Σ_{j=1..K} X_j α_{K−j} and Σ X_j β_{K−j}, in two interleaved partial sums each (by the
-    // parity of j) so that the additions do not wait on one another.
+    // Σ_{j=1..K} X_j α_{K−j} and Σ X_j β_{K−j}. The terms with the newest coefficients come
+    // last (j = K needs X_K, one order old; j = 1 needs α_{K−1}, β_{K−1}, just computed), the
+    // older ones before in two interleaved partial sums each, so that only the last two
+    // multiply-adds of each sum wait for the previous order.
     let (mut sa0, mut sa1, mut sb0, mut sb1) = (zero, zero, zero, zero);
-    let mut j = 1;
-    while j + 1 <= K {
+    let mut j = 2;
+    while j + 1 < K {
         let (x0, x1) = (out[j][0], out[j + 1][0]);
         sa0 = sa0 + x0 * alpha[K - j];
         sb0 = sb0 + x0 * beta[K - j];
@@ -84,12 +86,23 @@ fn order<R: Real, const K: usize>(c: &Coeffs<R>, e: &Expansion<R>, out: &mut [[R
         sb1 = sb1 + x1 * beta[K - j - 1];
         j += 2;
     }
-    if j == K {
+    if j < K {
         let x0 = out[j][0];
-        sa0 = sa0 + x0 * alpha[0];
-        sb0 = sb0 + x0 * beta[0];
+        sa0 = sa0 + x0 * alpha[K - j];
+        sb0 = sb0 + x0 * beta[K - j];
     }
-    let (ak, bk) = ((w - (sa0 + sa1)) * e.inv_a, (w + (sb0 + sb1)) * e.inv_b);
+    let (mut sa, mut sb) = (sa0 + sa1, sb0 + sb1);
+    if K >= 2 {
+        let xk = out[K][0];
+        sa = sa + xk * alpha[0];
+        sb = sb + xk * beta[0];
+    }
+    if K >= 1 {
+        let x1 = out[1][0];
+        sa = sa + x1 * alpha[K - 1];
+        sb = sb + x1 * beta[K - 1];
+    }
+    let (ak, bk) = ((w - sa) * e.inv_a, (w + sb) * e.inv_b);
     alpha[K] = ak;
     beta[K] = bk;
     let [_, vk, plk, puk] = out[K];

@@ -65,6 +65,7 @@ SCIPY_RTOLS = {"DOP853": "1e-6,1e-8,1e-10,1e-12", "LSODA": "1e-6,1e-8,1e-10", "R
 # The agreement --check asks of scipy's DOP853 at its tightest rtol (MODEL.md's bounds).
 CHECK_BOUNDS = {"f_sim": 1e-6, "x_amplitude": 1e-4}
 DEFAULT_RTOL = 2e-8  # hydrosweep's default (SolverSettings::default), marked in the figure
+DEFAULT_METHOD = "taylor"  # hydrosweep's default method for the paper model
 
 
 # ---------------------------------------------------------------------------------------------
@@ -263,7 +264,7 @@ def _task(args):
 
 
 def hydrosweep_json(args) -> dict:
-    cmd_args = ["--cases", str(args.cases), "--rtols", args.hs_rtols, "--methods", "dop853,dopri5",
+    cmd_args = ["--cases", str(args.cases), "--rtols", args.hs_rtols, "--methods", args.hs_methods,
                 "--repeat", str(args.repeat)] + (["--lanes"] if args.lanes else [])
     if args.example_bin:
         cmd = [str(args.example_bin)] + cmd_args
@@ -303,6 +304,7 @@ def summarize(label: str, solver: str, method: str, rtol: float, per_case: dict,
 
 
 COLORS = {
+    "hydrosweep Taylor": "#111111", "hydrosweep Taylor (4 lanes)": "#777777",
     "hydrosweep DOP853": "#1f4e9c", "hydrosweep DOP853 (4 lanes)": "#6a9ae0", "hydrosweep DOPRI5": "#2a9d8f",
     "scipy DOP853": "#d62828", "scipy LSODA": "#f77f00", "scipy Radau": "#7b2cbf",
 }
@@ -329,7 +331,7 @@ def plot(rows: list[dict], out: Path, n_cases: int) -> None:
             ok = [math.isfinite(v) for v in mx]
             ax.plot([v for v, k in zip(mx, ok) if k], [v for v, k in zip(y, ok) if k], "--", color=col, lw=0.8, alpha=0.6)
             for r in rs:
-                if r["solver"] == "hydrosweep" and r["method"] == "dop853" and r["rtol"] == DEFAULT_RTOL and "lanes" not in lab:
+                if r["solver"] == "hydrosweep" and r["method"] == DEFAULT_METHOD and r["rtol"] == DEFAULT_RTOL and "lanes" not in lab:
                     ax.plot([max(r[f"{m}_median"], floor)], [r["transients_per_s_per_core"]], "*", color=col, ms=13, zorder=5)
             # rtol labels on the solid line, at the ends
             for r in (rs[0], rs[-1]):
@@ -399,7 +401,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "work_precision.png", help="figure (the CSV goes next to it)")
     ap.add_argument("--cases", type=int, default=200, help="cases spread evenly over the bench workload")
-    ap.add_argument("--hs-rtols", default=HS_RTOLS, help="hydrosweep rtols (both methods)")
+    ap.add_argument("--hs-rtols", default=HS_RTOLS, help="hydrosweep rtols (every method)")
+    ap.add_argument("--hs-methods", default="taylor,dop853,dopri5", help="hydrosweep methods")
     for m, r in SCIPY_RTOLS.items():
         ap.add_argument(f"--{m.lower()}-rtols", default=r, help=f"scipy {m} rtols ('' skips it)")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per case on the hydrosweep side (median)")
@@ -427,7 +430,8 @@ def main(argv=None) -> int:
     rows = []
     for run in doc["runs"]:
         s = run["settings"]
-        lab = f"hydrosweep {s['method'].upper()}" + (" (4 lanes)" if run["path"] == "lanes" else "")
+        name = "Taylor" if s["method"] == "taylor" else s["method"].upper()
+        lab = f"hydrosweep {name}" + (" (4 lanes)" if run["path"] == "lanes" else "")
         rows.append(summarize(lab, "hydrosweep", s["method"] + ("-lanes" if run["path"] == "lanes" else ""),
                               s["rtol"], run["cases"], ref))
 

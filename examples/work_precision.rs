@@ -1,7 +1,7 @@
 //! The hydrosweep side of the work-precision study (`analysis/work_precision.py`, issue #12).
 //!
 //!     cargo run --release --example work_precision -- [--cases 200]
-//!         [--rtols 1e-6,1e-8,1e-10] [--methods dop853,dopri5] [--lanes] [--repeat 3]
+//!         [--rtols 1e-6,1e-8,1e-10] [--methods taylor,dop853,dopri5] [--lanes] [--repeat 3]
 //!
 //! Takes `cases` cases spread evenly over the bench workload (`hydrosweep::bench::workload_cases`,
 //! 7,938 cases: indices ⌊k·7938/n⌋, k = 0 … n−1, i.e. about every 40th for n = 200), and prints
@@ -120,14 +120,14 @@ fn run_lanes(all: &[Cylinder], index: &[usize], s: &SolverSettings, repeat: usiz
 }
 
 fn usage() -> ! {
-    eprintln!("usage: work_precision [--cases N] [--rtols R1,R2,...] [--methods dop853,dopri5] [--lanes] [--repeat N]");
+    eprintln!("usage: work_precision [--cases N] [--rtols R1,R2,...] [--methods taylor,dop853,dopri5] [--lanes] [--repeat N]");
     std::process::exit(2)
 }
 
 fn main() {
     let mut n_cases = 200usize;
     let mut rtols: Vec<f64> = vec![1e-6, 1e-8, 1e-10];
-    let mut methods = vec![MethodKind::Dop853, MethodKind::Dopri5];
+    let mut methods = vec![MethodKind::Taylor, MethodKind::Dop853, MethodKind::Dopri5];
     let mut lanes = false;
     let mut repeat = 3usize;
     let mut args = std::env::args().skip(1);
@@ -200,7 +200,7 @@ fn main() {
             let s = settings_at(method, rtol);
             let (outs, cpu) = run_single(&cases, &s, repeat);
             runs.push(json!({"solver": "hydrosweep", "path": "single", "settings": settings_json(&s), "cases": metrics_json(&outs, &cpu)}));
-            if lanes && method == MethodKind::Dop853 {
+            if lanes && matches!(method, MethodKind::Dop853 | MethodKind::Taylor) {
                 let (outs, cpu) = run_lanes(&all, &index, &s, repeat);
                 runs.push(json!({"solver": "hydrosweep", "path": "lanes", "settings": settings_json(&s), "cases": metrics_json(&outs, &cpu)}));
             }

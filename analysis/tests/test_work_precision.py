@@ -93,9 +93,9 @@ def test_small_study_figure_and_agreement(tmp_path):
     check_png(out)
     rows = list(csv.DictReader((tmp_path / "wp.csv").open()))
     labels = {r["label"] for r in rows}
-    assert labels == {"hydrosweep DOP853", "hydrosweep DOP853 (4 lanes)", "hydrosweep DOPRI5",
-                      "scipy DOP853", "scipy LSODA", "scipy Radau"}, labels
-    assert len(rows) == 11
+    assert labels == {"hydrosweep Taylor", "hydrosweep Taylor (4 lanes)", "hydrosweep DOP853", "hydrosweep DOP853 (4 lanes)",
+                      "hydrosweep DOPRI5", "scipy DOP853", "scipy LSODA", "scipy Radau"}, labels
+    assert len(rows) == 15
     for r in rows:
         assert int(r["cases"]) == 10 and int(r["failed"]) == 0, r
         assert float(r["transients_per_s_per_core"]) > 0, r
@@ -114,6 +114,11 @@ def test_small_study_figure_and_agreement(tmp_path):
     for m in wp.METRICS:
         a, b = float(by[("scipy DOP853", 1e-6)][f"{m}_median"]), float(by[("hydrosweep DOP853", 1e-6)][f"{m}_median"])
         assert b < 2.0 * a, (m, a, b)
+    # The default method (the Taylor series of order 22) at the default-scaled tolerances is at
+    # least as accurate as scipy's DOP853 at the same rtol on every metric, here at 1e-6.
+    for m in wp.METRICS:
+        a, b = float(by[("scipy DOP853", 1e-6)][f"{m}_median"]), float(by[("hydrosweep Taylor", 1e-6)][f"{m}_median"])
+        assert b <= a, (m, a, b)
     # Tighter is more accurate, for every solver.
     for lab, (lo, hi) in {"hydrosweep DOP853": (1e-9, 1e-6), "hydrosweep DOPRI5": (1e-9, 1e-6),
                           "scipy LSODA": (1e-8, 1e-6)}.items():

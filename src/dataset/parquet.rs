@@ -27,10 +27,11 @@ use std::sync::Arc;
 /// ≤ 0.55 before; none with friction or end stops, whose values are unchanged): rejected steps
 /// fall from 101 to 2 per bench transient and every error against the rtol 1e-12 reference
 /// shrinks (zeta_sim 5.2e-3 → 3.1e-3, x_amplitude 5.5e-5 → 4.8e-6 on the whole workload).
-/// "5": the default method is the Taylor series of order 20 for the paper model
-/// (`ode::taylor`, issue #12; the extension terms keep DOP853 and their values): ~211 steps per
-/// bench transient instead of ~810, and every error against the rtol 1e-12 DOP853 reference
-/// shrinks (whole workload, batched: f_sim 6.1e-9, zeta_sim 6.1e-4, x_amplitude 5.6e-7).
+/// "5": the default method is the Taylor series of order 22 for the paper model
+/// (`ode::taylor`, issue #12; the extension terms keep DOP853 and their values): 190 steps per
+/// bench transient instead of 810, and every error against the rtol 1e-12 DOP853 reference
+/// shrinks (every 3rd case of the bench workload, batched: f_sim 6.5e-10, zeta_sim 3.4e-4,
+/// x_amplitude 5.2e-7, against 6.4e-9, 1.1e-3 and 2.9e-6).
 pub const MODEL_VERSION: &str = "5";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {

@@ -16,7 +16,7 @@
 //! - Every accepted step is shown to an observer, which can evaluate the continuous output
 //!   anywhere in the step ([`StepView::dense`]).
 //! - Statistics: accepted steps, rejected steps, RHS evaluations.
-//! - [`taylor`]: a Taylor-series integrator of order 20 for systems that can expand their
+//! - [`taylor`]: a Taylor-series integrator of order 22 for systems that can expand their
 //!   solution ([`taylor::TaylorSystem`]), with the same breakpoints, domain checks and failures.
 //!
 //! The design keeps everything a step does in straight-line array arithmetic over `N` lanes, with

@@ -22,8 +22,8 @@
 //! ([`TaylorStep::dense_root`]).
 //!
 //! Why it pays on an oscillator: the truncation error per step of a series of order K at ω·h = θ
-//! is about θ^(K+1)/(K+1)! of the amplitude. At K = 20 and θ = 2.5 that is 4e-12 per step, with
-//! 2.5 steps per period, where an explicit Runge–Kutta pair needs ~8 steps per period for the
+//! is about θ^(K+1)/(K+1)! of the amplitude. At K = 22 and θ = 2.8 that is 7e-13 per step, with
+//! 2.2 steps per period, where an explicit Runge–Kutta pair needs ~8 steps per period for the
 //! same numerical damping. An expansion costs about 2K² multiply-adds for the two divisions of
 //! a rational right-hand side, about what DOP853's 12 stages cost.
 //!
@@ -238,7 +238,7 @@ pub fn horner_d2<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
 ///   without a division), the cap is the step.
 /// - Otherwise z = max over both terms of max_i |c_{k,i}| cap^k / tol_i > 1, and a term of
 ///   order k needs h ≤ cap·z^(−1/k). Up to z = 1e3 the step is cap·z^(−1/16), four square
-///   roots, which is at most that for both k (19 and 20 ≥ 16) and at most 9 % below it: IEEE
+///   roots, which is at most that for both k (K − 1 and K ≥ 16) and at most 9 % below it: IEEE
 ///   square roots give the same bits on every machine, where `powf` may not.
 /// - Beyond (far from the cap: an uncapped system, or tight tolerances), the exact
 ///   min_k (max_i |c_{k,i}|/tol_i)^(−1/k) by `powf`.

@@ -11,7 +11,7 @@ pub enum MethodKind {
     Dopri5,
     /// Dormand–Prince 8(5,3).
     Dop853,
-    /// The Taylor series of order 20 ([`crate::ode::taylor`]) for the paper model; a case with
+    /// The Taylor series of order 22 ([`crate::ode::taylor`]) for the paper model; a case with
     /// any extension term on (which has no expansion) is integrated by DOP853.
     Taylor,
 }
@@ -56,7 +56,7 @@ pub struct SolverSettings {
 }
 
 impl Default for SolverSettings {
-    /// The Taylor series of order 20 ([`crate::ode::taylor`]) for the paper model, DOP853 for a
+    /// The Taylor series of order 22 ([`crate::ode::taylor`]) for the paper model, DOP853 for a
     /// case with extension terms, at rtol 2e-8 with atol = rtol × (0.1 m, 0.01 m/s, 1e6 Pa).
     ///
     /// The tolerances were chosen for DOP853 as the fastest that meet the accuracy bounds of
@@ -64,7 +64,7 @@ impl Default for SolverSettings {
     /// DOPRI5 needs rtol ≤ 1e-9 for the zeta_sim bound and then takes about 6× the steps. With
     /// friction and air on (DOP853, no step cap) rtol 4e-8 would take the pressure extremes out
     /// of their bound (1.2e-4 against 6.2e-5 at 2e-8), so they stay. The Taylor series at the
-    /// same tolerances (its step from the last two terms, capped at ω·h ≤ 2.5,
+    /// same tolerances (its step from the last two terms, capped at ω·h ≤ 2.8,
     /// [`crate::model::MAX_OMEGA_H_TAYLOR`]) is 10–100× more accurate than DOP853 on every
     /// metric with a quarter of the steps (examples/taylor_study.rs).
     fn default() -> Self {

@@ -114,58 +114,81 @@ pub fn columns() -> &'static [Column] {
     })
 }
 
+/// How to read one column of a [`Record`], looked up once per column by [`Record::getter`]
+/// (a dataset part reads each column of thousands of records: no name is matched per cell).
+#[derive(Clone, Copy)]
+pub enum Getter {
+    /// A parameter key of the key table.
+    Input(crate::model::params::InputAccessor),
+    /// A derived or simulated column.
+    Output(for<'a> fn(&'a Record) -> Cell<'a>),
+}
+
 impl Record {
+    /// The reader of column `name`. Panics on an unknown column name: the names are the fixed
+    /// list of [`columns`].
+    pub fn getter(name: &str) -> Getter {
+        // The parameter keys, from the key table.
+        if let Some(f) = crate::model::Inputs::accessor(name) {
+            return Getter::Input(f);
+        }
+        use Cell::*;
+        Getter::Output(match name {
+            "run_id" => |r: &Record| U64(r.run_id),
+            "area_lower" => |r: &Record| F64(r.cylinder.derived.area_lower),
+            "area_upper" => |r: &Record| F64(r.cylinder.derived.area_upper),
+            "damping_c" => |r: &Record| F64(r.cylinder.derived.damping_c),
+            "r_b_lower" => |r: &Record| F64(r.cylinder.derived.r_b_lower),
+            "r_b_upper" => |r: &Record| F64(r.cylinder.derived.r_b_upper),
+            "x_nominal" => |r: &Record| F64(r.cylinder.derived.x_nominal),
+            "k_hyd" => |r: &Record| F64(r.output.linear.k_hyd),
+            "f_n_lin" => |r: &Record| F64(r.output.linear.f_n_lin),
+            "f_d_lin" => |r: &Record| F64(r.output.linear.f_d_lin),
+            "zeta_lin" => |r: &Record| F64(r.output.linear.zeta_lin),
+            "eig1_re" => |r: &Record| F64(r.output.linear.eig[0].re),
+            "eig1_im" => |r: &Record| F64(r.output.linear.eig[0].im),
+            "eig2_re" => |r: &Record| F64(r.output.linear.eig[1].re),
+            "eig2_im" => |r: &Record| F64(r.output.linear.eig[1].im),
+            "eig3_re" => |r: &Record| F64(r.output.linear.eig[2].re),
+            "eig3_im" => |r: &Record| F64(r.output.linear.eig[2].im),
+            "x_stop" => |r: &Record| F64(r.output.x_stop),
+            "f_sim" => |r: &Record| F64(r.output.f_sim),
+            "zeta_sim" => |r: &Record| F64(r.output.zeta_sim),
+            "x_amplitude" => |r: &Record| F64(r.output.x_amplitude),
+            "x_center" => |r: &Record| F64(r.output.x_center),
+            "position_error" => |r: &Record| F64(r.output.position_error),
+            "t_settle" => |r: &Record| F64(r.output.t_settle),
+            "v_max" => |r: &Record| F64(r.output.v_max),
+            "p_lower_max" => |r: &Record| F64(r.output.p_lower_max),
+            "p_lower_min" => |r: &Record| F64(r.output.p_lower_min),
+            "p_upper_max" => |r: &Record| F64(r.output.p_upper_max),
+            "p_upper_min" => |r: &Record| F64(r.output.p_upper_min),
+            "cavitation" => |r: &Record| Bool(r.output.cavitation),
+            "status" => |r: &Record| Str(r.output.status.as_str()),
+            "message" => |r: &Record| Str(&r.output.message),
+            "n_steps" => |r: &Record| U64(r.output.stats.n_steps),
+            "n_rejected" => |r: &Record| U64(r.output.stats.n_rejected),
+            "n_rhs" => |r: &Record| U64(r.output.stats.n_rhs),
+            other => panic!("unknown output column {other}"),
+        })
+    }
+
+    /// The value of the column read by `g` ([`Record::getter`]).
+    #[inline]
+    pub fn get(&self, g: Getter) -> Cell<'_> {
+        match g {
+            Getter::Input(f) => match f(&self.cylinder.inputs) {
+                KeyValue::Num(x) => Cell::F64(x),
+                KeyValue::Str(s) => Cell::Str(s),
+            },
+            Getter::Output(f) => f(self),
+        }
+    }
+
     /// The value of column `name`. Panics on an unknown column name: the names are the fixed
     /// list of [`columns`].
     pub fn cell(&self, name: &str) -> Cell<'_> {
-        // The parameter keys, from the key table.
-        match self.cylinder.inputs.get(name) {
-            Some(KeyValue::Num(x)) => return Cell::F64(x),
-            Some(KeyValue::Str(s)) => return Cell::Str(s),
-            None => {}
-        }
-        let d = &self.cylinder.derived;
-        let o = &self.output;
-        let l = &o.linear;
-        use Cell::*;
-        match name {
-            "run_id" => U64(self.run_id),
-            "area_lower" => F64(d.area_lower),
-            "area_upper" => F64(d.area_upper),
-            "damping_c" => F64(d.damping_c),
-            "r_b_lower" => F64(d.r_b_lower),
-            "r_b_upper" => F64(d.r_b_upper),
-            "x_nominal" => F64(d.x_nominal),
-            "k_hyd" => F64(l.k_hyd),
-            "f_n_lin" => F64(l.f_n_lin),
-            "f_d_lin" => F64(l.f_d_lin),
-            "zeta_lin" => F64(l.zeta_lin),
-            "eig1_re" => F64(l.eig[0].re),
-            "eig1_im" => F64(l.eig[0].im),
-            "eig2_re" => F64(l.eig[1].re),
-            "eig2_im" => F64(l.eig[1].im),
-            "eig3_re" => F64(l.eig[2].re),
-            "eig3_im" => F64(l.eig[2].im),
-            "x_stop" => F64(o.x_stop),
-            "f_sim" => F64(o.f_sim),
-            "zeta_sim" => F64(o.zeta_sim),
-            "x_amplitude" => F64(o.x_amplitude),
-            "x_center" => F64(o.x_center),
-            "position_error" => F64(o.position_error),
-            "t_settle" => F64(o.t_settle),
-            "v_max" => F64(o.v_max),
-            "p_lower_max" => F64(o.p_lower_max),
-            "p_lower_min" => F64(o.p_lower_min),
-            "p_upper_max" => F64(o.p_upper_max),
-            "p_upper_min" => F64(o.p_upper_min),
-            "cavitation" => Bool(o.cavitation),
-            "status" => Str(o.status.as_str()),
-            "message" => Str(&o.message),
-            "n_steps" => U64(o.stats.n_steps),
-            "n_rejected" => U64(o.stats.n_rejected),
-            "n_rhs" => U64(o.stats.n_rhs),
-            other => panic!("unknown output column {other}"),
-        }
+        self.get(Record::getter(name))
     }
 }
 

@@ -67,11 +67,12 @@ pub fn runs_batch(records: &[Record]) -> RecordBatch {
     let arrays: Vec<ArrayRef> = columns()
         .iter()
         .map(|c| -> ArrayRef {
+            let g = Record::getter(c.name);
             match c.ty {
                 ColType::F64 => {
                     let mut b = Float64Builder::with_capacity(n);
                     for r in records {
-                        match r.cell(c.name) {
+                        match r.get(g) {
                             Cell::F64(x) => b.append_value(x),
                             other => unreachable!("column {} holds {other:?}", c.name),
                         }
@@ -81,7 +82,7 @@ pub fn runs_batch(records: &[Record]) -> RecordBatch {
                 ColType::U64 => {
                     let mut b = UInt64Builder::with_capacity(n);
                     for r in records {
-                        match r.cell(c.name) {
+                        match r.get(g) {
                             Cell::U64(x) => b.append_value(x),
                             other => unreachable!("column {} holds {other:?}", c.name),
                         }
@@ -91,7 +92,7 @@ pub fn runs_batch(records: &[Record]) -> RecordBatch {
                 ColType::Bool => {
                     let mut b = BooleanBuilder::with_capacity(n);
                     for r in records {
-                        match r.cell(c.name) {
+                        match r.get(g) {
                             Cell::Bool(x) => b.append_value(x),
                             other => unreachable!("column {} holds {other:?}", c.name),
                         }
@@ -101,7 +102,7 @@ pub fn runs_batch(records: &[Record]) -> RecordBatch {
                 ColType::Dict => {
                     let mut b = StringDictionaryBuilder::<Int32Type>::new();
                     for r in records {
-                        match r.cell(c.name) {
+                        match r.get(g) {
                             Cell::Str(s) => {
                                 b.append_value(s);
                             }
@@ -113,7 +114,7 @@ pub fn runs_batch(records: &[Record]) -> RecordBatch {
                 ColType::Str => {
                     let mut b = StringBuilder::with_capacity(n, 0);
                     for r in records {
-                        match r.cell(c.name) {
+                        match r.get(g) {
                             Cell::Str(s) => b.append_value(s),
                             other => unreachable!("column {} holds {other:?}", c.name),
                         }

@@ -192,6 +192,9 @@ impl std::fmt::Display for Value {
     }
 }
 
+/// The reader of one key of [`Inputs`] ([`Inputs::accessor`]).
+pub type InputAccessor = for<'a> fn(&'a Inputs) -> KeyValue<'a>;
+
 /// A resolved value, read by key from [`Inputs::get`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum KeyValue<'a> {
@@ -348,6 +351,20 @@ macro_rules! key_table {
                     _ => None,
                 }
             }
+
+            /// Every key's value, in the order of [`KEYS`] (no key looked up by name).
+            pub fn values(&self) -> impl Iterator<Item = KeyValue<'_>> {
+                [$( KeyType::key_value(&self.$field), )*].into_iter()
+            }
+
+            /// The reader of key `key`, if it is one: [`Inputs::get`] with the key looked up
+            /// once, for a caller that reads the same key of many cases (a dataset column).
+            pub fn accessor(key: &str) -> Option<InputAccessor> {
+                match key {
+                    $( $key => Some(|i: &Inputs| KeyType::key_value(&i.$field)), )*
+                    _ => None,
+                }
+            }
         }
     };
 }
@@ -443,8 +460,8 @@ pub fn check_plausible(spec: &KeySpec, value: f64) -> Result<(), ParamError> {
 impl Inputs {
     /// Every numeric input against its plausible range ([`check_plausible`]).
     pub fn check_plausible(&self) -> Result<(), ParamError> {
-        for k in KEYS {
-            if let Some(KeyValue::Num(x)) = self.get(k.key) {
+        for (k, v) in KEYS.iter().zip(self.values()) {
+            if let KeyValue::Num(x) = v {
                 check_plausible(k, x)?;
             }
         }
@@ -508,8 +525,8 @@ impl Params {
         self.direction.ok_or(ParamError::Missing { key: "direction" })?;
         let oil: &Oil = oils.get(&self.oil)?;
         let p = self.inputs(oil)?;
-        let numbers = || KEYS.iter().filter_map(|k| match p.get(k.key) {
-            Some(KeyValue::Num(x)) => Some((k, x)),
+        let numbers = || KEYS.iter().zip(p.values()).filter_map(|(k, v)| match v {
+            KeyValue::Num(x) => Some((k, x)),
             _ => None,
         });
         for (k, value) in numbers() {

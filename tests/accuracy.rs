@@ -97,3 +97,49 @@ fn taylor_steps_follow_the_oscillation() {
     let d = simulate(&c, &SolverSettings { method: MethodKind::Dop853, ..s });
     assert!(4 * st.n_steps < d.stats.n_steps + d.stats.n_steps / 10, "{st:?} vs DOP853 {:?}", d.stats);
 }
+
+#[test]
+fn taylor_with_valve_ramps_meets_the_bounds() {
+    // With ramps (t_ramp = 0.5 s) the valve law is linear on two pieces, so the expansion
+    // carries u' (w_1 = s u' v_s − V_1, docs/MODEL.md, Solver), and the pre-stop pressure
+    // extrema are roots of s·u(t)·v_s − v with u varying: single runs and batches, against
+    // DOP853 at rtol 1e-12, within the same bounds.
+    let set = [("t_ramp".to_string(), "0.5".to_string())];
+    let cases: Vec<_> = hydrosweep::bench::workload_cases_with(None, &set).unwrap().into_iter().step_by(61).collect();
+    assert!(cases.len() > 100 && cases.iter().all(|c| c.inputs.t_ramp == 0.5));
+    let s = SolverSettings::default();
+    let r = SolverSettings::reference(MethodKind::Dop853);
+    let single = accuracy(&cases, &s, &r);
+    println!("single {single:?}");
+    assert!(single.within_bounds(), "{single:?}");
+    let batched = hydrosweep::bench::accuracy_batched(&cases, &s, &r, 1);
+    println!("batched {batched:?}");
+    assert!(batched.within_bounds(), "{batched:?}");
+}
+
+#[test]
+fn taylor_leaves_the_extension_terms_to_dop853() {
+    // A case with an extension term on has no expansion: `method = "taylor"` integrates it by
+    // DOP853, bit for bit the DOP853 run (single and batched).
+    let oils = OilCatalog::default();
+    let cases: Vec<_> = (0..4)
+        .map(|k| {
+            let mut p = Params::new(2.0 + 2.0 * k as f64, Direction::Lower);
+            p.set_str("friction_coulomb", "5000").unwrap();
+            p.resolve(&oils).unwrap()
+        })
+        .collect();
+    let t = SolverSettings::default();
+    let d = SolverSettings { method: MethodKind::Dop853, ..t };
+    for c in &cases {
+        assert_eq!(format!("{:?}", simulate(c, &t)), format!("{:?}", simulate(c, &d)));
+    }
+    let refs: Vec<_> = cases.iter().collect();
+    let mut ws = hydrosweep::simulate::LaneWorkspace::default();
+    let a = hydrosweep::simulate::simulate_group(&refs, &t, &mut ws);
+    let b = hydrosweep::simulate::simulate_group(&refs, &d, &mut ws);
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    // And the paper model's case is not DOP853's: the series takes a quarter of the steps.
+    let p = Params::new(5.0, Direction::Lower).resolve(&oils).unwrap();
+    assert!(4 * simulate(&p, &t).stats.n_steps < simulate(&p, &d).stats.n_steps + 50);
+}

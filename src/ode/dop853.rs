@@ -10,7 +10,7 @@
 
 #![allow(clippy::excessive_precision, clippy::unreadable_literal)]
 
-use super::{Attempt, Method, OdeSystem, Options, StepData};
+use super::{events, Attempt, Method, OdeSystem, Options, StepData};
 
 // Nodes.
 const C2: f64 = 0.526001519587677318785587544488e-01;
@@ -497,32 +497,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
             }
             g(st.t0 + s * h, &val, &der)
         };
-        let (mut a, mut b) = (0.0_f64, 1.0_f64);
-        let positive_at_a = g0 > 0.0;
-        let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
-        if !(s > 0.0 && s < 1.0) {
-            s = 0.5;
-        }
-        for _ in 0..60 {
-            let (p, dp) = eval(s);
-            if p == 0.0 {
-                break;
-            }
-            if (p > 0.0) == positive_at_a {
-                a = s;
-            } else {
-                b = s;
-            }
-            let mut next = s - p / dp;
-            if !(next > a && next < b) {
-                next = 0.5 * (a + b);
-            }
-            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
-            s = next;
-            if done {
-                break;
-            }
-        }
+        let s = events::newton_in_step(g0, g1, eval);
         (st.t0 + s * h).clamp(st.t0, st.t1)
     }
 

@@ -71,6 +71,42 @@ pub fn find_root(mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, mut f: impl F
     c
 }
 
+/// Safeguarded Newton on θ ∈ [0, 1] for a function of the step's normalized time, with
+/// `g0`, `g1` its values at the ends (opposite signs) and `eval(θ)` = (g, dg/dθ): from the
+/// secant guess, quadratic convergence, and a step that leaves the bracket bisects it instead.
+/// Stops when the correction is below 1e-13 or g hits 0; returns θ (for DOP853's and the
+/// Taylor series' continuous output).
+#[inline(always)]
+pub fn newton_in_step(g0: f64, g1: f64, mut eval: impl FnMut(f64) -> (f64, f64)) -> f64 {
+    let (mut a, mut b) = (0.0_f64, 1.0_f64);
+    let positive_at_a = g0 > 0.0;
+    let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
+    if !(s > 0.0 && s < 1.0) {
+        s = 0.5;
+    }
+    for _ in 0..60 {
+        let (p, dp) = eval(s);
+        if p == 0.0 {
+            break;
+        }
+        if (p > 0.0) == positive_at_a {
+            a = s;
+        } else {
+            b = s;
+        }
+        let mut next = s - p / dp;
+        if !(next > a && next < b) {
+            next = 0.5 * (a + b);
+        }
+        let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
+        s = next;
+        if done {
+            break;
+        }
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -30,7 +30,7 @@
 //! Statistics: `n_rhs` counts right-hand-side evaluations (one at each step end, for the slopes
 //! the observer sees, and one at each piece's start) plus one per expansion.
 
-use super::{IntegrateError, OdeSystem, Options, StepData, Stats};
+use super::{events, IntegrateError, OdeSystem, Options, StepData, Stats};
 
 /// The order K of the series: terms c_0 … c_K.
 pub const ORDER: usize = 22;
@@ -94,8 +94,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
     /// Where g(t, y_c(t)) crosses zero inside the step, y_c the components `comps` of the
     /// series, g's values at the step's ends `g0` and `g1` of opposite signs. `g(t, y_c, y_c')`
     /// returns g and its derivative in θ = (t − t0)/h given those of the components.
-    /// Safeguarded Newton in θ from the secant guess (a step leaving the bracket bisects it),
-    /// stopping when the correction is below 1e-13 of the step, as DOP853's.
+    /// Safeguarded Newton in θ ([`events::newton_in_step`], as DOP853's).
     #[inline(always)]
     pub fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         let st = self.data;
@@ -111,32 +110,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
             }
             g(st.t0 + tau, &val, &der)
         };
-        let (mut a, mut b) = (0.0_f64, 1.0_f64);
-        let positive_at_a = g0 > 0.0;
-        let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
-        if !(s > 0.0 && s < 1.0) {
-            s = 0.5;
-        }
-        for _ in 0..60 {
-            let (p, dp) = eval(s);
-            if p == 0.0 {
-                break;
-            }
-            if (p > 0.0) == positive_at_a {
-                a = s;
-            } else {
-                b = s;
-            }
-            let mut next = s - p / dp;
-            if !(next > a && next < b) {
-                next = 0.5 * (a + b);
-            }
-            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
-            s = next;
-            if done {
-                break;
-            }
-        }
+        let s = events::newton_in_step(g0, g1, eval);
         (st.t0 + s * h).clamp(st.t0, st.t1)
     }
 
@@ -147,32 +121,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
     pub fn slope_root(&self, i: usize, d0: f64, d1: f64) -> f64 {
         let st = self.data;
         let h = st.h;
-        let (mut a, mut b) = (0.0_f64, 1.0_f64);
-        let positive_at_a = d0 > 0.0;
-        let mut s = (d0 / (d0 - d1)).clamp(0.0, 1.0);
-        if !(s > 0.0 && s < 1.0) {
-            s = 0.5;
-        }
-        for _ in 0..60 {
+        let s = events::newton_in_step(d0, d1, |s| {
             let (_, p, dp) = horner_d2(self.series, i, s * h);
-            if p == 0.0 {
-                break;
-            }
-            if (p > 0.0) == positive_at_a {
-                a = s;
-            } else {
-                b = s;
-            }
-            let mut next = s - p / (dp * h);
-            if !(next > a && next < b) {
-                next = 0.5 * (a + b);
-            }
-            let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
-            s = next;
-            if done {
-                break;
-            }
-        }
+            (p, dp * h)
+        });
         (st.t0 + s * h).clamp(st.t0, st.t1)
     }
 

@@ -228,17 +228,14 @@ enum Root<'c> {
     Speed { t0: f64, piece: ValvePiece, c: &'c Coeffs<Lanes<LANES>> },
 }
 
-/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ², d³v/dτ³) in one pass of
-/// Horner; the third derivative only if `THIRD` (otherwise 0).
+/// v's series on all lanes at τ (per lane): (v, dv/dτ, d²v/dτ², d³v/dτ³) in one pass of Horner.
 #[inline(always)]
-fn lanes_horner_v<const THIRD: bool>(series: &Series<NB>, tau: Lanes<LANES>) -> [Lanes<LANES>; 4] {
+fn lanes_horner_v(series: &Series<NB>, tau: Lanes<LANES>) -> [Lanes<LANES>; 4] {
     let row = |k: usize| Lanes::<LANES>(std::array::from_fn(|l| series[k][V * LANES + l]));
     let zero = Lanes::splat(0.0);
     let (mut p, mut d1, mut d2, mut d3) = (row(ORDER), zero, zero, zero);
     for k in (0..ORDER).rev() {
-        if THIRD {
-            d3 = d3 * tau + d2;
-        }
+        d3 = d3 * tau + d2;
         d2 = d2 * tau + d1;
         d1 = d1 * tau + p;
         p = p * tau + row(k);
@@ -270,7 +267,7 @@ fn lane_roots(series: &Series<NB>, h: f64, active: [bool; LANES], g0: Lanes<LANE
     let (tol_step, tol_bracket) = (1e-4 * h, 1e-13 * h);
     for _ in 0..60 {
         let tau = Lanes(s);
-        let [p, d1, d2, d3] = lanes_horner_v::<true>(series, tau);
+        let [p, d1, d2, d3] = lanes_horner_v(series, tau);
         let (gv, gd, gdd) = match g {
             Root::Value => (p, d1, d2),
             Root::Slope => (d1, d2, d3),

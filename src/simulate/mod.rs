@@ -109,6 +109,20 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
 
 type TransientResult = (Result<Tracker, IntegrateError>, Stats);
 
+/// The samples t = k·dt of one accepted step (k from `*k` on, while t ≤ `t1`), read from the
+/// step's continuous output `dense` into `sink`.
+#[inline]
+fn sample_step(k: &mut u64, dt: f64, t1: f64, mut dense: impl FnMut(f64) -> [f64; N_STATE], sink: &mut dyn FnMut(f64, &[f64; N_STATE])) {
+    loop {
+        let t = *k as f64 * dt;
+        if t > t1 {
+            break;
+        }
+        sink(t, &dense(t));
+        *k += 1;
+    }
+}
+
 fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
     let opts = settings.options();
     let y0 = cyl.initial_state();
@@ -126,15 +140,8 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
             let mut k: u64 = 1;
             ode::integrate::<Cylinder, M, _, N_STATE>(cyl, y0, &bp[..nbp], &opts, &mut |step| {
                 tracker.observe(step, extrema);
-                loop {
-                    let t = k as f64 * dt;
-                    if t > step.data.t1 {
-                        break;
-                    }
-                    let y = step.dense(t);
-                    sink(t, &y);
-                    k += 1;
-                }
+                let t1 = step.data.t1;
+                sample_step(&mut k, dt, t1, |t| step.dense(t), sink);
                 Ok(())
             })
         }
@@ -161,14 +168,7 @@ fn run_transient_taylor(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Work
             let mut k: u64 = 1;
             integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
                 tracker.observe(step, extrema);
-                loop {
-                    let t = k as f64 * dt;
-                    if t > step.data.t1 {
-                        break;
-                    }
-                    sink(t, &step.dense(t));
-                    k += 1;
-                }
+                sample_step(&mut k, dt, step.data.t1, |t| step.dense(t), sink);
                 Ok(())
             })
         }

@@ -114,6 +114,14 @@ pub fn columns() -> &'static [Column] {
     })
 }
 
+/// The columns a `[criteria]` limit may name: every Float64 derived or simulated output column,
+/// and `resonance_margin` (written when the spec has `[resonance]` bands).
+pub fn criterion_columns() -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = OUTPUT_COLUMNS.iter().filter(|c| c.ty == ColType::F64).map(|c| c.name).collect();
+    v.push("resonance_margin");
+    v
+}
+
 /// How to read one column of a [`Record`], looked up once per column by [`Record::getter`]
 /// (a dataset part reads each column of thousands of records: no name is matched per cell).
 #[derive(Clone, Copy)]

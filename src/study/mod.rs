@@ -5,8 +5,10 @@
 //! - [`design`]: the [`Design`] trait, a lazily decoded run list;
 //! - [`grid`]: the grid design of `[[grid]]` blocks;
 //! - [`sensitivity`]: the Sobol', Morris and local designs of a `[sensitivity]` table;
+//! - [`criteria`]: the `[criteria]` grammar (limits on output columns);
 //! - [`plan`]: a spec with its design, what the runner executes.
 
+pub mod criteria;
 pub mod design;
 pub mod grid;
 pub mod plan;

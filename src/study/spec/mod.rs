@@ -243,6 +243,9 @@ pub struct Spec {
     /// `[resonance] bands`: the structure's natural-frequency bands, Hz (empty: no resonance
     /// columns).
     pub resonance: Vec<(f64, f64)>,
+    /// `[criteria]`: limits on output columns, in spec order (see [`crate::study::criteria`]).
+    /// They do not change the plan: [`Spec::canonical`] leaves them out.
+    pub criteria: Vec<crate::study::criteria::Criterion>,
     /// `allow_implausible = true`: values outside a key's plausible range are intended.
     pub allow_implausible: bool,
 }

@@ -7,6 +7,7 @@ use crate::model::params::{key_spec, suggest, KeyKind};
 use crate::model::{Oil, OilCatalog, ParamError, Params, Value, BUILTIN_OILS};
 use crate::simulate::{MethodKind, SolverSettings};
 use crate::study::values::{linspace, logspace, range, MAX_AXIS_VALUES};
+use crate::study::criteria::Criterion;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 use toml::de::{DeTable, DeValue};
@@ -28,7 +29,7 @@ impl Lines {
     }
 }
 
-const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "allow_implausible", "base", "grid", "sensitivity", "factors", "resonance", "oils", "solver", "output"];
+const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "allow_implausible", "base", "grid", "sensitivity", "factors", "resonance", "criteria", "oils", "solver", "output"];
 const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
 const METHODS: &[&str] = &["sobol", "morris", "local"];
 const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
@@ -175,6 +176,7 @@ impl<'t> Parser<'t> {
         let mut sensitivity = None;
         let mut factors = None;
         let mut resonance = Vec::new();
+        let mut criteria_table = None;
         for (k, v) in root.iter() {
             let key: &str = k.get_ref();
             match key {
@@ -191,6 +193,7 @@ impl<'t> Parser<'t> {
                 "sensitivity" => sensitivity = Some((self.table(key, v, "write [sensitivity]")?, v.span().start)),
                 "factors" => factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
                 "resonance" => resonance = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
+                "criteria" => criteria_table = Some(self.table(key, v, "write [criteria] with column = { min = ..., max = ... }")?),
                 other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
             }
         }
@@ -330,6 +333,11 @@ impl<'t> Parser<'t> {
             }
         };
 
+        let criteria = match criteria_table {
+            Some(t) => self.criteria(t, &model)?,
+            None => Vec::new(),
+        };
+
         let sha256 = Sha256::digest(self.text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
         Ok(Spec {
             file: self.file.to_path_buf(),
@@ -348,8 +356,62 @@ impl<'t> Parser<'t> {
             model,
             sensitivity,
             resonance,
+            criteria,
             allow_implausible,
         })
+    }
+
+    /// `[criteria]`: `column = { min = x, max = y }` per output column (see [`crate::study::criteria`]).
+    fn criteria(&self, t: &DeTable<'_>, model: &ModelKind) -> Result<Vec<Criterion>, SpecError> {
+        let allowed: Vec<String> = match model {
+            ModelKind::Cylinder => crate::dataset::columns::criterion_columns().iter().map(|s| s.to_string()).collect(),
+            _ => vec!["y".to_string()],
+        };
+        let allowed_refs: Vec<&str> = allowed.iter().map(String::as_str).collect();
+        let mut out = Vec::new();
+        for (k, v) in t.iter() {
+            let column: &str = k.get_ref();
+            let path = format!("criteria.{}", path_part(column));
+            if !allowed_refs.contains(&column) {
+                let hint = suggest(column, allowed_refs.iter().copied()).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default();
+                return Err(self.err_at(
+                    k.span().start,
+                    path,
+                    format!("`{column}` is not a numeric output column{hint}; allowed: {}", allowed.join(", ")),
+                ));
+            }
+            let DeValue::Table(limits) = v.get_ref() else {
+                return Err(self.err_at(
+                    v.span().start,
+                    path,
+                    format!("expected an inline table such as `{column} = {{ max = 3e-3 }}` or `{{ min = 0.05 }}`, found {}", type_name(v.get_ref())),
+                ));
+            };
+            let (mut min, mut max) = (None, None);
+            for (lk, lv) in limits.iter() {
+                let lkey: &str = lk.get_ref();
+                let lpath = format!("{path}.{}", path_part(lkey));
+                let x = match number(lv.get_ref()) {
+                    Some(x) if x.is_finite() => x,
+                    Some(x) => return Err(self.err_at(lv.span().start, lpath, format!("{x} is outside the allowed range: a finite number"))),
+                    None => return Err(self.err_at(lv.span().start, lpath, format!("expected a number, found {}", type_name(lv.get_ref())))),
+                };
+                match lkey {
+                    "min" => min = Some(x),
+                    "max" => max = Some(x),
+                    other => return Err(self.err_at(lk.span().start, lpath, unknown_key_message(other, &["min", "max"]))),
+                }
+            }
+            match (min, max) {
+                (None, None) => return Err(self.err_at(v.span().start, path, "an empty criterion: give `min`, `max` or both")),
+                (Some(lo), Some(hi)) if lo > hi => {
+                    return Err(self.err_at(v.span().start, path, format!("min = {lo} is above max = {hi}: allowed min <= max")))
+                }
+                _ => {}
+            }
+            out.push(Criterion { column: column.to_string(), min, max, line: self.line(k.span().start) });
+        }
+        Ok(out)
     }
 
     /// One scalar value for `key`, checked by `Params::set` and against the oil catalog.

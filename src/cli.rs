@@ -104,6 +104,10 @@ pub struct RunArgs {
 pub struct StatusArgs {
     /// The dataset directory (the --out of `run`).
     pub dir: PathBuf,
+    /// Also hash every part file and compare it with its checksum record (reads every byte);
+    /// exit 1 naming each damaged part.
+    #[arg(long)]
+    pub verify: bool,
 }
 
 /// Solver settings shared by every command that simulates.

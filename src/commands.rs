@@ -448,6 +448,8 @@ pub struct StatusReport {
     pub done: u64,
     pub failed: u64,
     pub missing: u64,
+    /// Damaged parts, one line each (exit 1).
+    pub damaged: Vec<String>,
 }
 
 /// `hydrosweep status`.
@@ -455,7 +457,7 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
     if !args.dir.is_dir() {
         return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
     }
-    let s = runner::status(&args.dir)?;
+    let s = runner::status_verified(&args.dir, args.verify)?;
     let mut text = String::new();
     let _ = writeln!(text, "dataset: {} (spec {}, sha256 {})", args.dir.display(), s.spec_name, s.spec_sha256);
     let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "shard", "planned", "done", "failed", "missing");
@@ -480,7 +482,15 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
             stale.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
         );
     }
-    Ok(StatusReport { text, planned, done, failed, missing: planned - done })
+    if s.damaged.is_empty() {
+        let _ = writeln!(text, "parts: every part present matches its checksum record ({})", if args.verify { "sha256 of every byte, size, rows, run_ids, plan" } else { "size, rows, run_ids, plan; --verify also hashes every byte" });
+    } else {
+        let _ = writeln!(text, "damaged parts (not counted as done; `run SPEC --resume` moves them to {} and recomputes them): {}", args.dir.join(hydrosweep::dataset::index::DAMAGED).display(), s.damaged.len());
+        for d in &s.damaged {
+            let _ = writeln!(text, "  {d}");
+        }
+    }
+    Ok(StatusReport { text, planned, done, failed, missing: planned - done, damaged: s.damaged })
 }
 
 /// `hydrosweep analyze`: the report (warnings already on stderr), or the error of a bad flag

@@ -20,7 +20,9 @@ fn main() -> ExitCode {
         }),
         Command::Status(args) => commands::status(args).and_then(|report| {
             print!("{}", report.text);
-            if report.missing > 0 {
+            if !report.damaged.is_empty() {
+                Err(hydrosweep::error::DatasetError::format(&args.dir, format!("{} damaged part(s): {}", report.damaged.len(), report.damaged.join("; "))).into())
+            } else if report.missing > 0 {
                 Err(hydrosweep::error::Error::Incomplete { missing: report.missing })
             } else {
                 Ok(())

@@ -79,9 +79,14 @@ fn strings(path: &Path, col: &dyn Array) -> Result<Vec<Option<String>>, AnalyzeE
 }
 
 /// Read `run_id`, `status`, the `sa_*` columns (when present) and the numeric columns
-/// `names` of every part, in part order.
+/// `names` of every part, in part order, after checking each part's sha256 against its record
+/// ([`crate::dataset::index::verify_files`]).
 pub fn read_runs(dir: &Path, names: &[String]) -> Result<Runs, AnalyzeError> {
     let parts = part_files(dir)?;
+    // Every part is first compared with its checksum record: a damaged dataset is refused.
+    if let Some(m) = crate::dataset::read_manifest(dir)? {
+        crate::dataset::index::verify_files(dir, &m, "runs", &parts)?;
+    }
     let mut runs = Runs::default();
     for n in names {
         runs.columns.insert(n.clone(), Vec::new());

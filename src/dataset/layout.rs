@@ -45,16 +45,46 @@ pub fn done_chunks(out: &Path) -> Result<std::collections::BTreeSet<usize>, Data
 /// the hosts and pods of a cluster (where every process may be pid 1), removed when the run
 /// ends. The shared `DIR/.tmp` itself is never removed, so shards never race on it. A process
 /// killed with SIGKILL leaves its directory behind; nothing under `runs/` refers to it.
-pub fn private_tmp(out: &Path) -> Result<tempfile::TempDir, DatasetError> {
+///
+/// The directory holds `owner` (`host=… pid=…`), locked (`flock`) by this process for its life:
+/// [`stale_tmp_dirs`] removes a directory only when its owner is provably dead.
+pub struct PrivateTmp {
+    dir: tempfile::TempDir,
+    _owner: std::fs::File,
+}
+
+impl PrivateTmp {
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+/// The owner file of a private temporary directory.
+pub const TMP_OWNER: &str = "owner";
+
+/// Create this process's temporary directory under `out/.tmp` (see [`PrivateTmp`]).
+pub fn private_tmp(out: &Path) -> Result<PrivateTmp, DatasetError> {
+    use std::io::Write;
+    use std::os::unix::io::AsRawFd;
     let shared = out.join(".tmp");
     std::fs::create_dir_all(&shared).map_err(|e| DatasetError::io(&shared, e))?;
     let prefix = format!("{}-{}-", host_name(), std::process::id());
-    tempfile::Builder::new().prefix(&prefix).tempdir_in(&shared).map_err(|e| DatasetError::io(&shared, e))
+    let dir = tempfile::Builder::new().prefix(&prefix).tempdir_in(&shared).map_err(|e| DatasetError::io(&shared, e))?;
+    let path = dir.path().join(TMP_OWNER);
+    let mut owner = std::fs::OpenOptions::new().read(true).write(true).create_new(true).open(&path).map_err(|e| DatasetError::io(&path, e))?;
+    // SAFETY: flock on a file descriptor we own. Best effort: without locks (see
+    // `runner::lock`), the host and pid alone decide.
+    let _ = unsafe { libc::flock(owner.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+    owner
+        .write_all(format!("host={} pid={}\n", host_name(), std::process::id()).as_bytes())
+        .and_then(|_| owner.sync_data())
+        .map_err(|e| DatasetError::io(&path, e))?;
+    Ok(PrivateTmp { dir, _owner: owner })
 }
 
-
-/// This host's name, as the private temporary directories carry it.
-fn host_name() -> String {
+/// This host's name, as the private temporary directories and the lock files carry it.
+pub fn host_name() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .ok()
         .or_else(|| std::env::var("HOSTNAME").ok())
@@ -63,22 +93,55 @@ fn host_name() -> String {
         .replace(['/', ' '], "_")
 }
 
-/// Temporary directories under `out/.tmp` left by processes of THIS host that no longer run
-/// (killed, or interrupted before they could clean up). Directories of other hosts are never
-/// listed: their processes may still be writing.
+/// Whether process `pid` of this host may be alive (kill with signal 0; EPERM means alive).
+fn pid_alive(pid: i32) -> bool {
+    // SAFETY: kill with signal 0 only checks whether the process exists.
+    pid == std::process::id() as i32 || pid <= 0 || unsafe { libc::kill(pid, 0) } == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
+/// Whether another process holds the lock on `path` (tries to take it, releasing it at once);
+/// `None` when it cannot be opened or locked.
+fn lock_held(path: &Path) -> Option<bool> {
+    use std::os::unix::io::AsRawFd;
+    let f = std::fs::OpenOptions::new().read(true).write(true).open(path).ok()?;
+    // SAFETY: flock on a file descriptor we own; dropping `f` releases it.
+    if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+        return Some(false);
+    }
+    (std::io::Error::last_os_error().raw_os_error() == Some(libc::EWOULDBLOCK)).then_some(true)
+}
+
+/// Temporary directories under `out/.tmp` whose owner is provably dead: its owner file (or,
+/// without one, the directory's name `<host>-<pid>-<random>`) names THIS host and a pid that does
+/// not run here, and nobody holds the owner file's lock. Directories of other hosts are never
+/// listed, whatever their pid: their processes may still be writing.
 pub fn stale_tmp_dirs(out: &Path) -> Vec<std::path::PathBuf> {
     let host = host_name();
     let Ok(rd) = std::fs::read_dir(out.join(".tmp")) else { return Vec::new() };
     let mut stale = Vec::new();
     for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        let Some(rest) = name.strip_prefix(&format!("{host}-")) else { continue };
-        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<i32>().ok()) else { continue };
-        // SAFETY: kill with signal 0 only checks whether the process exists.
-        let alive = pid == std::process::id() as i32 || unsafe { libc::kill(pid, 0) } == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH);
-        if !alive {
-            stale.push(e.path());
+        if !e.file_type().is_ok_and(|t| t.is_dir()) {
+            continue;
         }
+        let owner = e.path().join(TMP_OWNER);
+        let (h, pid) = match std::fs::read_to_string(&owner) {
+            Ok(text) => {
+                let field = |k: &str| text.split_whitespace().find_map(|w| w.strip_prefix(&format!("{k}="))).map(str::to_string);
+                (field("host"), field("pid").and_then(|p| p.parse::<i32>().ok()))
+            }
+            Err(_) => {
+                // `<host>-<pid>-<random>`: the random part and the pid have no '-', the host may.
+                let name = e.file_name().to_string_lossy().to_string();
+                let mut it = name.rsplitn(3, '-');
+                let (_random, pid, h) = (it.next(), it.next(), it.next());
+                (h.map(str::to_string), pid.and_then(|p| p.parse::<i32>().ok()))
+            }
+        };
+        let (Some(h), Some(pid)) = (h, pid) else { continue };
+        if h != host || pid_alive(pid) || lock_held(&owner) == Some(true) {
+            continue;
+        }
+        stale.push(e.path());
     }
     stale.sort();
     stale

@@ -5,12 +5,14 @@
 //! - [`layout`]: part names, done chunks, each process's temporary directory;
 //! - [`manifest`]: `hydrosweep.json`;
 //! - [`atomic`]: write, fsync, rename;
+//! - [`index`]: the checksum record of every part, and the checks against it;
 //! - [`parquet`]: Arrow schemas with units, record batches, Parquet files;
 //! - [`reader`]: counts of a part file.
 
 pub mod atomic;
 pub mod columns;
 pub mod error;
+pub mod index;
 pub mod layout;
 pub mod manifest;
 pub mod parquet;

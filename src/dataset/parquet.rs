@@ -318,7 +318,7 @@ pub fn runs_metadata(spec_toml: Option<&str>, spec_sha256: Option<&str>) -> Vec<
 
 /// Write `batches` as one Parquet file (zstd, the metadata on the file and on the Arrow schema)
 /// into `file`, and hand the file back for the atomic writer to fsync and rename.
-fn write_parquet(file: File, tmp: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<File, DatasetError> {
+pub(crate) fn write_parquet(file: File, tmp: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<File, DatasetError> {
     let props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
         .set_max_row_group_row_count(Some(1 << 20))

@@ -173,7 +173,7 @@ pub fn move_aside(ext: &Extension, tmp: &Path) -> Result<(), Error> {
         let text = serde_json::to_string_pretty(&ext.previous).expect("manifest serialises");
         atomic::write_bytes(&tmp.join("previous-manifest"), &prev.join(MANIFEST), text.as_bytes())?;
     }
-    for sub in ["runs", "timeseries"] {
+    for sub in ["runs", "timeseries", crate::dataset::index::INDEX] {
         let (from, to) = (ext.out.join(sub), prev.join(sub));
         if from.exists() && !to.exists() {
             std::fs::rename(&from, &to).map_err(|e| Error::io(&from, e))?;
@@ -241,9 +241,18 @@ fn run_ids<'b>(batch: &'b RecordBatch, path: &Path) -> Result<&'b UInt64Array, E
 }
 
 impl<'e> Carry<'e> {
-    /// Open the earlier dataset in `out/.previous`.
+    /// Open the earlier dataset in `out/.previous`. Only its parts that match their checksum
+    /// records are carried over (with their time series, when the dataset has them); the runs
+    /// of a damaged or unrecorded earlier part are simulated again.
     pub fn open(ext: &'e Extension) -> Result<Self, Error> {
-        let present = done_chunks(&prev_dir(&ext.out))?;
+        use crate::dataset::index::{check_part, Expect};
+        let prev = prev_dir(&ext.out);
+        let m = &ext.previous;
+        let expect = Expect { plan_sha256: &m.plan_sha256, extend_sha256: &m.extend_sha256, spec_sha256: &m.spec_sha256, rows: None, ids: None };
+        let present = done_chunks(&prev)?
+            .into_iter()
+            .filter(|&k| check_part(&prev, "runs", k, &expect, true).is_ok() && (!m.timeseries || check_part(&prev, "timeseries", k, &expect, true).is_ok()))
+            .collect();
         Ok(Carry { ext, present, runs: Cache::default(), series: Cache::default() })
     }
 

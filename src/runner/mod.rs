@@ -10,15 +10,17 @@
 
 pub mod extend;
 pub mod interrupt;
+pub mod lock;
 pub mod progress;
 pub mod shard;
 pub mod status;
 
 pub use progress::Progress;
 pub use shard::Shard;
-pub use status::{status, DatasetStatus, ShardStatus};
+pub use status::{status, status_verified, DatasetStatus, ShardStatus};
 
-use crate::dataset::layout::{done_chunks, part_name, private_tmp};
+use crate::dataset::index::{self, Expect, Stamp};
+use crate::dataset::layout::{done_chunks, part_name, private_tmp, PrivateTmp};
 use crate::dataset::parquet::{self as sink, TimeSeries};
 use crate::dataset::{atomic, read_manifest, Manifest, Record, MANIFEST};
 use crate::error::Error;
@@ -114,6 +116,9 @@ pub struct Summary {
     pub out: PathBuf,
     /// Whether the plan was split into shards.
     pub sharded: bool,
+    /// Parts found damaged, foreign, of the wrong size or outside the plan, moved to
+    /// `DIR/.damaged/` (and recomputed when in this shard's plan): one line each, naming it and why.
+    pub moved_aside: Vec<String>,
 }
 
 impl Summary {
@@ -143,7 +148,14 @@ impl std::fmt::Display for Summary {
             self.out.join("runs").display(),
             self.chunks_written,
             plural(self.chunks_written as u64, "file", "files")
-        )
+        )?;
+        if !self.moved_aside.is_empty() {
+            write!(f, "\nmoved aside to {} (not trusted; recomputed when planned here): {}", self.out.join(index::DAMAGED).display(), self.moved_aside.len())?;
+            for m in &self.moved_aside {
+                write!(f, "\n  {m}")?;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -151,13 +163,18 @@ impl std::fmt::Display for Summary {
 /// spec without `--force` (which then discards the old parts), write the manifest. A shard of N
 /// joins a dataset of the same spec split into the same N shards without `--resume` while none
 /// of its own parts is there (shards started by hand at once into one directory).
-fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<tempfile::TempDir, Error> {
+///
+/// It runs under the manifest lock ([`lock`]). A shard never changes the manifest under other
+/// running shards (another shard count, or discarding their dataset with `--force`); a
+/// directory with part files and no manifest is refused unless `--force` (which discards them).
+fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock) -> Result<PrivateTmp, Error> {
     let out = &opts.out;
     if out.exists() && !out.is_dir() {
         return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
     }
+    let _manifest_lock = writers.manifest()?;
     // Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
-    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS);
+    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED);
     let mut foreign = false;
     let mut non_empty = false;
     if out.is_dir() {
@@ -169,6 +186,39 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
     }
     if non_empty {
         let existing = read_manifest(out)?;
+        // Parts without a manifest: whose they are is unknown; never adopted.
+        let has_parts = |sub: &str| std::fs::read_dir(out.join(sub)).is_ok_and(|mut rd| rd.next().is_some());
+        if existing.is_none() && (has_parts("runs") || has_parts("timeseries")) {
+            if !opts.force {
+                return Err(Error::flag(
+                    "--out",
+                    format!(
+                        "{} holds part files but no {MANIFEST}: which spec they belong to is unknown, so they are not adopted; \
+                         use another --out, or --force to discard them",
+                        out.display()
+                    ),
+                ));
+            }
+            discard(out)?;
+        }
+        // Other shards are writing: nothing they rely on may change.
+        let others = writers.others();
+        if !others.is_empty() {
+            if let Some(m) = existing.as_ref().filter(|m| m.shards != opts.shard.count) {
+                return Err(Error::flag(
+                    "--shard",
+                    format!(
+                        "{} is being written by shards of a {}-way split ({}); a shard of a {}-way split would change the manifest they rely on: \
+                         wait for them, or use --shard I/{}",
+                        out.display(),
+                        m.shards,
+                        others.join("; "),
+                        opts.shard.count,
+                        m.shards
+                    ),
+                ));
+            }
+        }
         // The same spec, cut the same way, by the same model: only then may parts be mixed.
         // The same plan (by its canonical text, so a comment edit is the same plan; by the
         // spec text for manifests older than that), or a Sobol' design extended to a larger n.
@@ -248,12 +298,13 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
                 ));
             }
             Some(false) => {
-                for sub in ["runs", "timeseries", ".tmp", extend::PREVIOUS] {
-                    let p = out.join(sub);
-                    if p.exists() {
-                        std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
-                    }
+                if !others.is_empty() {
+                    return Err(Error::flag(
+                        "--force",
+                        format!("{} is being written by other shards ({}); it cannot be discarded under them", out.display(), others.join("; ")),
+                    ));
                 }
+                discard(out)?;
             }
             None if foreign && !opts.force => {
                 return Err(Error::flag(
@@ -301,6 +352,66 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest) -> Result<
         atomic::write_bytes(&tmp.path().join(MANIFEST), &out.join(MANIFEST), text.as_bytes())?;
     }
     Ok(tmp)
+}
+
+/// Discard a dataset (under the exclusive lock, or no other shard running): its parts, their
+/// records, an extension's earlier dataset, and the temporary directories of dead processes
+/// (never another host's).
+fn discard(out: &std::path::Path) -> Result<(), Error> {
+    for sub in ["runs", "timeseries", index::INDEX, extend::PREVIOUS] {
+        let p = out.join(sub);
+        if p.exists() {
+            std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+        }
+    }
+    for stale in crate::dataset::layout::stale_tmp_dirs(out) {
+        let _ = std::fs::remove_dir_all(&stale);
+    }
+    Ok(())
+}
+
+/// Verify before trusting: every part in `out` outside the plan (a stray) is moved to
+/// `out/.damaged/`; every present part of this shard's chunks is checked against its record
+/// (sha256, size, rows, run_id range, plan), and a chunk whose runs or time-series part fails is
+/// moved aside whole, so it is recomputed. One line per moved file.
+fn repair(out: &std::path::Path, manifest: &Manifest, ids: &[u64], chunk: usize, shard: Shard) -> Result<Vec<String>, Error> {
+    let n_chunks = manifest.chunks;
+    let mut moved = Vec::new();
+    let tables: &[&str] = if manifest.timeseries { &index::TABLES } else { &index::TABLES[..1] };
+    for &table in tables {
+        for p in index::strays(out, table, n_chunks)? {
+            let name = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+            index::move_aside(out, table, &p)?;
+            moved.push(format!("{table}/{name}: not a part of this plan"));
+        }
+    }
+    for k in (0..n_chunks).filter(|&k| shard.owns(k)) {
+        let name = part_name(k);
+        let (runs, series) = (out.join("runs").join(&name), out.join("timeseries").join(&name));
+        if !runs.exists() {
+            continue; // to do anyway; an orphan time-series part is overwritten
+        }
+        let these = &ids[k * chunk..((k + 1) * chunk).min(ids.len())];
+        let span = these.first().zip(these.last()).map(|(a, b)| (*a, *b));
+        let expect = Expect { plan_sha256: &manifest.plan_sha256, extend_sha256: &manifest.extend_sha256, spec_sha256: &manifest.spec_sha256, rows: Some(these.len() as u64), ids: span };
+        let mut why = index::check_part(out, "runs", k, &expect, true).err().map(|w| format!("runs/{name}: {w}"));
+        if why.is_none() && manifest.timeseries {
+            let expect = Expect { rows: None, ..expect };
+            why = if !series.exists() {
+                Some(format!("timeseries/{name}: missing while its runs part is there"))
+            } else {
+                index::check_part(out, "timeseries", k, &expect, true).err().map(|w| format!("timeseries/{name}: {w}"))
+            };
+        }
+        if let Some(why) = why {
+            index::move_aside(out, "runs", &runs)?;
+            if series.exists() {
+                index::move_aside(out, "timeseries", &series)?;
+            }
+            moved.push(why);
+        }
+    }
+    Ok(moved)
 }
 
 /// The chunk size of a job.
@@ -363,7 +474,11 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         .num_threads(threads)
         .build()
         .map_err(|e| Error::flag("--threads", e.to_string()))?;
-    let tmp_dir = prepare_dir(job, opts, &manifest)?;
+    // One writer per dataset (the shards of one split side by side): held until the end.
+    let writer_lock = lock::acquire(&opts.out, opts.shard)?;
+    let tmp_dir = prepare_dir(job, opts, &manifest, &writer_lock)?;
+    let moved_aside = repair(&opts.out, &manifest, &job.ids, chunk, opts.shard)?;
+    let stamp = Stamp { out: opts.out.clone(), spec_sha256: job.spec_sha256.clone(), plan_sha256: job.plan_sha256.clone(), extend_sha256: job.extend_sha256.clone() };
     let extension = match &job.extends {
         extend::Extends::Yes(e) if extend::in_progress(&opts.out) => Some(&**e),
         _ => None,
@@ -414,8 +529,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 (ts, kept) => Some(extend::merge(ts.filter(|t| !t.is_empty()).map(TimeSeries::batch), kept, &out_dir.join("timeseries").join(&name))?),
             };
             if let Some(ts) = series {
-                let (tmp, dest) = (private.join(format!("timeseries-{name}")), out_dir.join("timeseries").join(&name));
-                sink::write_parquet_via(&tmp, &dest, TimeSeries::schema(), &[ts], meta_ts.clone())?;
+                index::write_part(&stamp, "timeseries", c.index, &private.join(format!("timeseries-{name}")), &ts, meta_ts.clone())?;
                 if fault_after_ts_rename == Some(c.index) {
                     std::process::abort();
                 }
@@ -436,8 +550,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 batch = extend::merge(computed, kept_runs, &out_dir.join("runs").join(&name))?;
             }
             let meta = sink::file_metadata(Some(&spec_toml), Some(&spec_sha), sink::units_json_of(&batch.schema()));
-            let (tmp, dest) = (private.join(format!("runs-{name}")), out_dir.join("runs").join(&name));
-            sink::write_parquet_via(&tmp, &dest, batch.schema(), &[batch], meta)?;
+            index::write_part(&stamp, "runs", c.index, &private.join(format!("runs-{name}")), &batch, meta)?;
             written += 1;
             let saved = saved_w.fetch_add(rows, Ordering::Relaxed) + rows;
             progress_w.saved(saved);
@@ -548,6 +661,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         seconds: start.elapsed().as_secs_f64(),
         out: opts.out.clone(),
         sharded: opts.shard.count > 1,
+        moved_aside,
     })
 }
 

@@ -1,6 +1,8 @@
-//! `status`: what a dataset directory holds against the plan in its manifest.
+//! `status`: what a dataset directory holds against the plan in its manifest, and whether each
+//! part can be trusted.
 
-use crate::dataset::layout::{done_chunks, part_name};
+use crate::dataset::index::{self, Expect};
+use crate::dataset::layout::part_name;
 use crate::dataset::reader::count_part;
 use crate::dataset::{read_manifest, DatasetError, MANIFEST};
 use crate::error::Error;
@@ -11,7 +13,7 @@ use std::path::Path;
 pub struct ShardStatus {
     /// Runs in this shard's chunks of the plan.
     pub planned: u64,
-    /// Rows in this shard's part files present.
+    /// Rows in this shard's part files present and sound.
     pub done: u64,
     /// Of those, rows whose status is `failed`.
     pub failed: u64,
@@ -26,10 +28,21 @@ pub struct DatasetStatus {
     pub spec_sha256: String,
     /// Counts per shard, indexed by shard (one entry for an unsharded dataset).
     pub shards: Vec<ShardStatus>,
+    /// Damaged parts (`runs/part-…: why`): not counted as done. Without `verify`, a part is
+    /// compared with its record by size, rows, run_ids and plan; with it, by sha256 too.
+    pub damaged: Vec<String>,
 }
 
-/// Compare a dataset directory with the plan in its manifest.
+/// Compare a dataset directory with the plan in its manifest (see [`status_verified`]).
 pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
+    status_verified(out, false)
+}
+
+/// Compare a dataset directory with the plan in its manifest: every part present is checked
+/// against its checksum record (size, rows, run_id range, plan; and with `verify` the sha256 of
+/// its bytes), a runs part without its time-series part (in a dataset with time series) and
+/// every file in `runs/` or `timeseries/` outside the plan are damage too.
+pub fn status_verified(out: &Path, verify: bool) -> Result<DatasetStatus, Error> {
     let m = read_manifest(out)?.ok_or_else(|| {
         DatasetError::format(out, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
     })?;
@@ -46,22 +59,67 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
             m.runs, m.chunk_runs
         ))));
     }
-    let done = done_chunks(out)?;
-    let mut shards = vec![ShardStatus::default(); m.shards.max(1)];
     let n_chunks = n.div_ceil(m.chunk_runs);
-    for k in 0..n_chunks {
-        let size = (((k + 1) * m.chunk_runs).min(n) - k * m.chunk_runs) as u64;
-        let sh = &mut shards[k % m.shards.max(1)];
-        sh.planned += size;
-        if done.contains(&k) {
-            let path = out.join("runs").join(part_name(k));
-            let (rows, failed) = count_part(&path)?;
-            if rows != size {
-                return Err(DatasetError::format(path, format!("holds {rows} rows; its chunk has {size} runs")).into());
-            }
-            sh.done += rows;
-            sh.failed += failed;
+    let mut damaged = Vec::new();
+    let tables: &[&str] = if m.timeseries { &index::TABLES } else { &index::TABLES[..1] };
+    for &table in tables {
+        for p in index::strays(out, table, n_chunks)? {
+            damaged.push(format!("{}: not a part of this plan (a stray file)", p.display()));
         }
     }
-    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards })
+    let mut shards = vec![ShardStatus::default(); m.shards.max(1)];
+    // The plan's run_ids, chunk by chunk (streamed: the first and last id of each chunk).
+    let mut ids = plan.run_ids();
+    for k in 0..n_chunks {
+        let size = (((k + 1) * m.chunk_runs).min(n) - k * m.chunk_runs) as u64;
+        let first = ids.next();
+        let last = if size > 1 { ids.nth(size as usize - 2) } else { first };
+        let sh = &mut shards[k % m.shards.max(1)];
+        sh.planned += size;
+        let name = part_name(k);
+        let path = out.join("runs").join(&name);
+        if !path.exists() {
+            continue;
+        }
+        let expect = Expect {
+            plan_sha256: &m.plan_sha256,
+            extend_sha256: &m.extend_sha256,
+            spec_sha256: &m.spec_sha256,
+            rows: Some(size),
+            ids: first.zip(last),
+        };
+        let mut why = index::check_part(out, "runs", k, &expect, verify).err().map(|w| format!("{}: {w}", path.display()));
+        let counts = if why.is_none() {
+            match count_part(&path) {
+                Ok((rows, _)) if rows != size => {
+                    why = Some(format!("{}: holds {rows} rows; its chunk has {size} runs", path.display()));
+                    None
+                }
+                Ok(c) => Some(c),
+                Err(e) => {
+                    why = Some(format!("{}: unreadable: {e}", path.display()));
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        if why.is_none() && m.timeseries {
+            let ts = out.join("timeseries").join(&name);
+            why = if !ts.exists() {
+                Some(format!("{}: missing while its runs part is there", ts.display()))
+            } else {
+                index::check_part(out, "timeseries", k, &Expect { rows: None, ..expect }, verify).err().map(|w| format!("{}: {w}", ts.display()))
+            };
+        }
+        match (why, counts) {
+            (Some(w), _) => damaged.push(w),
+            (None, Some((rows, failed))) => {
+                sh.done += rows;
+                sh.failed += failed;
+            }
+            (None, None) => unreachable!("counted when sound"),
+        }
+    }
+    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards, damaged })
 }

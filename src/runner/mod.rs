@@ -173,17 +173,7 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &
         return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
     }
     let _manifest_lock = writers.manifest()?;
-    // Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
-    let ours = |name: &str| matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED);
-    let mut foreign = false;
-    let mut non_empty = false;
-    if out.is_dir() {
-        for e in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
-            let e = e.map_err(|e| Error::io(out, e))?;
-            non_empty = true;
-            foreign |= !ours(&e.file_name().to_string_lossy());
-        }
-    }
+    let (non_empty, foreign) = dir_entries(out)?;
     if non_empty {
         let existing = read_manifest(out)?;
         // Parts without a manifest: whose they are is unknown; never adopted.
@@ -354,6 +344,24 @@ fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &
     Ok(tmp)
 }
 
+/// Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
+fn ours(name: &str) -> bool {
+    matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED)
+}
+
+/// Whether `out` has entries, and whether any of them is not a dataset's.
+fn dir_entries(out: &std::path::Path) -> Result<(bool, bool), Error> {
+    let (mut non_empty, mut foreign) = (false, false);
+    if out.is_dir() {
+        for e in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
+            let e = e.map_err(|e| Error::io(out, e))?;
+            non_empty = true;
+            foreign |= !ours(&e.file_name().to_string_lossy());
+        }
+    }
+    Ok((non_empty, foreign))
+}
+
 /// Discard a dataset (under the exclusive lock, or no other shard running): its parts, their
 /// records, an extension's earlier dataset, and the temporary directories of dead processes
 /// (never another host's).
@@ -474,6 +482,11 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         .num_threads(threads)
         .build()
         .map_err(|e| Error::flag("--threads", e.to_string()))?;
+    // A directory of the user's (no manifest, entries of its own) is refused before the lock
+    // files are created in it (and again, under the lock, by `prepare_dir`).
+    if !opts.force && dir_entries(&opts.out)?.1 && read_manifest(&opts.out)?.is_none() {
+        return Err(Error::flag("--out", format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", opts.out.display())));
+    }
     // One writer per dataset (the shards of one split side by side): held until the end.
     let writer_lock = lock::acquire(&opts.out, opts.shard)?;
     let tmp_dir = prepare_dir(job, opts, &manifest, &writer_lock)?;

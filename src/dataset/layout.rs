@@ -5,7 +5,12 @@
 //!   `[K·chunk, (K+1)·chunk)` of the plan, in run_id order. Part names sort in run_id order.
 //! - `timeseries/part-KKKKKKKKK.parquet`: the same chunk's samples (when the spec asks for them).
 //! - `.tmp/<host>-<pid>-<random>/`: each process's files being written; each is fsynced and
-//!   renamed into place, so `runs/` and `timeseries/` only ever hold complete files.
+//!   renamed into place, so `runs/` and `timeseries/` only ever hold complete files. Its `owner`
+//!   file (host, pid) is locked by the process for its life.
+//! - `.index/<runs|timeseries>/part-KKKKKKKKK.parquet.json`: each part's checksum record
+//!   ([`super::index`]), written before the part is renamed into place.
+//! - `.damaged/<runs|timeseries>/`: parts `--resume` found damaged, foreign or stray, moved aside.
+//! - `.lock/`: the writers' lock files (`crate::runner::lock`).
 //! - `.previous/`: while a grid is being extended to a larger plan, the earlier dataset
 //!   (manifest, `runs/`, `timeseries/`), removed when the extension is complete
 //!   (`crate::runner::extend`).

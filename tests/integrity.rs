@@ -182,12 +182,15 @@ fn force_resume_and_a_foreign_shard_while_a_writer_runs_are_refused() {
     let d = tempfile::tempdir().unwrap();
     let a = write_spec(d.path(), "a.toml", LONG);
     let b = write_spec(d.path(), "b.toml", &LONG.replace("t_end = 8.0", "t_end = 15.0"));
+    // A larger grid that contains every run of `a`: an extension with --resume.
+    let c = write_spec(d.path(), "c.toml", &LONG.replace("k_l = [0.5, 1.5]", "k_l = [0.5, 1.5, 2.5]"));
     let out = d.path().join("out");
     let mut writer = hs().args(["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1"]).spawn().unwrap();
     wait_started(&mut writer, &out);
     // --force of another spec, --resume of the same spec, a shard of another split: each exit 2
     // at once naming the holder, and nothing of the running writer's dataset changes.
-    let attacks: [Vec<&str>; 4] = [
+    let attacks: [Vec<&str>; 5] = [
+        vec!["run", s(&c), "--out", s(&out), "--quiet", "--resume"],
         vec!["run", s(&b), "--out", s(&out), "--quiet", "--force"],
         vec!["run", s(&a), "--out", s(&out), "--quiet", "--resume"],
         vec!["run", s(&a), "--out", s(&out), "--quiet", "--resume", "--shard", "999/1000"],
@@ -280,6 +283,7 @@ fn truncated_zero_length_foreign_stray_and_deleted_parts_are_found_and_repaired(
     let other = write_spec(d.path(), "o.toml", &SPEC.replace("t_end = 8.0", "t_end = 9.0"));
     let want = clean(d.path(), &spec, "ref");
     let foreign = clean(d.path(), &other, "other");
+    let rechunked = clean(d.path(), &write_spec(d.path(), "c10.toml", &SPEC.replace("chunk_runs = 20", "chunk_runs = 10")), "c10");
     let out = clean(d.path(), &spec, "out");
     let runs = out.join("runs");
     // Truncated, zero length, from another spec (the part alone; and with its record), stray
@@ -298,12 +302,15 @@ fn truncated_zero_length_foreign_stray_and_deleted_parts_are_found_and_repaired(
     std::fs::copy(runs.join(part(0)), runs.join(part(99))).unwrap();
     std::fs::copy(runs.join(part(6)), runs.join("part-6.parquet")).unwrap();
     std::fs::remove_file(runs.join(part(4))).unwrap();
+    // Wrong-sized: part 7 of the same grid cut into parts of 10, with its record.
+    std::fs::copy(rechunked.join("runs").join(part(7)), runs.join(part(7))).unwrap();
+    std::fs::copy(rec(&rechunked, 7), rec(&out, 7)).unwrap();
     // status (without --verify: size, record, plan, strays) names each damaged one, exit 1.
     for verify in [false, true] {
         let o = status(&out, verify);
         assert_eq!(o.status.code(), Some(1), "verify {verify}: {}", text(&o));
         let t = text(&o);
-        for name in [part(1), part(2), part(3), part(5), part(99), "part-6.parquet".to_string()] {
+        for name in [part(1), part(2), part(3), part(5), part(7), part(99), "part-6.parquet".to_string()] {
             assert!(t.contains(&name), "verify {verify}: {name} is not named: {t}");
         }
         assert!(t.contains("another spec"), "{t}");
@@ -312,9 +319,9 @@ fn truncated_zero_length_foreign_stray_and_deleted_parts_are_found_and_repaired(
     let o = go(&["run", s(&spec), "--out", s(&out), "--resume"]);
     assert!(o.status.success(), "{}", text(&o));
     let e = stderr(&o);
-    // Chunks 1-5 are recomputed (100 runs); the strays are only moved.
-    assert!(e.contains("moved aside") && e.contains("runs: 100 done (140 already present"), "{e}");
-    for name in [part(1), part(2), part(3), part(5), part(99), "part-6.parquet".to_string()] {
+    // Chunks 1-5 and 7 are recomputed (120 runs); the strays are only moved.
+    assert!(e.contains("moved aside") && e.contains("runs: 120 done (120 already present"), "{e}");
+    for name in [part(1), part(2), part(3), part(5), part(7), part(99), "part-6.parquet".to_string()] {
         assert!(e.contains(&format!("runs/{name}")), "{name} not reported: {e}");
     }
     assert_same_dataset(&out, &want, "after the repair");

@@ -110,7 +110,15 @@ fn describe(path: &Path) -> String {
     let mut text = String::new();
     let _ = File::open(path).and_then(|mut f| f.read_to_string(&mut text));
     let field = |k: &str| text.split_whitespace().find_map(|w| w.strip_prefix(&format!("{k}="))).map(str::to_string);
+    // The text of a holder of this host whose pid is gone is an earlier holder's: the present
+    // holder has not written its name yet.
+    // SAFETY: kill with signal 0 only checks whether the process exists.
+    let gone = |h: &str, p: &str| {
+        h == crate::dataset::layout::host_name()
+            && p.parse::<i32>().is_ok_and(|p| p > 0 && unsafe { libc::kill(p, 0) } != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH))
+    };
     match (field("host"), field("pid"), field("since")) {
+        (Some(h), Some(p), Some(_)) if gone(&h, &p) => format!("a process that has not yet written its name into {}", path.display()),
         (Some(h), Some(p), Some(s)) => format!("host {h}, pid {p}, since {s} ({})", field("what").unwrap_or_default().replace('_', " ")),
         _ => format!("a process that has not yet written its name into {}", path.display()),
     }

@@ -259,14 +259,18 @@ fn a_flipped_byte_in_a_sobol_runs_part_is_refused_then_repaired() {
     let o = status(&out, true);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains(&part(2)) && text(&o).contains("sha256"), "{}", text(&o));
-    // analyze refuses it, naming it.
+    // analyze refuses it, naming it; with the first part zero-length too, naming both.
     let o = analyze(&out);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(stderr(&o).contains(&part(2)), "{}", text(&o));
+    assert!(stderr(&o).contains(&part(2)) && stderr(&o).contains("sha256"), "{}", text(&o));
+    std::fs::write(out.join("runs").join(part(0)), b"").unwrap();
+    let o = analyze(&out);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(stderr(&o).contains(&part(0)) && stderr(&o).contains(&part(2)) && stderr(&o).contains("2 damaged"), "{}", text(&o));
     // --resume moves it aside, recomputes it and says so.
     let o = go(&["run", s(&spec), "--out", s(&out), "--resume"]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(stderr(&o).contains("moved aside") && stderr(&o).contains(&format!("runs/{}", part(2))), "{}", text(&o));
+    assert!(stderr(&o).contains("moved aside") && stderr(&o).contains(&format!("runs/{}", part(2))) && stderr(&o).contains(&format!("runs/{}", part(0))), "{}", text(&o));
     assert!(out.join(".damaged").join("runs").join(part(2)).exists());
     assert_same_dataset(&out, &want, "after the repair");
     assert_eq!(status(&out, true).status.code(), Some(0));

@@ -49,7 +49,8 @@ impl Runs {
     }
 }
 
-/// The part files of `DIR/runs`, in chunk (= run_id) order.
+/// The part files of `DIR/runs`, in chunk (= run_id) order, each first compared with its
+/// checksum record ([`crate::dataset::index::verify_files`]): a damaged dataset is refused.
 pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
     let runs = dir.join("runs");
     if !runs.exists() {
@@ -63,7 +64,11 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
         }
     }
     parts.sort();
-    Ok(parts.into_iter().map(|(_, p)| p).collect())
+    let parts: Vec<PathBuf> = parts.into_iter().map(|(_, p)| p).collect();
+    if let Some(m) = crate::dataset::read_manifest(dir)? {
+        crate::dataset::index::verify_files(dir, &m, "runs", &parts)?;
+    }
+    Ok(parts)
 }
 
 /// Float64 column names and types of the runs schema (from the first part).
@@ -79,14 +84,9 @@ fn strings(path: &Path, col: &dyn Array) -> Result<Vec<Option<String>>, AnalyzeE
 }
 
 /// Read `run_id`, `status`, the `sa_*` columns (when present) and the numeric columns
-/// `names` of every part, in part order, after checking each part's sha256 against its record
-/// ([`crate::dataset::index::verify_files`]).
+/// `names` of every part, in part order (each checked by [`part_files`]).
 pub fn read_runs(dir: &Path, names: &[String]) -> Result<Runs, AnalyzeError> {
     let parts = part_files(dir)?;
-    // Every part is first compared with its checksum record: a damaged dataset is refused.
-    if let Some(m) = crate::dataset::read_manifest(dir)? {
-        crate::dataset::index::verify_files(dir, &m, "runs", &parts)?;
-    }
     let mut runs = Runs::default();
     for n in names {
         runs.columns.insert(n.clone(), Vec::new());

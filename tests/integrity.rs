@@ -227,6 +227,18 @@ fn a_duplicate_shard_is_refused_and_the_other_shard_joins() {
     let o = go(&["run", s(&a), "--out", s(&out), "--quiet", "--resume"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     still_running(&mut first, "the unsharded resume");
+    // The other shard of another spec, with or without --force, may not join nor discard.
+    let b = write_spec(d.path(), "b.toml", &LONG.replace("t_end = 8.0", "t_end = 9.0"));
+    for force in [false, true] {
+        let mut args = vec!["run", s(&b), "--out", s(&out), "--quiet", "--shard", "1/2"];
+        if force {
+            args.push("--force");
+        }
+        let o = go(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(!force || names_holder(&o), "{args:?}: {}", text(&o));
+        still_running(&mut first, "the other spec's shard");
+    }
     // The other shard of the split writes side by side.
     let mut second = shard("1/2");
     assert!(second.wait().unwrap().success());

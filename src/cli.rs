@@ -46,6 +46,9 @@ pub struct AnalyzeArgs {
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Memory budget of the bootstrap (a --resamples that would not fit is refused), e.g. 2GiB.
+    #[arg(long, value_name = "SIZE")]
+    pub memory_budget: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -61,7 +64,10 @@ pub struct PlanArgs {
     pub allow_implausible: bool,
     /// Threads assumed for the wall-time estimate (default: all cores).
     #[arg(long)]
-    pub threads: Option<usize>,
+    pub threads: Option<usize>,    /// Memory budget of the time series in flight (chunks shrink to fit it; a run that cannot
+    /// fit is refused), e.g. 2GiB, 512MiB.
+    #[arg(long, value_name = "SIZE")]
+    pub memory_budget: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -91,13 +97,18 @@ pub struct RunArgs {
     /// overrides SLURM_ARRAY_TASK_COUNT (for a task resubmitted alone).
     #[arg(long, value_name = "N")]
     pub shards: Option<usize>,
-    /// Accept a plan of more than 100,000,000 runs.
+    /// Accept a plan of more than 100,000,000 runs, and a dataset estimated larger than the
+    /// free space of --out's filesystem.
     #[arg(long)]
     pub yes: bool,
     /// Accept values outside a key's plausible range (e.g. bore = 300 m), as
     /// `allow_implausible = true` in the spec does.
     #[arg(long)]
     pub allow_implausible: bool,
+    /// Memory budget of the time series in flight (chunks shrink to fit it; a run that cannot
+    /// fit is refused), e.g. 2GiB, 512MiB.
+    #[arg(long, value_name = "SIZE")]
+    pub memory_budget: Option<String>,
 }
 
 #[derive(Debug, Args)]

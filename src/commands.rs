@@ -6,7 +6,7 @@ use hydrosweep::dataset::parquet::{self as sink, TimeSeries};
 use hydrosweep::dataset::{columns, Cell, Record};
 use hydrosweep::error::Error;
 use hydrosweep::model::{OilCatalog, Params, Value};
-use hydrosweep::runner::{self, Shard};
+use hydrosweep::runner::{self, limits, Shard};
 use hydrosweep::simulate::{resonance, simulate_with, MethodKind, Sampler, SolverSettings, Workspace};
 use hydrosweep::study::sensitivity::SaDesign;
 use hydrosweep::study::spec::ModelKind;
@@ -65,8 +65,10 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
             return Err(Error::flag(
                 "--sample-dt",
                 format!(
-                    "{dt} is outside the allowed range [t_end/{MAX_SAMPLES_PER_RUN:e} = {}, inf) (at most {MAX_SAMPLES_PER_RUN:e} samples per run)",
-                    cylinder.inputs.t_end / MAX_SAMPLES_PER_RUN
+                    "{dt} is outside the allowed range [{}, inf) s (at most {} samples per run of t_end = {} s)",
+                    limits::min_sample_dt(cylinder.inputs.t_end, MAX_SAMPLES_PER_RUN),
+                    MAX_SAMPLES_PER_RUN as u64,
+                    cylinder.inputs.t_end
                 ),
             ));
         }
@@ -201,8 +203,10 @@ pub fn record_json(r: &Record) -> String {
 pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error> {
     let settings = solver_settings(&args.solver)?;
     let all = match args.threads {
-        Some(0) => return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)")),
-        Some(n) => n,
+        Some(n) => {
+            limits::check_threads(n).map_err(|m| Error::flag("--threads", m))?;
+            n
+        }
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
     if args.runs == Some(0) {
@@ -270,28 +274,32 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
 
 /// `hydrosweep plan`: validate, describe, and estimate the wall time from a short calibration.
 pub fn plan(args: &PlanArgs) -> Result<String, Error> {
-    let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
-    let mut text = plan.describe();
     let threads = match args.threads {
-        Some(0) => return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)")),
-        Some(n) => n,
+        Some(n) => {
+            limits::check_threads(n).map_err(|m| Error::flag("--threads", m))?;
+            n
+        }
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    // Calibration: up to 64 runs spread evenly over the plan, on one thread.
-    let ids: Vec<u64> = plan.run_ids().collect();
+    let budget = memory_budget(args.memory_budget.as_deref())?;
+    let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
+    let mut text = plan.describe();
+    // Calibration: up to 64 runs spread evenly over the plan, on one thread. The run ids are
+    // picked by rank, never listed: memory does not grow with the plan.
+    let len = plan.len();
     // (A test function costs nothing to calibrate: it is evaluated, not simulated.)
-    let n_cal = if plan.spec().model == ModelKind::Cylinder { ids.len().min(64) } else { 0 };
+    let n_cal = if plan.spec().model == ModelKind::Cylinder { len.min(64) } else { 0 };
     if n_cal > 0 {
         let mut ws = Workspace::default();
         let start = std::time::Instant::now();
         let mut failed = 0;
         for i in 0..n_cal {
-            let id = ids[i * ids.len() / n_cal];
+            let id = plan.nth_run(i * len / n_cal);
             let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
             failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == hydrosweep::Status::Failed) as usize;
         }
         let per_run = start.elapsed().as_secs_f64() / n_cal as f64;
-        let total = per_run * ids.len() as f64 / threads as f64;
+        let total = per_run * len as f64 / threads as f64;
         let _ = writeln!(
             text,
             "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}), {} on {threads} thread{}",
@@ -301,18 +309,16 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
             if threads == 1 { "" } else { "s" }
         );
     }
-    // The dataset's size, from measured part files: the runs table takes about 125 bytes per
-    // run (zstd), a time series about 35 bytes per sample (sweeps/paper.toml: 0.52 MB per run
-    // of 15,001 samples).
-    let n = ids.len() as f64;
-    let mut bytes = 125.0 * n;
-    if plan.output().timeseries && plan.spec().model == ModelKind::Cylinder {
-        timeseries_chunk(&plan)?; // the same check as `run`: a too-fine sample_dt is refused here too
-        let samples: f64 = ids.iter().step_by((ids.len() / 1000).max(1)).map(|&id| plan.params(id).t_end / plan.output().sample_dt + 1.0).sum::<f64>()
-            / ids.iter().step_by((ids.len() / 1000).max(1)).count().max(1) as f64;
-        bytes += 35.0 * samples * n;
-        let _ = writeln!(text, "time series: about {samples:.0} samples per run");
-    }
+    let samples = if plan.output().timeseries && plan.spec().model == ModelKind::Cylinder {
+        // The same checks as `run`: a too-fine sample_dt, or a chunk over the memory budget, is refused here too.
+        let chunk = timeseries_chunk(&plan, budget)?;
+        let samples = mean_samples(&plan);
+        let _ = writeln!(text, "time series: about {samples:.0} samples per run, {chunk} runs per part (memory budget {})", limits::show_bytes(budget));
+        Some(samples)
+    } else {
+        None
+    };
+    let bytes = limits::dataset_bytes(len, samples);
     let _ = writeln!(text, "dataset size: about {}", human_bytes(bytes));
     if bytes > 4e9 {
         let _ = writeln!(
@@ -322,6 +328,24 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
         );
     }
     Ok(text)
+}
+
+/// `--memory-budget SIZE`, or the default.
+fn memory_budget(flag: Option<&str>) -> Result<u64, Error> {
+    match flag {
+        Some(t) => limits::parse_bytes(t).map_err(|m| Error::flag("--memory-budget", m)),
+        None => Ok(limits::DEFAULT_MEMORY_BUDGET),
+    }
+}
+
+/// The mean samples per run of a plan with time series, over up to 1,000 runs spread evenly
+/// (every `len/1000`-th valid run), picked by rank.
+fn mean_samples(plan: &Plan) -> f64 {
+    let len = plan.len();
+    let step = (len / 1000).max(1);
+    let dt = plan.output().sample_dt;
+    let picked = len.div_ceil(step);
+    (0..picked).map(|i| plan.params(plan.nth_run(i * step)).t_end / dt + 1.0).sum::<f64>() / picked.max(1) as f64
 }
 
 fn human_bytes(b: f64) -> String {
@@ -346,9 +370,12 @@ fn human_seconds(s: f64) -> String {
 pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
 
 /// Runs per part with time series: 32, fewer for long records, so that a chunk holds at most
-/// about 2e7 samples (≈ 1 GB in flight). Checks the sampling step against the longest record
-/// of the plan; a step that is too fine is a spec error naming `output.sample_dt`.
-fn timeseries_chunk(plan: &Plan) -> Result<usize, Error> {
+/// about 2e7 samples, and fewer still to keep the chunks in flight under the memory `budget`
+/// (`limits::BYTES_PER_SAMPLE` per sample); or the spec's own `chunk_runs` when it fits. Checks
+/// the sampling step against the longest record of the plan; a step that is too fine, or an
+/// explicit chunk over the budget, is a spec error naming `output.sample_dt` (or
+/// `output.chunk_runs`) with the value that would fit.
+fn timeseries_chunk(plan: &Plan, budget: u64) -> Result<usize, Error> {
     let spec = plan.spec();
     let dt = plan.output().sample_dt;
     let mut t_end = match spec.base_setting("t_end").map(|s| &s.value) {
@@ -364,32 +391,72 @@ fn timeseries_chunk(plan: &Plan) -> Result<usize, Error> {
             }
         }
     }
-    let samples = t_end / dt + 1.0;
+    let line_of = |key: &str| spec.text.lines().position(|l| l.trim_start().starts_with(key)).map(|i| i + 1).unwrap_or(1);
+    let samples = limits::samples_per_run(t_end, dt);
     if samples > MAX_SAMPLES_PER_RUN {
-        let line = spec.text.lines().position(|l| l.trim_start().starts_with("sample_dt")).map(|i| i + 1).unwrap_or(1);
         return Err(Error::Spec(spec.error(
-            line,
+            line_of("sample_dt"),
             Some("output.sample_dt".into()),
             format!(
-                "{dt} s gives {samples:.0} samples for the longest record (t_end = {t_end} s); allowed: at most {MAX_SAMPLES_PER_RUN:e} per run, so sample_dt ≥ {} s",
-                t_end / MAX_SAMPLES_PER_RUN
+                "{dt} s gives {samples:.0} samples for the longest record (t_end = {t_end} s); allowed: at most {} per run, so sample_dt ≥ {} s",
+                MAX_SAMPLES_PER_RUN as u64,
+                limits::min_sample_dt(t_end, MAX_SAMPLES_PER_RUN)
             ),
         )));
     }
-    Ok(((2e7 / samples) as usize).clamp(1, runner::CHUNK_RUNS_TIMESERIES))
+    let default = ((2e7 / samples) as usize).clamp(1, runner::CHUNK_RUNS_TIMESERIES);
+    limits::timeseries_chunk_runs(samples, t_end, budget, default, plan.output().chunk_runs).map_err(|refusal| match refusal {
+        limits::ChunkRefusal::RunTooLarge { bytes, min_dt } => Error::Spec(spec.error(
+            line_of("sample_dt"),
+            Some("output.sample_dt".into()),
+            format!(
+                "{dt} s gives {samples:.0} samples for the longest record (t_end = {t_end} s): one run's time series needs about {} \
+                 in flight, more than the memory budget of {} (--memory-budget); allowed: sample_dt ≥ {min_dt} s, or a larger --memory-budget",
+                limits::show_bytes(bytes),
+                limits::show_bytes(budget)
+            ),
+        )),
+        limits::ChunkRefusal::ChunkTooLarge { bytes, max_runs } => Error::Spec(spec.error(
+            line_of("chunk_runs"),
+            Some("output.chunk_runs".into()),
+            format!(
+                "{} runs of {samples:.0} samples need about {} in flight, more than the memory budget of {} (--memory-budget); \
+                 allowed: chunk_runs in [1, {max_runs}], or a larger --memory-budget",
+                plan.output().chunk_runs.unwrap_or(0),
+                limits::show_bytes(bytes),
+                limits::show_bytes(budget)
+            ),
+        )),
+    })
 }
 
 /// `hydrosweep run`.
 pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
-    if args.threads == Some(0) {
-        return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)"));
+    if let Some(n) = args.threads {
+        limits::check_threads(n).map_err(|m| Error::flag("--threads", m))?;
     }
     let shard = Shard::from_args(args.shard.as_deref(), args.shards, |k| std::env::var(k).ok())?;
+    let budget = memory_budget(args.memory_budget.as_deref())?;
     let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
     let spec = plan.spec();
+    if shard.count as u64 > plan.len() {
+        return Err(Error::flag(
+            "--shard",
+            format!(
+                "{}/{}: {} shards for a plan of {} runs; allowed: N in [1, {}] (at most one shard per run)",
+                shard.index,
+                shard.count,
+                shard.count,
+                plan.len(),
+                plan.len()
+            ),
+        ));
+    }
+    let timeseries = plan.output().timeseries && spec.model == ModelKind::Cylinder;
     let chunk_runs = match plan.output().chunk_runs {
+        Some(_) if timeseries => Some(timeseries_chunk(&plan, budget)?),
         Some(n) => Some(n),
-        None if plan.output().timeseries => Some(timeseries_chunk(&plan)?),
+        None if plan.output().timeseries => Some(timeseries_chunk(&plan, budget)?),
         None => None,
     };
     let sa = plan.sensitivity();
@@ -411,8 +478,13 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
     let plan_sha256 = spec.plan_sha256(false);
     // A larger grid than the dataset's (a value added to an axis) keeps the dataset's runs.
     let extends = runner::extend::check(&args.out, &plan, &plan_sha256)?;
+    if !args.yes {
+        check_free_space(&args.out, &plan, chunk_runs, timeseries.then(|| mean_samples(&plan)), shard)?;
+    }
+    let ids = |first: u64, count: u64| plan.runs_from(first, count);
     let job = runner::Job {
-        ids: plan.run_ids().collect(),
+        runs: plan.len(),
+        ids: &ids,
         case: &case,
         settings: *plan.solver(),
         sample_dt: (plan.output().timeseries && !test_function).then_some(plan.output().sample_dt),
@@ -440,6 +512,36 @@ pub fn run(args: &RunArgs) -> Result<runner::Summary, Error> {
     runner::run(&job, &opts)
 }
 
+/// Refuse a dataset whose estimated size (`limits::dataset_bytes`, for the chunks of this shard
+/// not written yet) exceeds the free space of `out`'s filesystem; `--yes` skips this check.
+fn check_free_space(out: &std::path::Path, plan: &Plan, chunk_runs: Option<usize>, samples: Option<f64>, shard: Shard) -> Result<(), Error> {
+    let Some(free) = limits::free_bytes(out) else { return Ok(()) };
+    let chunk = chunk_runs.unwrap_or(runner::CHUNK_RUNS) as u64;
+    let n_chunks = plan.len().div_ceil(chunk);
+    let (index, count) = (shard.index as u64, shard.count as u64);
+    let mine = n_chunks.saturating_sub(index).div_ceil(count);
+    let done = hydrosweep::dataset::layout::done_chunks(out).map(|d| d.iter().filter(|&&k| shard.owns(k)).count() as u64).unwrap_or(0);
+    let share = mine.saturating_sub(done) as f64 / n_chunks.max(1) as f64;
+    let need = limits::dataset_bytes(plan.len(), samples) * share;
+    if need > free as f64 {
+        return Err(Error::flag(
+            "--out",
+            format!(
+                "the dataset needs about {} ({} of {} runs still to write{}), but the filesystem of {} has {} free; \
+                 free some space, choose another --out, make it smaller (a larger sample_dt, or timeseries = false), \
+                 or pass --yes to start anyway",
+                human_bytes(need),
+                (plan.len() as f64 * share).round() as u64,
+                plan.len(),
+                samples.map(|s| format!(", about {s:.0} time-series samples each")).unwrap_or_default(),
+                out.display(),
+                human_bytes(free as f64)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// What `status` found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StatusReport {
@@ -455,12 +557,29 @@ pub fn status(args: &StatusArgs) -> Result<StatusReport, Error> {
     if !args.dir.is_dir() {
         return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
     }
+    if std::fs::read_dir(&args.dir).map_err(|e| Error::io(&args.dir, e))?.next().is_none() {
+        return Err(Error::flag(
+            "DIR",
+            format!("{} is empty: it holds no dataset (give the --out of `hydrosweep run`)", args.dir.display()),
+        ));
+    }
     let s = runner::status(&args.dir)?;
     let mut text = String::new();
     let _ = writeln!(text, "dataset: {} (spec {}, sha256 {})", args.dir.display(), s.spec_name, s.spec_sha256);
     let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "shard", "planned", "done", "failed", "missing");
     for (i, sh) in s.shards.iter().enumerate() {
-        let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", format!("{i}/{}", s.shards.len()), sh.planned, sh.done, sh.failed, sh.planned - sh.done);
+        let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", format!("{i}/{}", s.shard_count), sh.planned, sh.done, sh.failed, sh.planned - sh.done);
+    }
+    if s.shard_count > s.shards.len() {
+        let _ = writeln!(
+            text,
+            "{:>7}  shards {}..{} of {} have no part planned (the plan has {} part(s))",
+            "",
+            s.shards.len(),
+            s.shard_count - 1,
+            s.shard_count,
+            s.shards.len()
+        );
     }
     let (planned, done, failed) = s.shards.iter().fold((0, 0, 0), |a, sh| (a.0 + sh.planned, a.1 + sh.done, a.2 + sh.failed));
     let _ = writeln!(text, "{:>7}  {:>12}  {:>12}  {:>10}  {:>12}", "all", planned, done, failed, planned - done);
@@ -497,9 +616,11 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
     if outputs.as_ref().is_some_and(|v| v.is_empty()) {
         return Err(Error::flag("--outputs", "no output named; give comma-separated column names"));
     }
-    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true };
+    let memory_budget = Some(memory_budget(args.memory_budget.as_deref())?);
+    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true, memory_budget };
     let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
         AnalyzeError::BadOutput(m) => Error::flag("--outputs", m),
+        AnalyzeError::BadOption { name, reason } if name.starts_with("--") => Error::flag(name, reason),
         other => Error::from(other),
     })?;
     for w in &report.warnings {

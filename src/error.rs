@@ -50,9 +50,10 @@ pub enum Error {
 
     /// `run` was interrupted (Ctrl-C, SIGTERM) and stopped cleanly.
     #[error(
-        "interrupted: {runs_saved} runs saved in {parts} part file(s) under {}; resume with `hydrosweep run {spec} --out {} --resume`",
+        "interrupted: {runs_saved} runs saved in {parts} part file(s) under {}; resume with `hydrosweep run {} --out {} --resume`",
         out.display(),
-        out.display()
+        crate::runner::interrupt::shell_quote(spec),
+        crate::runner::interrupt::shell_quote(&out.display().to_string())
     )]
     Interrupted {
         /// Runs whose parts are in place.

@@ -9,6 +9,11 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C and SIGTERM ask `run` and `analyze` to stop cleanly (exit 130 with a message) from
+    // here on: during validation and thread-pool start too, not only while chunks are computed.
+    if matches!(cli.command, Command::Run(_) | Command::Analyze(_)) {
+        hydrosweep::runner::interrupt::install();
+    }
     let result: Result<(), hydrosweep::error::Error> = match &cli.command {
         Command::Case(args) => commands::case(args).map(|text| print!("{text}")),
         Command::Bench(args) => commands::bench(args, std::io::stdout()),

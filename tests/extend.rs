@@ -116,6 +116,7 @@ fn adding_values_to_grid_axes_computes_only_the_new_runs() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "fault-injection"), ignore = "needs the fault-injection hook: cargo test --features fault-injection (scripts/test-all)")]
 fn an_interrupted_extension_with_time_series_resumes_to_the_fresh_dataset() {
     let d = tempfile::tempdir().unwrap();
     let spec = |h: &str| A.replace("[2.0, 5.0, 8.0]", h).replace("chunk_runs = 4", "chunk_runs = 2\ntimeseries = true\nsample_dt = 0.01");

@@ -466,6 +466,7 @@ fn full_disk_keeps_completed_parts_and_resume_finishes() {
 const FAULT_HOOK: &str = "HYDROSWEEP_FAULT";
 
 #[test]
+#[cfg_attr(not(feature = "fault-injection"), ignore = "needs the fault-injection hook: cargo test --features fault-injection (scripts/test-all)")]
 fn timeseries_crash_between_the_two_renames_then_resume() {
     // WAITING ON A HOOK IN src/ (issue 13): with HYDROSWEEP_FAULT=after_timeseries_rename:K the
     // runner's writer calls std::process::abort() right after renaming chunk K's timeseries

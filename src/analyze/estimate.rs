@@ -111,7 +111,12 @@ pub fn estimate_all(
     let boot = BootstrapOptions { resamples: opts.resamples, conf_level: opts.conf_level, seed: opts.seed.unwrap_or(0) };
     outputs
         .par_iter()
-        .map(|(name, y)| match design {
+        .map(|(name, y)| {
+            // Ctrl-C or SIGTERM: the outputs not started yet are skipped (the caller writes nothing).
+            if crate::runner::interrupt::requested() {
+                return Err(SensitivityError::Interrupted);
+            }
+            match design {
             DesignRef::Sobol(d) => {
                 let indices = sobol_indices(name, d.layout(), y, &boot)?;
                 // The prefixes N/8, N/4, N/2 (a prefix with no usable base point is left out;
@@ -137,6 +142,7 @@ pub fn estimate_all(
                 let ex: Vec<Option<f64>> = factors.iter().map(|f| exact(name, f)).collect();
                 let exact = ex.iter().all(Option::is_some).then(|| ex.into_iter().flatten().collect());
                 Ok(OutputIndices::Local { indices, exact })
+            }
             }
         })
         .collect()

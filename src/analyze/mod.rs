@@ -62,11 +62,15 @@ pub struct Options {
     pub outputs: Option<Vec<String>>,
     /// Whether to compute the convergence table (Sobol').
     pub convergence: bool,
+    /// Bytes the bootstrap may hold at once (`--memory-budget`); `None` for
+    /// [`crate::runner::limits::DEFAULT_MEMORY_BUDGET`]. Not part of the results' provenance.
+    #[serde(skip)]
+    pub memory_budget: Option<u64>,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { resamples: 1000, conf_level: 0.95, seed: None, outputs: None, convergence: true }
+        Options { resamples: 1000, conf_level: 0.95, seed: None, outputs: None, convergence: true, memory_budget: None }
     }
 }
 
@@ -114,6 +118,12 @@ pub enum AnalyzeError {
     /// The dataset's spec (from its manifest) does not build a plan.
     #[error(transparent)]
     Spec(#[from] crate::study::SpecError),
+    /// Ctrl-C or SIGTERM: stopped before anything was written.
+    #[error("interrupted: the analysis of {dir} stopped before writing anything; nothing under {dir}/sensitivity was changed")]
+    Interrupted {
+        /// The dataset.
+        dir: PathBuf,
+    },
 }
 
 impl AnalyzeError {
@@ -124,6 +134,7 @@ impl AnalyzeError {
             AnalyzeError::Incomplete { .. } => 3,
             AnalyzeError::OutputsFailed(_) | AnalyzeError::Dataset(_) => 1,
             AnalyzeError::Spec(_) => 2,
+            AnalyzeError::Interrupted { .. } => 130,
         }
     }
 }
@@ -401,6 +412,8 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     })?;
     let schema = load::schema_columns(first)?;
     let names = choose_outputs(opts, &schema, model)?;
+    check_bootstrap_memory(design, factors.len(), names.len(), opts)?;
+    let interrupted = || crate::runner::interrupt::requested().then(|| AnalyzeError::Interrupted { dir: dir.to_path_buf() });
     let runs = load::read_runs(dir, &names)?;
     load::check_complete(dir, &runs, planned)?;
     check_provenance(dir, &runs, design, &factors)?;
@@ -418,7 +431,14 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     let exact = |output: &str, factor: &str| base.as_ref().and_then(|c| exact::exact_elasticity(c, output, factor));
     let outputs: Vec<(String, Vec<f64>)> =
         names.iter().map(|n| (n.clone(), runs.output(n).expect("read above"))).collect();
+    if let Some(e) = interrupted() {
+        return Err(e);
+    }
     let results = estimate::estimate_all(design, &factors, &outputs, &options, &exact);
+    // Ctrl-C or SIGTERM during the estimation (each output checks before it starts): no file.
+    if let Some(e) = interrupted() {
+        return Err(e);
+    }
 
     let mut report = Report {
         dataset: dir.to_path_buf(),
@@ -485,6 +505,34 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         report.files.push(path);
     }
     Ok(report)
+}
+
+/// Refuse `--resamples` whose bootstrap values, held at once by the outputs estimated in
+/// parallel, would not fit the memory budget (exit 2, with the largest count that fits).
+fn check_bootstrap_memory(design: DesignRef<'_>, d: usize, outputs: usize, opts: &Options) -> Result<(), AnalyzeError> {
+    use crate::runner::limits;
+    let d = d as u64;
+    let (per, vectors) = match design {
+        DesignRef::Sobol(s) => (2 * d + if s.layout().second_order { d * d.saturating_sub(1) / 2 } else { 0 }, 3),
+        DesignRef::Morris(_) => (d, 1),
+        DesignRef::Local(_) => return Ok(()),
+    };
+    let parallel = (rayon::current_num_threads().min(outputs.max(1))) as u64;
+    let budget = opts.memory_budget.unwrap_or(limits::DEFAULT_MEMORY_BUDGET);
+    let need = limits::bootstrap_bytes(opts.resamples as u64, per, vectors, parallel);
+    if need > budget {
+        let max = budget / limits::bootstrap_bytes(1, per, vectors, parallel).max(1);
+        return Err(AnalyzeError::BadOption {
+            name: "--resamples",
+            reason: format!(
+                "{} resamples of {d} factors, {parallel} output(s) at once, need about {} of memory, more than the budget of {}                  (--memory-budget); allowed: --resamples in [0, {max}], or a larger --memory-budget",
+                opts.resamples,
+                limits::show_bytes(need),
+                limits::show_bytes(budget)
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Every row's `sa_sample`, `sa_matrix` and `sa_factor` must be the design's: a dataset that

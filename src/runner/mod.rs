@@ -10,6 +10,7 @@
 
 pub mod extend;
 pub mod interrupt;
+pub mod limits;
 pub mod progress;
 pub mod shard;
 pub mod status;
@@ -39,8 +40,11 @@ pub const CHUNK_RUNS_TIMESERIES: usize = 32;
 
 /// Everything the runner needs to know about a plan.
 pub struct Job<'a> {
-    /// The valid run ids of the whole plan, in order.
-    pub ids: Vec<u64>,
+    /// Valid runs in the whole plan.
+    pub runs: u64,
+    /// The valid run ids of ranks `[first, first + count)` of the plan, in order (`ids(first,
+    /// count)`): chunks are listed one at a time, so nothing is stored per run of the plan.
+    pub ids: &'a (dyn Fn(u64, u64) -> Vec<u64> + Sync),
     /// The case of a run id.
     pub case: &'a (dyn Fn(u64) -> Result<Cylinder, ParamError> + Sync),
     /// Solver settings of every run.
@@ -333,7 +337,7 @@ enum Rows {
 /// Run the job into `opts.out`.
 pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let chunk = chunk_runs(job);
-    let n_chunks = job.ids.len().div_ceil(chunk);
+    let n_chunks = usize::try_from(job.runs.div_ceil(chunk as u64)).unwrap_or(usize::MAX);
     let manifest = Manifest {
         hydrosweep_version: env!("CARGO_PKG_VERSION").to_string(),
         model_version: sink::MODEL_VERSION.to_string(),
@@ -342,7 +346,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         shards: opts.shard.count,
         spec_sha256: job.spec_sha256.clone(),
         spec_toml: job.spec_toml.clone(),
-        runs: job.ids.len() as u64,
+        runs: job.runs,
         chunk_runs: chunk,
         chunks: n_chunks,
         timeseries: job.sample_dt.is_some(),
@@ -358,11 +362,19 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
             message: format!("{n_chunks} part files would be needed; raise chunk_runs (at most 999,999,999 parts)"),
         }));
     }
+    if let Some(n) = opts.threads {
+        limits::check_threads(n).map_err(|m| Error::flag("--threads", m))?;
+    }
     let threads = opts.threads.unwrap_or(0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| Error::flag("--threads", e.to_string()))?;
+    // A stop asked for while the plan was validated: nothing has been written yet.
+    interrupt::install();
+    if interrupt::requested() {
+        return Err(Error::Interrupted { runs_saved: 0, parts: 0, out: opts.out.clone(), spec: job.spec_file.clone() });
+    }
     let tmp_dir = prepare_dir(job, opts, &manifest)?;
     let extension = match &job.extends {
         extend::Extends::Yes(e) if extend::in_progress(&opts.out) => Some(&**e),
@@ -372,14 +384,17 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let done = done_chunks(&opts.out)?;
     let mine: Vec<usize> = (0..n_chunks).filter(|&k| opts.shard.owns(k)).collect();
     let todo: Vec<usize> = mine.iter().copied().filter(|k| !done.contains(k)).collect();
-    let runs_of = |k: usize| &job.ids[k * chunk..((k + 1) * chunk).min(job.ids.len())];
-    let planned: u64 = mine.iter().map(|&k| runs_of(k).len() as u64).sum();
+    let runs_of = |k: usize| (job.ids)(k as u64 * chunk as u64, chunk as u64);
+    let size_of = |k: usize| (job.runs - k as u64 * chunk as u64).min(chunk as u64);
+    let planned: u64 = mine.iter().map(|&k| size_of(k)).sum();
     let kept_todo: u64 = carry.as_ref().map_or(0, |c| todo.iter().map(|&k| runs_of(k).iter().filter(|&&id| c.keeps(id)).count() as u64).sum());
-    let todo_runs: u64 = todo.iter().map(|&k| runs_of(k).len() as u64).sum::<u64>() - kept_todo;
+    let todo_runs: u64 = todo.iter().map(|&k| size_of(k)).sum::<u64>() - kept_todo;
     let mut kept_runs = 0u64;
 
     let done_runs = AtomicU64::new(0);
-    let progress = std::sync::Arc::new(ProgressShow::new(opts.progress, todo_runs));
+    // Rows this invocation writes: the runs it computes and those an extension carries over
+    // (the writer counts both as saved).
+    let progress = std::sync::Arc::new(ProgressShow::new(opts.progress, todo_runs + kept_todo));
     let saved_runs = std::sync::Arc::new(AtomicU64::new(0));
     interrupt::install();
     let start = Instant::now();
@@ -395,6 +410,8 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     // Fault injection for the crash-window test (tests/sweep.rs): with
     // HYDROSWEEP_FAULT=after_timeseries_rename:K the process aborts right after chunk K's
     // time-series part is in place and before its runs part is written.
+    // Only in builds made for tests (cargo feature `fault-injection`, off by default).
+    #[cfg(feature = "fault-injection")]
     let fault_after_ts_rename: Option<usize> = std::env::var("HYDROSWEEP_FAULT")
         .ok()
         .and_then(|v| v.strip_prefix("after_timeseries_rename:").and_then(|k| k.parse().ok()));
@@ -416,6 +433,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
             if let Some(ts) = series {
                 let (tmp, dest) = (private.join(format!("timeseries-{name}")), out_dir.join("timeseries").join(&name));
                 sink::write_parquet_via(&tmp, &dest, TimeSeries::schema(), &[ts], meta_ts.clone())?;
+                #[cfg(feature = "fault-injection")]
                 if fault_after_ts_rename == Some(c.index) {
                     std::process::abort();
                 }
@@ -475,7 +493,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
                 kept_runs += keep.len() as u64;
                 (std::borrow::Cow::Owned(new), rows)
             }
-            None => (std::borrow::Cow::Borrowed(all_ids), (None, None)),
+            None => (std::borrow::Cow::Owned(all_ids), (None, None)),
         };
         let ids: &[u64] = &ids;
         let tags = job.tag.map(|tag| ids.iter().map(|&id| tag(id)).collect::<Vec<RowTag>>());
@@ -535,7 +553,8 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     if extension.is_some() && !interrupted && done_chunks(&opts.out)?.len() == n_chunks {
         extend::finish(&opts.out)?;
     }
-    if interrupted {
+    // A stop asked for after the last chunk was handed over is still reported as one.
+    if interrupted || interrupt::requested() {
         return Err(Error::Interrupted { runs_saved: saved, parts: written, out: opts.out.clone(), spec: job.spec_file.clone() });
     }
     Ok(Summary {

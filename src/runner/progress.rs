@@ -1,6 +1,7 @@
 //! Progress on the terminal: an indicatif bar on a TTY, plain lines every few seconds otherwise.
 //! The count is of runs SAVED (their part file is in place), so an interruption loses nothing
-//! the bar has shown; the rate is an exponentially weighted average, so it settles quickly. A
+//! the bar has shown; its total is the rows this invocation writes (during an extension, the
+//! runs computed and those carried over from the earlier plan, both counted when saved); the rate is an exponentially weighted average, so it settles quickly. A
 //! line fits 80 columns.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -96,10 +97,14 @@ impl ProgressShow {
         }
     }
 
+    /// The last state: the bar's final position, or (without a TTY) one last line, so a log
+    /// always ends with the count this invocation saved.
     pub(crate) fn finish(&self, saved: u64) {
         if let Some(bar) = &self.bar {
             bar.set_position(saved);
             bar.finish_with_message(format!("failures {}", self.failures()));
+        } else if self.mode == Progress::Auto {
+            eprintln!("progress: {saved}/{} saved  failures {}", self.total, self.failures());
         }
     }
 }

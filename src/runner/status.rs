@@ -24,8 +24,11 @@ pub struct DatasetStatus {
     pub spec_name: String,
     /// sha256 of the spec text, from the manifest.
     pub spec_sha256: String,
-    /// Counts per shard, indexed by shard (one entry for an unsharded dataset).
+    /// Counts per shard, indexed by shard (one entry for an unsharded dataset); only the shards
+    /// that own a part of the plan (the first `min(shard_count, parts)`): the others own nothing.
     pub shards: Vec<ShardStatus>,
+    /// The shard count of the manifest.
+    pub shard_count: usize,
 }
 
 /// Compare a dataset directory with the plan in its manifest.
@@ -47,8 +50,10 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
         ))));
     }
     let done = done_chunks(out)?;
-    let mut shards = vec![ShardStatus::default(); m.shards.max(1)];
     let n_chunks = n.div_ceil(m.chunk_runs);
+    // Never one entry per shard of the manifest: a (hand-edited or hostile) count far above the
+    // number of parts would allocate without bound. Shards past the last part own nothing.
+    let mut shards = vec![ShardStatus::default(); m.shards.clamp(1, n_chunks.max(1))];
     for k in 0..n_chunks {
         let size = (((k + 1) * m.chunk_runs).min(n) - k * m.chunk_runs) as u64;
         let sh = &mut shards[k % m.shards.max(1)];
@@ -63,5 +68,5 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
             sh.failed += failed;
         }
     }
-    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards })
+    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards, shard_count: m.shards.max(1) })
 }

@@ -93,6 +93,9 @@ pub enum SensitivityError {
         /// Rows in the design.
         len: u64,
     },
+    /// The estimation was stopped (Ctrl-C or SIGTERM) before this output was started.
+    #[error("interrupted before this output was estimated")]
+    Interrupted,
     /// An output vector of the wrong length for the design.
     #[error("output `{output}`: {got} values, expected {expected}")]
     LengthMismatch {

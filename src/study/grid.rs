@@ -72,6 +72,8 @@ pub struct GridDesign {
     n_invalid: u64,
     /// Bit `id` set = point `id` is invalid. `None` when every point is valid.
     invalid: Option<Vec<u64>>,
+    /// With `invalid`: the valid points before each chunk of [`CHUNK`] points (for [`GridDesign::select`]).
+    valid_before: Vec<u64>,
 }
 
 impl GridDesign {
@@ -111,32 +113,33 @@ impl GridDesign {
             }
         }
         let base = spec.base_params();
-        let mut grid = GridDesign { base, oils: spec.oils.clone(), blocks, total, n_invalid: 0, invalid: None };
+        let mut grid = GridDesign { base, oils: spec.oils.clone(), blocks, total, n_invalid: 0, invalid: None, valid_before: Vec::new() };
         grid.check_points(spec)?;
         Ok(grid)
     }
 
-    /// `Params::resolve` on every point, in parallel chunks.
+    /// `Params::resolve` on every point, in parallel chunks. Memory is O(chunks) when every point
+    /// is valid: a chunk's bitmap words are only kept when it has an invalid point.
     fn check_points(&mut self, spec: &Spec) -> Result<(), SpecError> {
-        let words = self.total.div_ceil(64) as usize;
-        let mut bits = vec![0u64; words];
+        let n_chunks = self.total.div_ceil(CHUNK);
         let this = &*self;
         let oils = &this.oils;
-        let results: Vec<(u64, Vec<(u64, ParamError)>)> = bits
-            .par_chunks_mut((CHUNK / 64) as usize)
-            .enumerate()
-            .map(|(c, w)| {
-                let start = c as u64 * CHUNK;
+        let results: Vec<(u64, Vec<(u64, ParamError)>, Option<Vec<u64>>)> = (0..n_chunks)
+            .into_par_iter()
+            .map(|c| {
+                let start = c * CHUNK;
                 let end = (start + CHUNK).min(this.total);
                 let mut cursor = Cursor::new(this, start);
                 let mut bad = 0u64;
                 let mut first = Vec::new();
+                let mut words: Option<Vec<u64>> = None;
                 for id in start..end {
                     if id > start {
                         cursor.advance(this);
                     }
                     if let Err(e) = cursor.params.resolve(oils) {
                         let k = id - start;
+                        let w = words.get_or_insert_with(|| vec![0u64; (end - start).div_ceil(64) as usize]);
                         w[(k / 64) as usize] |= 1 << (k % 64);
                         bad += 1;
                         if first.len() < SHOW_INVALID {
@@ -144,14 +147,14 @@ impl GridDesign {
                         }
                     }
                 }
-                (bad, first)
+                (bad, first, words)
             })
             .collect();
         let n_invalid: u64 = results.iter().map(|r| r.0).sum();
         if n_invalid == 0 {
             return Ok(());
         }
-        let first: Vec<(u64, ParamError)> = results.into_iter().flat_map(|r| r.1).take(SHOW_INVALID).collect();
+        let first: Vec<(u64, ParamError)> = results.iter().flat_map(|r| r.1.iter().map(|(id, e)| (*id, e.clone()))).take(SHOW_INVALID).collect();
         if !spec.skip_invalid || n_invalid == self.total {
             let (id, e) = &first[0];
             let head = self.explain(spec, *id, e);
@@ -177,9 +180,52 @@ impl GridDesign {
             }
             return Err(SpecError { message: msg, ..head });
         }
+        // The full bitmap (one bit per point) and, per chunk, the valid points before it.
+        let mut bits = Vec::with_capacity(self.total.div_ceil(64) as usize);
+        let mut valid_before = Vec::with_capacity(results.len());
+        let mut valid = 0u64;
+        for (c, (bad, _, words)) in results.into_iter().enumerate() {
+            let start = c as u64 * CHUNK;
+            let size = (start + CHUNK).min(self.total) - start;
+            valid_before.push(valid);
+            valid += size - bad;
+            match words {
+                Some(w) => bits.extend(w),
+                None => bits.extend(std::iter::repeat(0u64).take(size.div_ceil(64) as usize)),
+            }
+        }
         self.n_invalid = n_invalid;
         self.invalid = Some(bits);
+        self.valid_before = valid_before;
         Ok(())
+    }
+
+    /// The valid run_id of rank `rank` (the `rank`-th valid id, 0-based), in O(log chunks + chunk/64).
+    /// Panics if `rank` is not below the number of valid runs.
+    pub fn select(&self, rank: u64) -> u64 {
+        let Some(bits) = &self.invalid else {
+            assert!(rank < self.total, "rank {rank} is outside the plan ({} runs)", self.total);
+            return rank;
+        };
+        assert!(rank < self.total - self.n_invalid, "rank {rank} is outside the plan ({} valid runs)", self.total - self.n_invalid);
+        let c = self.valid_before.partition_point(|&v| v <= rank) - 1;
+        let mut left = rank - self.valid_before[c];
+        let start = c as u64 * CHUNK;
+        let end = (start + CHUNK).min(self.total);
+        for w in (start / 64)..end.div_ceil(64) {
+            let width = (end - w * 64).min(64);
+            let mask = if width == 64 { u64::MAX } else { (1u64 << width) - 1 };
+            let mut ok = !bits[w as usize] & mask;
+            let n = ok.count_ones() as u64;
+            if left < n {
+                for _ in 0..left {
+                    ok &= ok - 1;
+                }
+                return w * 64 + ok.trailing_zeros() as u64;
+            }
+            left -= n;
+        }
+        unreachable!("the rank index counts every chunk's valid points")
     }
 
     /// See [`Design::explain`].

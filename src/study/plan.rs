@@ -90,6 +90,33 @@ impl Plan {
         (0..self.total()).filter(move |&id| self.is_valid(id))
     }
 
+    /// The valid run_id of rank `rank` (0-based among the valid runs, ascending), without
+    /// listing the others: O(1) when every point is valid, a bitmap index otherwise. Panics if
+    /// `rank >= len()`.
+    pub fn nth_run(&self, rank: u64) -> u64 {
+        assert!(rank < self.len(), "rank {rank} is outside the plan ({} runs)", self.len());
+        if self.n_invalid() == 0 {
+            return rank;
+        }
+        match self.grid() {
+            Some(g) => g.select(rank),
+            None => self.run_ids().nth(rank as usize).expect("rank below len"),
+        }
+    }
+
+    /// The valid run_ids of ranks `[first, first + count)` (cut at the end of the plan).
+    pub fn runs_from(&self, first: u64, count: u64) -> Vec<u64> {
+        let end = first.saturating_add(count).min(self.len());
+        if first >= end {
+            return Vec::new();
+        }
+        if self.n_invalid() == 0 {
+            return (first..end).collect();
+        }
+        let start = self.nth_run(first);
+        (start..self.total()).filter(|&id| self.is_valid(id)).take((end - first) as usize).collect()
+    }
+
     /// The design's own values of `run_id`. Panics if `run_id >= total()`.
     pub fn point(&self, run_id: u64) -> Vec<(&'static str, Value)> {
         self.design.point(run_id)

@@ -400,7 +400,8 @@ fn timeseries_chunk(plan: &Plan, budget: u64) -> Result<usize, Error> {
             format!(
                 "{dt} s gives {samples:.0} samples for the longest record (t_end = {t_end} s); allowed: at most {} per run, so sample_dt ≥ {} s",
                 MAX_SAMPLES_PER_RUN as u64,
-                limits::min_sample_dt(t_end, MAX_SAMPLES_PER_RUN)
+                // The step that passes this limit and the memory budget's.
+                limits::min_sample_dt(t_end, MAX_SAMPLES_PER_RUN.min(limits::max_samples(budget) as f64))
             ),
         )));
     }

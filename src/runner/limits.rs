@@ -114,7 +114,7 @@ pub enum ChunkRefusal {
 }
 
 /// The largest `samples` count whose chunk of one run fits `budget`.
-fn max_samples(budget: u64) -> u64 {
+pub fn max_samples(budget: u64) -> u64 {
     budget / BYTES_PER_SAMPLE
 }
 

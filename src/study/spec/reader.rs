@@ -676,7 +676,17 @@ impl<'t> Parser<'t> {
     }
 
     /// A non-negative TOML integer (an integral float such as `1e3` too) in [lo, hi].
+    /// An integer in `[lo, hi]`. A TOML integer is checked (and echoed in the error) exactly,
+    /// never through an f64 (so `n = 99999999999999999` is not shown as `1e17`).
     fn uint(&self, path: &str, v: &Spanned<DeValue<'_>>, lo: u64, hi: u64) -> Result<u64, SpecError> {
+        if let DeValue::Integer(i) = v.get_ref() {
+            if let Some(n) = parse_int(i) {
+                if n < lo as i128 || n > hi as i128 {
+                    return Err(self.err_at(v.span().start, path.to_string(), format!("{n} is outside the allowed range: an integer in [{lo}, {hi}]")));
+                }
+                return Ok(n as u64);
+            }
+        }
         let x = self.finite(path, v)?;
         if x.fract() != 0.0 || x < lo as f64 || x > hi as f64 {
             return Err(self.err_at(v.span().start, path.to_string(), format!("{x} is outside the allowed range: an integer in [{lo}, {hi}]")));
@@ -994,13 +1004,7 @@ impl<'t> Parser<'t> {
                     }
                     o.sample_dt = x;
                 }
-                "chunk_runs" => {
-                    let x = self.finite(&path, v)?;
-                    if x.fract() != 0.0 || !(1.0..=1_000_000.0).contains(&x) {
-                        return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range: an integer in [1, 1000000]")));
-                    }
-                    o.chunk_runs = Some(x as usize);
-                }
+                "chunk_runs" => o.chunk_runs = Some(self.uint(&path, v, 1, 1_000_000)? as usize),
                 other => return Err(self.err_at(k.span().start, path, unknown_key_message(other, OUTPUT_KEYS))),
             }
         }
@@ -1008,8 +1012,16 @@ impl<'t> Parser<'t> {
     }
 }
 
-/// `key_spec`'s error, with the list of parameter keys.
+/// `key_spec`'s error, with the list of parameter keys; a setting of [output] or [solver] put
+/// among the parameters (e.g. `chunk_runs` in [base]) is told where it belongs.
 fn unknown_param(e: ParamError) -> String {
+    if let ParamError::UnknownKey { key, .. } = &e {
+        for (table, keys) in [("output", OUTPUT_KEYS), ("solver", SOLVER_KEYS)] {
+            if keys.contains(&key.as_str()) {
+                return format!("`{key}` is not a model parameter: it is a setting of the [{table}] table; move it under [{table}]");
+            }
+        }
+    }
     let keys: Vec<&str> = crate::model::KEYS.iter().map(|k| k.key).collect();
     format!("{e}; parameter keys: {}", keys.join(", "))
 }
@@ -1026,6 +1038,31 @@ fn kind_name(kind: KeyKind) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn big_integers_are_echoed_exactly() {
+        for (key, body) in [
+            ("output.chunk_runs", "[base]\ndirection = \"hoist\"\n[[grid]]\nH = [1]\n[output]\nchunk_runs = 99999999999999999\n"),
+            ("output.chunk_runs", "[base]\ndirection = \"hoist\"\n[[grid]]\nH = [1]\n[output]\nchunk_runs = 1_000_001\n"),
+        ] {
+            let e = crate::study::Spec::parse(&format!("name = \"x\"\n{body}"), "x.toml").unwrap_err();
+            assert_eq!(e.key.as_deref(), Some(key), "{e}");
+            let digits: String = body.rsplit("= ").next().unwrap().trim().replace('_', "");
+            assert!(e.message.starts_with(&digits), "{digits} not echoed exactly: {e}");
+            assert!(!e.message.contains("e1") && !e.message.contains("e+"), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_output_or_solver_setting_among_the_parameters_is_told_where_it_belongs() {
+        for (table, body) in [("base", "[base]\ndirection = \"hoist\"\nchunk_runs = 8\n[[grid]]\nH = [1, 2]\n"), ("grid[0]", "[base]\ndirection = \"hoist\"\n[[grid]]\nH = [1, 2]\nchunk_runs = [8]\n")] {
+            let e = crate::study::Spec::parse(&format!("name = \"x\"\n{body}"), "x.toml").unwrap_err();
+            assert_eq!(e.key.as_deref(), Some(format!("{table}.chunk_runs").as_str()), "{e}");
+            assert!(e.message.contains("[output]"), "{table}: {e}");
+        }
+        let e = crate::study::Spec::parse("name = \"x\"\n[base]\ndirection = \"hoist\"\nrtol = 1e-6\n[[grid]]\nH = [1]\n", "x.toml").unwrap_err();
+        assert!(e.message.contains("[solver]"), "{e}");
+    }
 
     #[test]
     fn lines_are_one_based() {

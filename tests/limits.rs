@@ -421,3 +421,36 @@ fn the_fault_hook_is_only_in_fault_injection_builds() {
     let has = exe.windows(b"HYDROSWEEP_FAULT".len()).any(|w| w == b"HYDROSWEEP_FAULT");
     assert_eq!(has, cfg!(feature = "fault-injection"), "hook present: {has}");
 }
+
+/// The runner lists a chunk's run ids by rank (no list of the plan's ids): with `skip_invalid`
+/// dropping points across several of the planner's 65,536-point index chunks, every rank maps to
+/// the id the plain scan gives, and chunks of any size concatenate to the scan.
+#[test]
+fn run_ids_by_rank_equal_the_scan_with_invalid_points() {
+    use hydrosweep::study::{Plan, Spec};
+    // 300 x 300 (bore, rod) points, rod >= bore invalid (about half), 90,000 points in 2 chunks;
+    // then a second block, all valid.
+    let text = "name = \"skip\"\nskip_invalid = true\n[base]\ndirection = \"hoist\"\n\
+                [[grid]]\nbore = { linspace = [0.2, 0.5, 300] }\nrod = { linspace = [0.1, 0.45, 300] }\n\
+                [[grid]]\nH = [1, 2, 3]\n";
+    let mut spec = Spec::parse(text, "skip.toml").unwrap();
+    spec.allow_implausible = true;
+    let p = Plan::new(spec, false).unwrap();
+    assert!(p.n_invalid() > 10_000 && p.len() > 10_000, "{} invalid of {}", p.n_invalid(), p.total());
+    let scan: Vec<u64> = p.run_ids().collect();
+    assert_eq!(scan.len() as u64, p.len());
+    for (rank, &id) in scan.iter().enumerate() {
+        assert_eq!(p.nth_run(rank as u64), id, "rank {rank}");
+    }
+    for chunk in [1u64, 7, 4096, 65_536, 100_000] {
+        let mut all = Vec::new();
+        let mut first = 0;
+        while first < p.len() {
+            let ids = p.runs_from(first, chunk);
+            assert_eq!(ids.len() as u64, chunk.min(p.len() - first));
+            all.extend(ids);
+            first += chunk;
+        }
+        assert_eq!(all, scan, "chunks of {chunk}");
+    }
+}

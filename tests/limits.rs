@@ -430,9 +430,9 @@ fn run_ids_by_rank_equal_the_scan_with_invalid_points() {
     use hydrosweep::study::{Plan, Spec};
     // 300 x 300 (bore, rod) points, rod >= bore invalid (about half), 90,000 points in 2 chunks;
     // then a second block, all valid.
-    let text = "name = \"skip\"\nskip_invalid = true\n[base]\ndirection = \"hoist\"\n\
+    let text = "name = \"skip\"\nskip_invalid = true\n[base]\ndirection = \"hoist\"\nH = 5\n\
                 [[grid]]\nbore = { linspace = [0.2, 0.5, 300] }\nrod = { linspace = [0.1, 0.45, 300] }\n\
-                [[grid]]\nH = [1, 2, 3]\n";
+                [[grid]]\nk_l = [1, 2, 3]\n";
     let mut spec = Spec::parse(text, "skip.toml").unwrap();
     spec.allow_implausible = true;
     let p = Plan::new(spec, false).unwrap();

@@ -294,7 +294,7 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
         let start = std::time::Instant::now();
         let mut failed = 0;
         for i in 0..n_cal {
-            let id = plan.nth_run(i * len / n_cal);
+            let id = plan.nth_run((i as u128 * len as u128 / n_cal as u128) as u64);
             let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
             failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == hydrosweep::Status::Failed) as usize;
         }

@@ -87,7 +87,7 @@ fn plan_refuses_what_run_refuses() {
     // And `case` has the same limit: at most 1e7 samples per run.
     let o = run(&["case", "--H", "5", "--direction", "hoist", "--timeseries", out.join("t.parquet").to_str().unwrap(), "--sample-dt", "1e-7"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("1e7 samples per run"), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("10000000 samples per run"), "{}", text(&o));
     // status on a missing directory is bad input (2), not a machine failure (1).
     assert_eq!(run(&["status", d.path().join("nope").to_str().unwrap()]).status.code(), Some(2));
 }

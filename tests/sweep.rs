@@ -324,8 +324,10 @@ fn too_fine_sampling_is_refused_before_anything_is_written() {
     let out = d.path().join("out");
     let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    // 60 s / 1e-6 s = 6e7 samples > 1e7: the message names the line, the key and the bound.
-    assert!(text(&o).contains("ts.toml:8") && text(&o).contains("output.sample_dt") && text(&o).contains("sample_dt ≥ 0.000006"), "{}", text(&o));
+    // 60 s / 1e-6 s = 6e7 samples > 1e7: the message names the line, the key and a bound that is
+    // itself accepted (60 s / 7.2e-6 s + 1 samples fit 1e7 and the default memory budget; 6e-6
+    // would give 1e7 + 1).
+    assert!(text(&o).contains("ts.toml:8") && text(&o).contains("output.sample_dt") && text(&o).contains("sample_dt ≥ 0.0000072"), "{}", text(&o));
     assert!(!out.exists());
     // --out naming a file is a bad flag, also exit 2.
     let good = write_spec(d.path(), "good.toml", "name = \"g\"\n[[grid]]\nH = [5.0]\ndirection = [\"hoist\"]\n");
@@ -437,7 +439,12 @@ fn full_disk_keeps_completed_parts_and_resume_finishes() {
         return;
     };
     let out = fs.0.join("out");
+    // The up-front check refuses a dataset larger than the free space (exit 2) ...
     let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("free") && text(&o).contains("--yes"), "{}", text(&o));
+    // ... and with --yes the disk fills up during the run: a failure of the machine (exit 1).
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "2", "--yes"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).to_lowercase().contains("no space left"), "{}", text(&o));
     assert!(!text(&o).contains("panicked"), "{}", text(&o));

@@ -26,11 +26,14 @@ pub struct DatasetStatus {
     pub spec_name: String,
     /// sha256 of the spec text, from the manifest.
     pub spec_sha256: String,
-    /// Counts per shard, indexed by shard (one entry for an unsharded dataset).
+    /// Counts per shard, indexed by shard (one entry for an unsharded dataset); only the shards
+    /// that own a part of the plan (the first `min(shard_count, parts)`): the others own nothing.
     pub shards: Vec<ShardStatus>,
     /// Damaged parts (`runs/part-…: why`): not counted as done. Without `verify`, a part is
     /// compared with its record by size, rows, run_ids and plan; with it, by sha256 too.
     pub damaged: Vec<String>,
+    /// The shard count of the manifest.
+    pub shard_count: usize,
 }
 
 /// Compare a dataset directory with the plan in its manifest (see [`status_verified`]).
@@ -67,7 +70,9 @@ pub fn status_verified(out: &Path, verify: bool) -> Result<DatasetStatus, Error>
             damaged.push(format!("{}: not a part of this plan (a stray file)", p.display()));
         }
     }
-    let mut shards = vec![ShardStatus::default(); m.shards.max(1)];
+    // Never one entry per shard of the manifest: a (hand-edited or hostile) count far above the
+    // number of parts would allocate without bound. Shards past the last part own nothing.
+    let mut shards = vec![ShardStatus::default(); m.shards.clamp(1, n_chunks.max(1))];
     // The plan's run_ids, chunk by chunk (streamed: the first and last id of each chunk).
     let mut ids = plan.run_ids();
     for k in 0..n_chunks {
@@ -121,5 +126,5 @@ pub fn status_verified(out: &Path, verify: bool) -> Result<DatasetStatus, Error>
             (None, None) => unreachable!("counted when sound"),
         }
     }
-    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards, damaged })
+    Ok(DatasetStatus { spec_name: m.spec_name, spec_sha256: m.spec_sha256, shards, damaged, shard_count: m.shards.max(1) })
 }

@@ -236,7 +236,7 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
     )
     .map_err(io)?;
     let simd = hydrosweep::simulate::batch::SimdPath::current();
-    writeln!(out, "simd: {} ({} lanes per batch on every path)", simd.name(), hydrosweep::simulate::LANES).map_err(io)?;
+    writeln!(out, "simd: {} ({} lanes per batch, each lane a run of its own)", simd.name(), simd.lanes()).map_err(io)?;
     // Warm up (page in, thread pools), then interleave the two measurements.
     let _ = bench::measure(&cases[..cases.len().min(200)], &settings, all);
     let mut one = Vec::new();

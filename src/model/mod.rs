@@ -244,12 +244,18 @@ impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
     #[inline(always)]
     fn series(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE], out: &mut crate::ode::taylor::Series<N_STATE>) -> f64 {
         debug_assert!(!self.coeffs.extended, "the Taylor expansion is the paper model's");
-        let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out);
-        if w2 > 0.0 {
-            MAX_OMEGA_H_TAYLOR / w2.sqrt()
-        } else {
-            f64::INFINITY
-        }
+        taylor_cap(physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out))
+    }
+}
+
+/// The Taylor method's step cap from ω² of [`physics::taylor::series`]: [`MAX_OMEGA_H_TAYLOR`] / ω,
+/// none when ω² is not positive (the single run and each batched lane, the same operations).
+#[inline(always)]
+pub fn taylor_cap(w2: f64) -> f64 {
+    if w2 > 0.0 {
+        MAX_OMEGA_H_TAYLOR / w2.sqrt()
+    } else {
+        f64::INFINITY
     }
 }
 

@@ -73,19 +73,39 @@ pub fn find_root(mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, mut f: impl F
 
 /// Safeguarded Newton on θ ∈ [0, 1] for a function of the step's normalized time, with
 /// `g0`, `g1` its values at the ends (opposite signs) and `eval(θ)` = (g, dg/dθ): from the
-/// secant guess, quadratic convergence, and a step that leaves the bracket bisects it instead.
-/// Stops when the correction is below 1e-13 or g hits 0; returns θ (for DOP853's and the
-/// Taylor series' continuous output).
+/// secant guess ([`secant_start`]), quadratic convergence, and a step that leaves the bracket
+/// bisects it instead ([`newton_update`]). Stops when the correction is below 1e-13 or g hits
+/// 0; returns θ (for DOP853's continuous output; the Taylor series' roots run the same
+/// iteration, `crate::ode::taylor::TaylorStep::dense_root`).
 #[inline(always)]
 pub fn newton_in_step(g0: f64, g1: f64, mut eval: impl FnMut(f64) -> (f64, f64)) -> f64 {
     let (mut a, mut b) = (0.0_f64, 1.0_f64);
     let positive_at_a = g0 > 0.0;
-    let mut s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
-    if !(s > 0.0 && s < 1.0) {
-        s = 0.5;
-    }
-    for _ in 0..60 {
+    let mut s = secant_start(g0, g1);
+    for _ in 0..NEWTON_MAX_ITER {
         let (p, dp) = eval(s);
+        if newton_update(p, dp, positive_at_a, &mut a, &mut b, &mut s) {
+            break;
+        }
+    }
+    s
+}
+
+/// Safeguarded Halley iteration on θ ∈ [0, 1] (cubic convergence) for a function of the
+/// step's normalized time with `g0`, `g1` its values at the ends (opposite signs) and
+/// `eval(θ)` = (g, dg/dθ, d²g/dθ²), for the Taylor series, whose continuous output gives all
+/// three from one pass of Horner: from the secant guess ([`secant_start`]); a step that leaves
+/// the bracket bisects it instead. Stops when g hits 0, when the correction is below 1e-7
+/// (cubic convergence leaves an error of order 1e-20 then) or the bracket below 1e-13.
+/// Returns θ. The one root finder of the Taylor method, single runs and batched lanes alike
+/// (a lane runs it on its own series: its root does not depend on its mates).
+#[inline(always)]
+pub fn halley_in_step(g0: f64, g1: f64, mut eval: impl FnMut(f64) -> (f64, f64, f64)) -> f64 {
+    let (mut a, mut b) = (0.0_f64, 1.0_f64);
+    let positive_at_a = g0 > 0.0;
+    let mut s = secant_start(g0, g1);
+    for _ in 0..NEWTON_MAX_ITER {
+        let (p, dp, ddp) = eval(s);
         if p == 0.0 {
             break;
         }
@@ -94,17 +114,55 @@ pub fn newton_in_step(g0: f64, g1: f64, mut eval: impl FnMut(f64) -> (f64, f64))
         } else {
             b = s;
         }
-        let mut next = s - p / dp;
+        // Halley: θ − 2 g g' / (2 g'² − g g'').
+        let mut next = s - 2.0 * p * dp / (2.0 * dp * dp - p * ddp);
         if !(next > a && next < b) {
             next = 0.5 * (a + b);
         }
-        let done = (next - s).abs() < 1e-13 || (b - a) < 1e-13;
+        let done = (next - s).abs() < 1e-7 || (b - a) < 1e-13;
         s = next;
         if done {
             break;
         }
     }
     s
+}
+
+/// Iterations of [`newton_in_step`] at most.
+pub const NEWTON_MAX_ITER: usize = 60;
+
+/// The start of [`newton_in_step`]: the secant guess, or θ = 1/2 when it is not inside (0, 1).
+#[inline(always)]
+pub fn secant_start(g0: f64, g1: f64) -> f64 {
+    let s = (g0 / (g0 - g1)).clamp(0.0, 1.0);
+    if s > 0.0 && s < 1.0 {
+        s
+    } else {
+        0.5
+    }
+}
+
+/// One iteration of [`newton_in_step`] at θ = `*s` with g = `p`, dg/dθ = `dp`: narrows the
+/// bracket [`*a`, `*b`], moves `*s` to the Newton point (bisection if that leaves the bracket)
+/// and returns whether the iteration is over (g = 0, `*s` kept; or the correction or the
+/// bracket below 1e-13).
+#[inline(always)]
+pub fn newton_update(p: f64, dp: f64, positive_at_a: bool, a: &mut f64, b: &mut f64, s: &mut f64) -> bool {
+    if p == 0.0 {
+        return true;
+    }
+    if (p > 0.0) == positive_at_a {
+        *a = *s;
+    } else {
+        *b = *s;
+    }
+    let mut next = *s - p / dp;
+    if !(next > *a && next < *b) {
+        next = 0.5 * (*a + *b);
+    }
+    let done = (next - *s).abs() < 1e-13 || (*b - *a) < 1e-13;
+    *s = next;
+    done
 }
 
 #[cfg(test)]

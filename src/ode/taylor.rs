@@ -88,7 +88,15 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
     /// The continuous output at time t ∈ [t0, t1].
     #[inline(always)]
     pub fn dense(&self, t: f64) -> [f64; N] {
-        std::array::from_fn(|i| self.dense_component(t, i))
+        // (A loop, not `array::from_fn`, which is not always inlined: out of line it would be
+        // compiled without a dispatch path's target features.)
+        if t == self.data.t0 {
+            return self.data.y0;
+        }
+        if t == self.data.t1 {
+            return self.data.y1;
+        }
+        horner_all(self.series, t - self.data.t0)
     }
 
     /// Where g(t, y_c(t)) crosses zero inside the step, y_c the components `comps` of the
@@ -99,7 +107,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
     pub fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         let st = self.data;
         let h = st.h;
-        let eval = |s: f64| {
+        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+        let positive_at_a = g0 > 0.0;
+        let mut s = events::secant_start(g0, g1);
+        for _ in 0..events::NEWTON_MAX_ITER {
             let tau = s * h;
             let mut val = [0.0; K];
             let mut der = [0.0; K];
@@ -108,22 +119,39 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
                 val[k] = p;
                 der[k] = dp * h;
             }
-            g(st.t0 + tau, &val, &der)
-        };
-        let s = events::newton_in_step(g0, g1, eval);
+            let (p, dp) = g(st.t0 + tau, &val, &der);
+            match events::newton_update(p, dp, positive_at_a, &mut a, &mut b, &mut s) {
+                true => break,
+                false => continue,
+            }
+        }
+        (st.t0 + s * h).clamp(st.t0, st.t1)
+    }
+
+    /// Where component `i` crosses zero inside the step, from `g0` at t0 to `g1` at t1:
+    /// safeguarded Halley on its series ([`events::halley_in_step`]; value, first and second
+    /// derivative from one pass of Horner).
+    #[inline(always)]
+    pub fn value_root(&self, i: usize, g0: f64, g1: f64) -> f64 {
+        let st = self.data;
+        let h = st.h;
+        let s = events::halley_in_step(g0, g1, |s| {
+            let (p, d, dd) = horner_d2(self.series, i, s * h);
+            (p, d * h, dd * h * h)
+        });
         (st.t0 + s * h).clamp(st.t0, st.t1)
     }
 
     /// Where the derivative of component `i` changes sign inside the step, from `d0` at t0 to
-    /// `d1` at t1 (f0 and f1 of component `i`): safeguarded Newton on the derivative of its
-    /// series, with its second derivative, as [`TaylorStep::dense_root`].
+    /// `d1` at t1 (f0 and f1 of component `i`): safeguarded Halley on the derivative of its
+    /// series ([`events::halley_in_step`], as [`TaylorStep::value_root`]).
     #[inline(always)]
     pub fn slope_root(&self, i: usize, d0: f64, d1: f64) -> f64 {
         let st = self.data;
         let h = st.h;
-        let s = events::newton_in_step(d0, d1, |s| {
-            let (_, p, dp) = horner_d2(self.series, i, s * h);
-            (p, dp * h)
+        let s = events::halley_in_step(d0, d1, |s| {
+            let (_, p, dp, ddp) = horner_d3(self.series, i, s * h);
+            (p, dp * h, ddp * h * h)
         });
         (st.t0 + s * h).clamp(st.t0, st.t1)
     }
@@ -181,6 +209,20 @@ pub fn horner_d2<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
         p = p * tau + series[k][i];
     }
     (p, d, 2.0 * d2)
+}
+
+/// (Σ_k series[k][i] τ^k and its first three derivatives in τ), one pass.
+#[inline(always)]
+pub fn horner_d3<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64, f64, f64) {
+    let mut p = series[ORDER][i];
+    let (mut d, mut d2, mut d3) = (0.0, 0.0, 0.0);
+    for k in (0..ORDER).rev() {
+        d3 = d3 * tau + d2;
+        d2 = d2 * tau + d;
+        d = d * tau + p;
+        p = p * tau + series[k][i];
+    }
+    (p, d, 2.0 * d2, 6.0 * d3)
 }
 
 /// The step size of the error bound, at most `cap`: an h ≤ cap with
@@ -246,9 +288,144 @@ fn powi_k1(x: f64) -> f64 {
     acc
 }
 
+/// One Taylor-series integration in progress: its time, state, slope, smooth piece and
+/// statistics. [`integrate_taylor`] drives one to the end; the batched lanes
+/// (`crate::simulate::batch`) drive one per lane, each with its own step size, time and events,
+/// the expansions of all lanes computed together. Both call the same [`TaylorRun::step`], so a
+/// run's steps, and so its outputs, are those of its own inputs and options alone.
+#[derive(Debug, Clone, Copy)]
+pub struct TaylorRun<P, const N: usize> {
+    /// The time reached.
+    pub t: f64,
+    /// The state at `t`.
+    pub y: [f64; N],
+    /// f(t, y) on the current piece.
+    f: [f64; N],
+    /// The current window is `t_points[w]..t_points[w + 1]`.
+    w: usize,
+    tb: f64,
+    /// The smooth piece of the current window.
+    pub piece: P,
+    scale_t: f64,
+    h_cap: f64,
+    /// The statistics so far.
+    pub stats: Stats,
+}
+
+impl<P: Copy, const N: usize> TaylorRun<P, N> {
+    /// A run from `y0` at the first breakpoint, on the first non-empty window; `None` when the
+    /// breakpoints span no time (the result is then `y0`, with no work).
+    #[inline(always)]
+    pub fn new<S: TaylorSystem<N, Piece = P>>(sys: &S, y0: [f64; N], t_points: &[f64], opts: &Options<N>) -> Option<Self> {
+        let t0 = t_points.first().copied()?;
+        let mut run = TaylorRun { t: t0, y: y0, f: y0, w: 0, tb: t0, piece: sys.piece(t0, t0), scale_t: 1.0, h_cap: 0.0, stats: Stats::default() };
+        if run.enter(sys, t_points, opts, 0) {
+            Some(run)
+        } else {
+            None
+        }
+    }
+
+    /// Enter the first non-empty window from `t_points[w]` on: its piece, and f at its start.
+    /// `false` when none is left.
+    #[inline(always)]
+    fn enter<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, t_points: &[f64], opts: &Options<N>, mut w: usize) -> bool {
+        let t_first = t_points.first().copied().unwrap_or(0.0);
+        while w + 1 < t_points.len() {
+            let (ta, tb) = (t_points[w], t_points[w + 1]);
+            if tb > ta {
+                self.w = w;
+                self.tb = tb;
+                self.piece = sys.piece(ta, tb);
+                self.t = ta;
+                self.f = sys.rhs(&self.piece, ta, &self.y);
+                self.stats.n_rhs += 1;
+                self.scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
+                self.h_cap = opts.h_max.min(tb - ta);
+                return true;
+            }
+            w += 1;
+        }
+        false
+    }
+
+    /// One accepted step from (`t`, `y`) with `series`, the expansion there
+    /// ([`TaylorSystem::series`] on `piece`, which returned `h_sys`): the step size of
+    /// [`error_step`] (at most `h_sys`, `Options::h_max` and the window), retries of a state
+    /// outside the domain or not finite, the slope at the end, `observe`, and the next window
+    /// at a breakpoint. `Some` when the run is over: the final state or the error.
+    #[inline(always)]
+    pub fn step<S, O>(&mut self, sys: &S, t_points: &[f64], opts: &Options<N>, series: &Series<N>, h_sys: f64, observe: &mut O) -> Option<Result<[f64; N], IntegrateError>>
+    where
+        S: TaylorSystem<N, Piece = P>,
+        O: FnMut(&mut TaylorStep<'_, S, N>) -> Result<(), &'static str>,
+    {
+        let (t, tb, scale_t) = (self.t, self.tb, self.scale_t);
+        let stats = &mut self.stats;
+        stats.n_rhs += 1;
+        let mut h = error_step(series, &self.y, opts, h_sys.min(self.h_cap));
+        if h.is_nan() {
+            return Some(Err(IntegrateError::NonFinite { t }));
+        }
+        let (y_new, t_new) = loop {
+            if stats.n_steps + stats.n_rejected >= opts.max_steps {
+                return Some(Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }));
+            }
+            if 0.1 * h <= scale_t * f64::EPSILON {
+                return Some(match sys.diagnose(&self.y) {
+                    Some(reason) => Err(IntegrateError::Model { t, reason }),
+                    None => Err(IntegrateError::StepSizeUnderflow { t, h }),
+                });
+            }
+            // Land exactly on the breakpoint; a remainder between one and two steps is split
+            // into two equal steps (no sliver).
+            let landing = t + 1.01 * h >= tb;
+            if landing {
+                h = tb - t;
+            } else if t + 2.0 * h > tb {
+                h = 0.5 * (tb - t);
+            }
+            let y_new: [f64; N] = horner_all(series, h);
+            if !y_new.iter().all(|v| v.is_finite()) {
+                stats.n_rejected += 1;
+                h *= 0.1;
+                if 0.1 * h <= scale_t * f64::EPSILON {
+                    return Some(Err(IntegrateError::NonFinite { t }));
+                }
+                continue;
+            }
+            let t_new = if landing { tb } else { t + h };
+            if let Err(reason) = sys.check(t_new, &y_new) {
+                stats.n_rejected += 1;
+                h *= 0.5;
+                if 0.1 * h <= scale_t * f64::EPSILON {
+                    return Some(Err(IntegrateError::Model { t, reason }));
+                }
+                continue;
+            }
+            break (y_new, t_new);
+        };
+        let f_new = sys.rhs(&self.piece, t_new, &y_new);
+        stats.n_rhs += 1;
+        stats.n_steps += 1;
+        let data = StepData { t0: t, t1: t_new, h, y0: self.y, y1: y_new, f0: self.f, f1: f_new };
+        let mut view = TaylorStep { data: &data, piece: &self.piece, series, sys };
+        if let Err(reason) = observe(&mut view) {
+            return Some(Err(IntegrateError::Model { t: t_new, reason }));
+        }
+        self.y = y_new;
+        self.f = f_new;
+        self.t = t_new;
+        if t_new == tb && !self.enter(sys, t_points, opts, self.w + 1) {
+            return Some(Ok(y_new));
+        }
+        None
+    }
+}
+
 /// Integrate `sys` over the breakpoints `t_points` (as [`super::integrate`]) with the Taylor
 /// series of order [`ORDER`]; `observe` sees every accepted step. The statistics are returned
-/// whether or not the integration reached the end.
+/// whether or not the integration reached the end. ([`TaylorRun`] step by step.)
 #[inline(always)]
 pub fn integrate_taylor<S, O, const N: usize>(
     sys: &S,
@@ -261,83 +438,16 @@ where
     S: TaylorSystem<N>,
     O: FnMut(&mut TaylorStep<'_, S, N>) -> Result<(), &'static str>,
 {
-    let mut stats = Stats::default();
-    let mut y = y0;
+    let Some(mut run) = TaylorRun::new(sys, y0, t_points, opts) else {
+        return (Ok(y0), Stats::default());
+    };
     let mut series: Series<N> = [[0.0; N]; ORDER + 1];
-    let t_first = t_points.first().copied().unwrap_or(0.0);
-    for w in t_points.windows(2) {
-        let (ta, tb) = (w[0], w[1]);
-        if !(tb > ta) {
-            continue;
-        }
-        let piece = sys.piece(ta, tb);
-        let mut t = ta;
-        let mut f = sys.rhs(&piece, t, &y);
-        stats.n_rhs += 1;
-        let scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
-        let h_cap = opts.h_max.min(tb - ta);
-        loop {
-            let h_sys = sys.series(&piece, t, &y, &mut series);
-            stats.n_rhs += 1;
-            let mut h = error_step(&series, &y, opts, h_sys.min(h_cap));
-            if h.is_nan() {
-                return (Err(IntegrateError::NonFinite { t }), stats);
-            }
-            let (y_new, t_new) = loop {
-                if stats.n_steps + stats.n_rejected >= opts.max_steps {
-                    return (Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }), stats);
-                }
-                if 0.1 * h <= scale_t * f64::EPSILON {
-                    return match sys.diagnose(&y) {
-                        Some(reason) => (Err(IntegrateError::Model { t, reason }), stats),
-                        None => (Err(IntegrateError::StepSizeUnderflow { t, h }), stats),
-                    };
-                }
-                // Land exactly on the breakpoint; a remainder between one and two steps is split
-                // into two equal steps (no sliver).
-                let landing = t + 1.01 * h >= tb;
-                if landing {
-                    h = tb - t;
-                } else if t + 2.0 * h > tb {
-                    h = 0.5 * (tb - t);
-                }
-                let y_new: [f64; N] = horner_all(&series, h);
-                if !y_new.iter().all(|v| v.is_finite()) {
-                    stats.n_rejected += 1;
-                    h *= 0.1;
-                    if 0.1 * h <= scale_t * f64::EPSILON {
-                        return (Err(IntegrateError::NonFinite { t }), stats);
-                    }
-                    continue;
-                }
-                let t_new = if landing { tb } else { t + h };
-                if let Err(reason) = sys.check(t_new, &y_new) {
-                    stats.n_rejected += 1;
-                    h *= 0.5;
-                    if 0.1 * h <= scale_t * f64::EPSILON {
-                        return (Err(IntegrateError::Model { t, reason }), stats);
-                    }
-                    continue;
-                }
-                break (y_new, t_new);
-            };
-            let f_new = sys.rhs(&piece, t_new, &y_new);
-            stats.n_rhs += 1;
-            stats.n_steps += 1;
-            let data = StepData { t0: t, t1: t_new, h, y0: y, y1: y_new, f0: f, f1: f_new };
-            let mut view = TaylorStep { data: &data, piece: &piece, series: &series, sys };
-            if let Err(reason) = observe(&mut view) {
-                return (Err(IntegrateError::Model { t: t_new, reason }), stats);
-            }
-            y = y_new;
-            f = f_new;
-            t = t_new;
-            if t_new == tb {
-                break;
-            }
+    loop {
+        let h_sys = sys.series(&run.piece, run.t, &run.y, &mut series);
+        if let Some(end) = run.step(sys, t_points, opts, &series, h_sys, observe) {
+            return (end, run.stats);
         }
     }
-    (Ok(y), stats)
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ pub mod resonance;
 pub mod settings;
 pub mod tracker;
 
-pub use batch::{simulate_group, LaneWorkspace, LANES};
+pub use batch::{simulate_group, simulate_group_in, LaneWorkspace, LANES};
 pub use output::{RunOutput, Status};
 pub use settings::{MethodKind, SolverSettings};
 pub use tracker::{Extremum, CREEP_SPEED};
@@ -31,9 +31,9 @@ use rayon::prelude::*;
 use std::borrow::Borrow;
 use tracker::Tracker;
 
-/// Runs per parallel work item on the batched path: 16 batches of [`LANES`]. The groups are
-/// fixed slices of the input, so the batches, and so the results, do not depend on the number
-/// of threads.
+/// Runs per parallel work item: the lanes of the batched path stream through them (a lane that
+/// finishes its run takes the next). A run's outputs do not depend on its group, its lane
+/// mates or the number of threads (each lane is a run of its own, `batch`).
 pub const GROUP: usize = 64;
 
 /// Simulate `items` on the current rayon pool, in order: each item becomes a case (`case`), the
@@ -89,10 +89,6 @@ pub struct Sampler<'a> {
 /// chamber volume reaching zero, an eigen failure) is reported in `status` and `message`; the
 /// measured columns are then NaN.
 pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
-    let (linear, eigen_error) = match linear::analyse(cyl) {
-        Ok(l) => (l, None),
-        Err(e) => (nan_linear(cyl), Some(e.to_string())),
-    };
     let (result, stats) = match settings.method {
         MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
@@ -100,8 +96,19 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
         MethodKind::Taylor if cyl.coeffs.extended => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Taylor => run_transient_taylor(cyl, settings, ws, sampler),
     };
+    conclude(cyl, result, &ws.extrema, stats)
+}
+
+/// A run's output from its transient (the tracker at the end, or the error), its x extrema and
+/// statistics, and the linear analysis of its case: the one place a single run and a batched
+/// lane finish.
+pub(crate) fn conclude(cyl: &Cylinder, result: Result<Tracker, IntegrateError>, extrema: &[Extremum], stats: Stats) -> RunOutput {
+    let (linear, eigen_error) = match linear::analyse(cyl) {
+        Ok(l) => (l, None),
+        Err(e) => (nan_linear(cyl), Some(e.to_string())),
+    };
     match (result, eigen_error) {
-        (Ok(tracker), None) => tracker.finish(cyl, &ws.extrema, stats, linear),
+        (Ok(tracker), None) => tracker.finish(cyl, extrema, stats, linear),
         (Err(err), _) => failed(err.to_string(), stats, linear),
         (Ok(_), Some(msg)) => failed(msg, stats, linear),
     }

@@ -53,6 +53,14 @@ pub(crate) trait LaneStep {
     /// ([`crate::ode::Method::dense_root`]).
     fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64;
 
+    /// Where component `i` crosses zero inside the step, from `g0` at t0 to `g1` at t1
+    /// ([`LaneStep::dense_root`] of the component; the Taylor series overrides it with the
+    /// root of its own polynomial).
+    #[inline(always)]
+    fn value_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+        self.dense_root([i], |_, y, d| (y[0], d[0]), g0, g1)
+    }
+
     /// Where the paper model's acceleration (Eq. 1) changes sign inside the step, from `a0` at
     /// t0 to `a1` at t1. The acceleration is linear in (v, p_L, p_U): Newton on their dense
     /// polynomials ([`piston::acceleration`](crate::model::physics::piston::acceleration), the
@@ -163,7 +171,12 @@ impl LaneStep for TaylorStep<'_, Cylinder, N_STATE> {
     fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         TaylorStep::dense_root(self, comps, g, g0, g1)
     }
-    /// The root of dv/dt of v's series: one polynomial, not three.
+    /// The root of v's series (Halley).
+    #[inline(always)]
+    fn value_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
+        TaylorStep::value_root(self, i, g0, g1)
+    }
+    /// The root of dv/dt of v's series: one polynomial, not three (Halley).
     #[inline(always)]
     fn acceleration_root(&mut self, a0: f64, a1: f64) -> f64 {
         TaylorStep::slope_root(self, V, a0, a1)
@@ -239,7 +252,7 @@ impl Tracker {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
             if is_max || is_min {
-                let t = if v1 == 0.0 { t1 } else { step.dense_root([V], |_, y, d| (y[0], d[0]), v0, v1) };
+                let t = if v1 == 0.0 { t1 } else { step.value_root(V, v0, v1) };
                 let y = step.dense(t);
                 // With seal friction the piston sticks, and the smooth friction law lets it creep
                 // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no

@@ -19,7 +19,7 @@
 //! (a_j = X_j and b_j = −X_j for j ≥ 1.) The two quotients are the only divisions, one each
 //! per expansion; the rest is 2k multiply-adds per order k, about 2K² in all.
 
-use super::{chamber, valve, Coeffs, Real};
+use super::{chamber, Coeffs, Real};
 use crate::ode::taylor::{INV, ORDER};
 
 /// The expansion of the paper model's solution through `y` with the valve command `u` and its
@@ -32,6 +32,13 @@ use crate::ode::taylor::{INV, ORDER};
 /// bounds checks.
 #[inline(always)]
 pub fn series<R: Real>(c: &Coeffs<R>, u: f64, du: f64, y: [R; 4], out: &mut [[R; 4]; ORDER + 1]) -> R {
+    series_at(c, R::splat(u), R::splat(du), y, out)
+}
+
+/// [`series`] with the valve command and its slope given per lane (lanes at their own times:
+/// `crate::simulate::batch`); the same operations, so each lane has the bits of [`series`].
+#[inline(always)]
+pub fn series_at<R: Real>(c: &Coeffs<R>, u: R, du: R, y: [R; 4], out: &mut [[R; 4]; ORDER + 1]) -> R {
     let zero = R::splat(0.0);
     let x = y[0];
     out[0] = y;
@@ -39,8 +46,8 @@ pub fn series<R: Real>(c: &Coeffs<R>, u: f64, du: f64, y: [R; 4], out: &mut [[R;
     let e = Expansion {
         inv_a: R::splat(1.0) / a0,
         inv_b: R::splat(1.0) / b0,
-        q0: valve::commanded_speed(c, u),
-        dq: valve::commanded_speed(c, du),
+        q0: c.sign * u * c.speed,
+        dq: c.sign * du * c.speed,
     };
     let mut alpha = [zero; ORDER];
     let mut beta = [zero; ORDER];

@@ -238,13 +238,19 @@ pub fn horner_d3<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
 ///   min_k (max_i |c_{k,i}|/tol_i)^(−1/k) by `powf`.
 #[inline(always)]
 pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Options<N>, cap: f64) -> f64 {
+    error_step_rows(&series[ORDER - 1], &series[ORDER], y, opts, cap)
+}
+
+/// [`error_step`] from the series' last two rows: `c_km1` = c_{K−1}, `c_k` = c_K.
+#[inline(always)]
+pub fn error_step_rows<const N: usize>(c_km1: &[f64; N], c_k: &[f64; N], y: &[f64; N], opts: &Options<N>, cap: f64) -> f64 {
     let tol: [f64; N] = std::array::from_fn(|i| opts.atol[i] + opts.rtol * y[i].abs());
     if cap.is_finite() {
         let p = powi_k1(cap); // cap^(K−1), then cap^K
         let pk = p * cap;
         let mut fits = true;
         for i in 0..N {
-            fits &= series[ORDER - 1][i].abs() * p <= tol[i] && series[ORDER][i].abs() * pk <= tol[i];
+            fits &= c_km1[i].abs() * p <= tol[i] && c_k[i].abs() * pk <= tol[i];
         }
         if fits {
             return cap;
@@ -253,8 +259,8 @@ pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Optio
     let (mut m1, mut m2) = (0.0_f64, 0.0_f64);
     for i in 0..N {
         let inv = 1.0 / tol[i];
-        let a = series[ORDER - 1][i].abs() * inv;
-        let b = series[ORDER][i].abs() * inv;
+        let a = c_km1[i].abs() * inv;
+        let b = c_k[i].abs() * inv;
         // (NaN-propagating maxima: a non-finite series must not look harmless.)
         m1 = if a > m1 || a.is_nan() { a } else { m1 };
         m2 = if b > m2 || b.is_nan() { b } else { m2 };
@@ -354,73 +360,134 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
     /// [`error_step`] (at most `h_sys`, `Options::h_max` and the window), retries of a state
     /// outside the domain or not finite, the slope at the end, `observe`, and the next window
     /// at a breakpoint. `Some` when the run is over: the final state or the error.
+    /// ([`TaylorRun::plan`], [`TaylorRun::attempt`], [`TaylorRun::judge`],
+    /// [`TaylorRun::accept`], [`TaylorRun::commit`] in turn, as the batched lanes call them.)
     #[inline(always)]
     pub fn step<S, O>(&mut self, sys: &S, t_points: &[f64], opts: &Options<N>, series: &Series<N>, h_sys: f64, observe: &mut O) -> Option<Result<[f64; N], IntegrateError>>
     where
         S: TaylorSystem<N, Piece = P>,
         O: FnMut(&mut TaylorStep<'_, S, N>) -> Result<(), &'static str>,
     {
-        let (t, tb, scale_t) = (self.t, self.tb, self.scale_t);
-        let stats = &mut self.stats;
-        stats.n_rhs += 1;
-        let mut h = error_step(series, &self.y, opts, h_sys.min(self.h_cap));
-        if h.is_nan() {
-            return Some(Err(IntegrateError::NonFinite { t }));
-        }
-        let (y_new, t_new) = loop {
-            if stats.n_steps + stats.n_rejected >= opts.max_steps {
-                return Some(Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }));
-            }
-            if 0.1 * h <= scale_t * f64::EPSILON {
-                return Some(match sys.diagnose(&self.y) {
-                    Some(reason) => Err(IntegrateError::Model { t, reason }),
-                    None => Err(IntegrateError::StepSizeUnderflow { t, h }),
-                });
-            }
-            // Land exactly on the breakpoint; a remainder between one and two steps is split
-            // into two equal steps (no sliver).
-            let landing = t + 1.01 * h >= tb;
-            if landing {
-                h = tb - t;
-            } else if t + 2.0 * h > tb {
-                h = 0.5 * (tb - t);
-            }
-            let y_new: [f64; N] = horner_all(series, h);
-            if !y_new.iter().all(|v| v.is_finite()) {
-                stats.n_rejected += 1;
-                h *= 0.1;
-                if 0.1 * h <= scale_t * f64::EPSILON {
-                    return Some(Err(IntegrateError::NonFinite { t }));
-                }
-                continue;
-            }
-            let t_new = if landing { tb } else { t + h };
-            if let Err(reason) = sys.check(t_new, &y_new) {
-                stats.n_rejected += 1;
-                h *= 0.5;
-                if 0.1 * h <= scale_t * f64::EPSILON {
-                    return Some(Err(IntegrateError::Model { t, reason }));
-                }
-                continue;
-            }
-            break (y_new, t_new);
+        let mut h = match self.plan(&series[ORDER - 1], &series[ORDER], opts, h_sys) {
+            Ok(h) => h,
+            Err(e) => return Some(Err(e)),
         };
-        let f_new = sys.rhs(&self.piece, t_new, &y_new);
-        stats.n_rhs += 1;
-        stats.n_steps += 1;
-        let data = StepData { t0: t, t1: t_new, h, y0: self.y, y1: y_new, f0: self.f, f1: f_new };
+        let (h, t_new, y_new) = loop {
+            let (hl, landing) = match self.attempt(sys, opts, h) {
+                Ok(x) => x,
+                Err(e) => return Some(Err(e)),
+            };
+            let y_new = horner_all(series, hl);
+            match self.judge(sys, hl, landing, &y_new) {
+                Judged::Accept(t_new) => break (hl, t_new, y_new),
+                Judged::Retry(h_next) => h = h_next,
+                Judged::Fail(e) => return Some(Err(e)),
+            }
+        };
+        let data = self.accept(sys, h, t_new, y_new);
         let mut view = TaylorStep { data: &data, piece: &self.piece, series, sys };
         if let Err(reason) = observe(&mut view) {
             return Some(Err(IntegrateError::Model { t: t_new, reason }));
         }
-        self.y = y_new;
-        self.f = f_new;
-        self.t = t_new;
-        if t_new == tb && !self.enter(sys, t_points, opts, self.w + 1) {
-            return Some(Ok(y_new));
+        self.commit(sys, t_points, opts, &data)
+    }
+
+    /// The step size from the expansion's last two rows `c_km1`, `c_k` ([`error_step_rows`],
+    /// at most `h_sys`, `Options::h_max` and the window), counting the expansion's evaluation.
+    #[inline(always)]
+    pub fn plan(&mut self, c_km1: &[f64; N], c_k: &[f64; N], opts: &Options<N>, h_sys: f64) -> Result<f64, IntegrateError> {
+        self.stats.n_rhs += 1;
+        let h = error_step_rows(c_km1, c_k, &self.y, opts, h_sys.min(self.h_cap));
+        if h.is_nan() {
+            return Err(IntegrateError::NonFinite { t: self.t });
+        }
+        Ok(h)
+    }
+
+    /// The guards of an attempt with step `h` (max steps, step-size underflow), and the step
+    /// landed on the breakpoint or split before it: (the step to take, whether it lands).
+    #[inline(always)]
+    pub fn attempt<S: TaylorSystem<N, Piece = P>>(&self, sys: &S, opts: &Options<N>, mut h: f64) -> Result<(f64, bool), IntegrateError> {
+        let (t, tb) = (self.t, self.tb);
+        if self.stats.n_steps + self.stats.n_rejected >= opts.max_steps {
+            return Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps });
+        }
+        if 0.1 * h <= self.scale_t * f64::EPSILON {
+            return Err(match sys.diagnose(&self.y) {
+                Some(reason) => IntegrateError::Model { t, reason },
+                None => IntegrateError::StepSizeUnderflow { t, h },
+            });
+        }
+        // Land exactly on the breakpoint; a remainder between one and two steps is split into
+        // two equal steps (no sliver).
+        let landing = t + 1.01 * h >= tb;
+        if landing {
+            h = tb - t;
+        } else if t + 2.0 * h > tb {
+            h = 0.5 * (tb - t);
+        }
+        Ok((h, landing))
+    }
+
+    /// The state `y_new` = the series at `h` (from [`TaylorRun::attempt`]): accepted (at its
+    /// time), or a retry with a smaller step (a tenth when not finite, half when outside the
+    /// system's domain), or the end of the run when that step underflows.
+    #[inline(always)]
+    pub fn judge<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, h: f64, landing: bool, y_new: &[f64; N]) -> Judged {
+        let t = self.t;
+        if !y_new.iter().all(|v| v.is_finite()) {
+            self.stats.n_rejected += 1;
+            let h = h * 0.1;
+            if 0.1 * h <= self.scale_t * f64::EPSILON {
+                return Judged::Fail(IntegrateError::NonFinite { t });
+            }
+            return Judged::Retry(h);
+        }
+        let t_new = if landing { self.tb } else { t + h };
+        if let Err(reason) = sys.check(t_new, y_new) {
+            self.stats.n_rejected += 1;
+            let h = h * 0.5;
+            if 0.1 * h <= self.scale_t * f64::EPSILON {
+                return Judged::Fail(IntegrateError::Model { t, reason });
+            }
+            return Judged::Retry(h);
+        }
+        Judged::Accept(t_new)
+    }
+
+    /// The accepted step from (`t`, `y`) to (`t_new`, `y_new`) with step `h`: the slope at its
+    /// end, counted.
+    #[inline(always)]
+    pub fn accept<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, h: f64, t_new: f64, y_new: [f64; N]) -> StepData<N> {
+        let f_new = sys.rhs(&self.piece, t_new, &y_new);
+        self.stats.n_rhs += 1;
+        self.stats.n_steps += 1;
+        StepData { t0: self.t, t1: t_new, h, y0: self.y, y1: y_new, f0: self.f, f1: f_new }
+    }
+
+    /// Move to the end of the step `data` (observed), and into the next window at a
+    /// breakpoint. `Some` when the run is over (its final state).
+    #[inline(always)]
+    pub fn commit<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, t_points: &[f64], opts: &Options<N>, data: &StepData<N>) -> Option<Result<[f64; N], IntegrateError>> {
+        self.y = data.y1;
+        self.f = data.f1;
+        self.t = data.t1;
+        if data.t1 == self.tb && !self.enter(sys, t_points, opts, self.w + 1) {
+            return Some(Ok(data.y1));
         }
         None
     }
+}
+
+/// What [`TaylorRun::judge`] makes of an attempted state.
+#[derive(Debug, Clone)]
+pub enum Judged {
+    /// Accepted, at this time.
+    Accept(f64),
+    /// Retry with this step.
+    Retry(f64),
+    /// The run ends with this error.
+    Fail(IntegrateError),
 }
 
 /// Integrate `sys` over the breakpoints `t_points` (as [`super::integrate`]) with the Taylor

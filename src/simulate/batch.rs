@@ -19,12 +19,12 @@
 //! once per instruction set (generic, AVX2, AVX-512) and chosen at run time ([`SimdPath`];
 //! `HYDROSWEEP_SIMD` forces one); each path has its own lane count ([`SimdPath::lanes`]).
 
-use super::tracker::{Extremum, Tracker};
-use super::{conclude, simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
+use super::tracker::{could_extend, Extremum, Tracker};
+use super::{conclude, simulate_with, MethodKind, RunOutput, Sampler, SolverSettings, Workspace};
 use crate::model::physics::{self, Coeffs, Lanes, Real};
-use crate::model::{taylor_cap, Cylinder, ValvePiece, N_STATE};
-use crate::ode::taylor::{Series, TaylorRun, TaylorStep, ORDER};
-use crate::ode::Stats;
+use crate::model::{taylor_cap, Cylinder, ValvePiece, N_STATE, PL, PU, V, X};
+use crate::ode::taylor::{Judged, TaylorRun, ORDER};
+use crate::ode::{events, IntegrateError, StepData, Stats};
 
 /// Lanes per batch on the generic and the AVX2 paths (8 on AVX-512: [`SimdPath::lanes`]).
 pub const LANES: usize = 4;
@@ -38,30 +38,306 @@ struct Slot<'a> {
     nbp: usize,
     run: TaylorRun<ValvePiece, N_STATE>,
     tracker: Tracker,
+    /// The last two roots of each kind ([`Root::Value`], [`Root::Speed`], [`Root::Slope`]):
+    /// the starting points of the next ([`Slot::predict`]).
+    recent: [[f64; 2]; 3],
+}
+
+impl Slot<'_> {
+    /// τ in the step [t0, t0 + h] of the predicted next root of `kind`: on an oscillation the
+    /// last root plus the whole number of the last spacing nearest the step's midpoint (NaN
+    /// for none). Only the starting point of the iteration: the run's own history.
+    #[inline(always)]
+    fn predict(&self, kind: Root, t0: f64, h: f64) -> f64 {
+        let [prev, last] = self.recent[kind as usize - 1];
+        let gap = last - prev;
+        if !(gap > 0.0) {
+            return f64::NAN;
+        }
+        let n = ((t0 + 0.5 * h - last) / gap).round().max(1.0);
+        last + n * gap - t0
+    }
+    #[inline(always)]
+    fn remember(&mut self, kind: Root, t: f64) {
+        let r = &mut self.recent[kind as usize - 1];
+        *r = [r[1], t];
+    }
+}
+
+/// The expansions of `L` lanes: `s[k][q].0[l]` = coefficient k of state q in lane l.
+type LaneSeries<const L: usize> = [[Lanes<L>; N_STATE]; ORDER + 1];
+
+/// Which root a lane looks for in a step (MODEL.md, "Simulated"): none, v = 0 (an x extremum),
+/// v = s u v_s (the pressures' extrema before the stop), dv/dt = 0 (a |v| extremum).
+#[derive(Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum Root {
+    None = 0,
+    Value,
+    Speed,
+    Slope,
+}
+
+/// The roots of each lane's function `kind[l]` (from `g0[l]` at its step's start to `g1[l]` at
+/// its end, opposite signs) inside its own step [`t0[l]`, `t0[l] + h[l]`], from its own series:
+/// safeguarded Halley in θ = τ/h (cubic convergence; g, g' and g'' from one pass of Horner over
+/// v's series) from the predicted root `hint[l]` (τ) when that lies inside the step, else from
+/// the secant guess; a step that leaves the bracket bisects it instead. A lane stops when g
+/// hits 0, its correction is below 1e-4 (the cubic convergence leaves an error of order 1e-12
+/// of the step then: ~1e-14 s on the bench workload, and at a stationary point the value's
+/// error is of second order in it) or its bracket below 1e-13, and keeps its value while the
+/// others go on, so its root is a function of its own series and history alone (a single run
+/// is one lane). Returns the instants, clamped to the steps.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn lane_roots<const L: usize>(series: &LaneSeries<L>, c: &Coeffs<Lanes<L>>, pieces: &[ValvePiece; L], t0: [f64; L], h: [f64; L], kind: [Root; L], g0: [f64; L], g1: [f64; L], hint: [f64; L]) -> [f64; L] {
+    let mut s = [0.5; L];
+    let (mut a, mut b) = ([0.0; L], [1.0; L]);
+    let mut done = [true; L];
+    for l in 0..L {
+        if kind[l] != Root::None {
+            done[l] = false;
+            s[l] = if hint[l] > 0.0 && hint[l] < h[l] { hint[l] / h[l] } else { events::secant_start(g0[l], g1[l]) };
+        }
+    }
+    for _ in 0..events::NEWTON_MAX_ITER {
+        let mut tau = [0.0; L];
+        for l in 0..L {
+            tau[l] = s[l] * h[l];
+        }
+        let tau = Lanes(tau);
+        let zero = Lanes::<L>::splat(0.0);
+        let (mut p, mut d1, mut d2, mut d3) = (series[ORDER][V], zero, zero, zero);
+        for k in (0..ORDER).rev() {
+            d3 = d3 * tau + d2;
+            d2 = d2 * tau + d1;
+            d1 = d1 * tau + p;
+            p = p * tau + series[k][V];
+        }
+        let (d2, d3) = (Lanes::splat(2.0) * d2, Lanes::splat(6.0) * d3);
+        for l in 0..L {
+            if done[l] {
+                continue;
+            }
+            let hl = h[l];
+            let (g, dg, ddg) = match kind[l] {
+                Root::Value => (p.0[l], d1.0[l] * hl, d2.0[l] * hl * hl),
+                Root::Slope => (d1.0[l], d2.0[l] * hl, d3.0[l] * hl * hl),
+                _ => {
+                    // g = s u(t) v_s − v, u linear on the piece.
+                    let (sign, speed) = (c.sign.0[l], c.speed.0[l]);
+                    let u = pieces[l].at(t0[l] + tau.0[l]);
+                    (sign * u * speed - p.0[l], (sign * pieces[l].slope * speed - d1.0[l]) * hl, -d2.0[l] * hl * hl)
+                }
+            };
+            if g == 0.0 {
+                done[l] = true;
+                continue;
+            }
+            if (g > 0.0) == (g0[l] > 0.0) {
+                a[l] = s[l];
+            } else {
+                b[l] = s[l];
+            }
+            // Halley: θ − 2 g g' / (2 g'² − g g'').
+            let mut next = s[l] - 2.0 * g * dg / (2.0 * dg * dg - g * ddg);
+            if !(next > a[l] && next < b[l]) {
+                next = 0.5 * (a[l] + b[l]);
+            }
+            done[l] = (next - s[l]).abs() < 1e-4 || (b[l] - a[l]) < 1e-13;
+            s[l] = next;
+        }
+        if done.iter().all(|&x| x) {
+            break;
+        }
+    }
+    let mut t = [0.0; L];
+    for l in 0..L {
+        t[l] = (t0[l] + s[l] * h[l]).clamp(t0[l], t0[l] + h[l]);
+    }
+    t
+}
+
+/// The state of each lane at `t[l]` in its step `d[l]` (the ends as stored, inside the series
+/// at τ = t − t0), all lanes' Horner side by side.
+#[inline(always)]
+fn lane_states<const L: usize>(series: &LaneSeries<L>, d: &[StepData<N_STATE>; L], t: [f64; L]) -> [[f64; N_STATE]; L] {
+    let mut tau = [0.0; L];
+    for l in 0..L {
+        tau[l] = t[l] - d[l].t0;
+    }
+    let tau = Lanes(tau);
+    let mut y = series[ORDER];
+    for k in (0..ORDER).rev() {
+        for q in 0..N_STATE {
+            y[q] = y[q] * tau + series[k][q];
+        }
+    }
+    let mut out = [[0.0; N_STATE]; L];
+    for l in 0..L {
+        out[l] = if t[l] == d[l].t0 {
+            d[l].y0
+        } else if t[l] == d[l].t1 {
+            d[l].y1
+        } else {
+            [y[0].0[l], y[1].0[l], y[2].0[l], y[3].0[l]]
+        };
+    }
+    out
+}
+
+/// Lane `l`'s series at τ (the same operations as the lanes' Horner side by side).
+#[inline(always)]
+fn lane_horner<const L: usize>(series: &LaneSeries<L>, l: usize, tau: f64) -> [f64; N_STATE] {
+    let mut y = [series[ORDER][0].0[l], series[ORDER][1].0[l], series[ORDER][2].0[l], series[ORDER][3].0[l]];
+    for k in (0..ORDER).rev() {
+        for q in 0..N_STATE {
+            y[q] = y[q] * tau + series[k][q].0[l];
+        }
+    }
+    y
+}
+
+/// The events of one accepted step on every lane that took one (`on[l]`): the paper model's
+/// rules of [`Tracker::events`] (MODEL.md, "Simulated"), the same tests in the same order, each
+/// root found on the lane's own series ([`lane_roots`], all lanes that have one together).
+#[inline(always)]
+fn lane_events<const L: usize>(slots: &mut [Option<Slot<'_>>; L], ext: &mut [Vec<Extremum>], series: &LaneSeries<L>, c: &Coeffs<Lanes<L>>, on: [bool; L], d: &[StepData<N_STATE>; L]) {
+    let mut pieces = [ValvePiece { u0: 0.0, slope: 0.0, held: false }; L];
+    let (mut t0, mut h) = ([0.0; L], [0.0; L]);
+    let (mut kind, mut g0, mut g1) = ([Root::None; L], [0.0; L], [0.0; L]);
+    let mut is_max = [false; L];
+    let mut at_end = [false; L];
+    let mut any = false;
+    for l in 0..L {
+        if !on[l] {
+            continue;
+        }
+        let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
+        let (dl, tr) = (&d[l], &mut slot.tracker);
+        (pieces[l], t0[l], h[l]) = (slot.run.piece, dl.t0, dl.h);
+        tr.begin(dl.t0, dl.t1, &dl.y1, dl.y0[V]);
+        let (v0, v1) = (dl.y0[V], dl.y1[V]);
+        if dl.t0 >= tr.t_move {
+            // An x extremum: v changes sign (the pressures are stationary there too).
+            is_max[l] = v0 > 0.0 && v1 <= 0.0;
+            if is_max[l] || (v0 < 0.0 && v1 >= 0.0) {
+                if v1 == 0.0 {
+                    at_end[l] = true;
+                } else {
+                    (kind[l], g0[l], g1[l]) = (Root::Value, v0, v1);
+                    any = true;
+                }
+            }
+        } else {
+            // Pressure extrema before the stop: v = s u v_s inside the step (Eq. 2-3).
+            let (a0, a1) = (slot.cyl.commanded_speed(&pieces[l], dl.t0) - v0, slot.cyl.commanded_speed(&pieces[l], dl.t1) - v1);
+            if a0 * a1 < 0.0
+                && (could_extend(dl.y0[PL], dl.y1[PL], dl.h * dl.f0[PL], dl.h * dl.f1[PL], tr.pl) || could_extend(dl.y0[PU], dl.y1[PU], dl.h * dl.f0[PU], dl.h * dl.f1[PU], tr.pu))
+            {
+                (kind[l], g0[l], g1[l]) = (Root::Speed, a0, a1);
+                any = true;
+            }
+        }
+    }
+    if any || at_end.iter().any(|&x| x) {
+        let mut hint = [f64::NAN; L];
+        for l in 0..L {
+            if kind[l] != Root::None {
+                hint[l] = slots[l].as_ref().expect("a lane that stepped holds a run").predict(kind[l], t0[l], h[l]);
+            }
+        }
+        let mut t = lane_roots(series, c, &pieces, t0, h, kind, g0, g1, hint);
+        for l in 0..L {
+            if at_end[l] {
+                t[l] = d[l].t1;
+            }
+        }
+        let y = lane_states(series, d, t);
+        for l in 0..L {
+            if kind[l] == Root::None && !at_end[l] {
+                continue;
+            }
+            let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
+            if kind[l] != Root::Speed {
+                ext[l].push(Extremum { t: t[l], x: y[l][X], is_max: is_max[l] });
+                slot.remember(Root::Value, t[l]);
+            } else {
+                slot.remember(Root::Speed, t[l]);
+            }
+            slot.tracker.include(&y[l]);
+        }
+    }
+    // |v| extrema: the acceleration of Eq. (1) changes sign inside the step.
+    let mut any = false;
+    for l in 0..L {
+        kind[l] = Root::None;
+        if !on[l] {
+            continue;
+        }
+        let (dl, tr) = (&d[l], &slots[l].as_ref().expect("a lane that stepped holds a run").tracker);
+        let (a0, a1) = (dl.f0[V], dl.f1[V]);
+        if a0 * a1 < 0.0 && could_extend(dl.y0[V], dl.y1[V], dl.h * a0, dl.h * a1, (-tr.v_abs_max, tr.v_abs_max)) {
+            (kind[l], g0[l], g1[l]) = (Root::Slope, a0, a1);
+            any = true;
+        }
+    }
+    if any {
+        let mut hint = [f64::NAN; L];
+        for l in 0..L {
+            if kind[l] != Root::None {
+                hint[l] = slots[l].as_ref().expect("a lane that stepped holds a run").predict(Root::Slope, t0[l], h[l]);
+            }
+        }
+        let t = lane_roots(series, c, &pieces, t0, h, kind, g0, g1, hint);
+        let y = lane_states(series, d, t);
+        for l in 0..L {
+            if kind[l] != Root::None {
+                let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
+                slot.remember(Root::Slope, t[l]);
+                slot.tracker.include(&y[l]);
+            }
+        }
+    }
 }
 
 /// The body of [`taylor_lanes_generic`] and its instruction-set variants, expanded into each so
-/// that the observer closure, defined inside the function with the target features, inherits
-/// them (a closure defined in a shared `#[inline(always)]` helper would be compiled once,
-/// without them).
+/// that all of it is compiled with the path's target features.
+///
+/// Per batch step: every lane's expansion at its own time ([`physics::taylor::series_at`]);
+/// each lane's step size from its own series ([`TaylorRun::plan`], [`TaylorRun::attempt`]);
+/// the new states of all lanes (Horner side by side, each at its own step); each lane's checks
+/// and retries ([`TaylorRun::judge`]: a retry evaluates that lane's series alone, the same
+/// operations) and its slope at the end ([`TaylorRun::accept`]); the events
+/// ([`lane_events`]); the move to the step's end ([`TaylorRun::commit`]). A lane whose run ends
+/// takes the next case. With a sampler (one case, one lane) the time series is read from the
+/// series of every step.
 macro_rules! taylor_lanes_body {
-    ($l:ident, $cyls:expr, $settings:expr, $ext:expr, $out:expr) => {{
-        let (cyls, settings, ext, out): (&[&Cylinder], &SolverSettings, &mut [Vec<Extremum>], &mut [Option<RunOutput>]) = ($cyls, $settings, $ext, $out);
+    ($l:ident, $cyls:expr, $settings:expr, $ext:expr, $out:expr, $sampler:expr) => {{
+        let (cyls, settings, ext, out, sampler): (&[&Cylinder], &SolverSettings, &mut [Vec<Extremum>], &mut [Option<RunOutput>], Option<Sampler<'_>>) = ($cyls, $settings, $ext, $out, $sampler);
         assert!(ext.len() >= $l && out.len() == cyls.len());
+        assert!(sampler.is_none() || (cyls.len() == 1 && $l == 1), "a sampler runs one case in one lane");
         let opts = settings.options();
         let n = cyls.len();
+        let mut sampler = sampler;
+        let mut k_sample: u64 = 1;
         if n > 0 {
+            if let Some(sm) = sampler.as_mut() {
+                (sm.sink)(0.0, &cyls[0].initial_state());
+            }
             let mut next = 0;
             let mut slots: [Option<Slot<'_>>; $l] = std::array::from_fn(|_| None);
             // The cases the lanes hold (an idle lane keeps its last one, and its last state:
             // its series is computed and not used).
             let mut mates: [&Cylinder; $l] = [cyls[0]; $l];
             let y_first = cyls[0].initial_state();
-            let mut y: [Lanes<$l>; N_STATE] = std::array::from_fn(|q| Lanes::splat(y_first[q]));
+            let mut y: [Lanes<$l>; N_STATE] = [Lanes::splat(y_first[0]), Lanes::splat(y_first[1]), Lanes::splat(y_first[2]), Lanes::splat(y_first[3])];
             let (mut u, mut du) = ([0.0; $l], [0.0; $l]);
             let mut coeffs = Coeffs::<Lanes<$l>>::gather(std::array::from_fn(|l| &mates[l].coeffs));
-            let mut lanes_series = [[Lanes::<$l>::splat(0.0); N_STATE]; ORDER + 1];
-            let mut series: Series<N_STATE> = [[0.0; N_STATE]; ORDER + 1];
+            let mut series: LaneSeries<$l> = [[Lanes::<$l>::splat(0.0); N_STATE]; ORDER + 1];
+            let blank = StepData { t0: 0.0, t1: 0.0, h: 0.0, y0: [0.0; N_STATE], y1: [0.0; N_STATE], f0: [0.0; N_STATE], f1: [0.0; N_STATE] };
+            let mut data = [blank; $l];
+            let mut ended: [Option<Result<(), IntegrateError>>; $l] = std::array::from_fn(|_| None);
             loop {
                 // Idle lanes take the next cases.
                 let mut changed = false;
@@ -76,7 +352,7 @@ macro_rules! taylor_lanes_body {
                         match TaylorRun::new(cyl, y0, &bp[..nbp], &opts) {
                             None => out[k] = Some(conclude(cyl, Ok(tracker), &ext[l], Stats::default())),
                             Some(run) => {
-                                slots[l] = Some(Slot { case: k, cyl, bp, nbp, run, tracker });
+                                slots[l] = Some(Slot { case: k, cyl, bp, nbp, run, tracker, recent: [[f64::NAN; 2]; 3] });
                                 mates[l] = cyl;
                                 changed = true;
                             }
@@ -99,26 +375,93 @@ macro_rules! taylor_lanes_body {
                         du[l] = s.run.piece.slope;
                     }
                 }
-                let w2 = physics::taylor::series_at(&coeffs, Lanes(u), Lanes(du), y, &mut lanes_series);
-                // Each lane's step from its own series: the single run's code.
+                let w2 = physics::taylor::series_at(&coeffs, Lanes(u), Lanes(du), y, &mut series);
+                // Each lane's step size from its own series.
+                let mut hs = [0.0; $l];
+                let mut landing = [false; $l];
+                let mut on = [false; $l];
                 for l in 0..$l {
-                    let end = match &mut slots[l] {
-                        None => continue,
-                        Some(slot) => {
-                            for k in 0..=ORDER {
-                                for q in 0..N_STATE {
-                                    series[k][q] = lanes_series[k][q].0[l];
-                                }
+                    let Some(slot) = slots[l].as_mut() else { continue };
+                    let (c1, c2) = (&series[ORDER - 1], &series[ORDER]);
+                    let c_km1 = [c1[0].0[l], c1[1].0[l], c1[2].0[l], c1[3].0[l]];
+                    let c_k = [c2[0].0[l], c2[1].0[l], c2[2].0[l], c2[3].0[l]];
+                    match slot.run.plan(&c_km1, &c_k, &opts, taylor_cap(w2.0[l])).and_then(|h| slot.run.attempt(slot.cyl, &opts, h)) {
+                        Ok((h, land)) => (hs[l], landing[l], on[l]) = (h, land, true),
+                        Err(e) => ended[l] = Some(Err(e)),
+                    }
+                }
+                // The new states of all lanes, each at its own step.
+                let tau = Lanes(hs);
+                let mut yn = series[ORDER];
+                for k in (0..ORDER).rev() {
+                    for q in 0..N_STATE {
+                        yn[q] = yn[q] * tau + series[k][q];
+                    }
+                }
+                // Each lane's checks, retries and slope at the end.
+                for l in 0..$l {
+                    if !on[l] {
+                        continue;
+                    }
+                    let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
+                    let (mut h, mut land) = (hs[l], landing[l]);
+                    let mut y_new = [yn[0].0[l], yn[1].0[l], yn[2].0[l], yn[3].0[l]];
+                    loop {
+                        match slot.run.judge(slot.cyl, h, land, &y_new) {
+                            Judged::Accept(t_new) => {
+                                data[l] = slot.run.accept(slot.cyl, h, t_new, y_new);
+                                break;
                             }
-                            let (tracker, e) = (&mut slot.tracker, &mut ext[l]);
-                            slot.run.step(slot.cyl, &slot.bp[..slot.nbp], &opts, &series, taylor_cap(w2.0[l]), &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
-                                tracker.observe(step, e);
-                                Ok(())
-                            })
+                            Judged::Retry(h_next) => match slot.run.attempt(slot.cyl, &opts, h_next) {
+                                Ok((h2, land2)) => {
+                                    (h, land) = (h2, land2);
+                                    y_new = lane_horner(&series, l, h);
+                                }
+                                Err(e) => {
+                                    ended[l] = Some(Err(e));
+                                    on[l] = false;
+                                    break;
+                                }
+                            },
+                            Judged::Fail(e) => {
+                                ended[l] = Some(Err(e));
+                                on[l] = false;
+                                break;
+                            }
                         }
-                    };
-                    if let Some(end) = end {
-                        let slot = slots[l].take().expect("a lane in flight");
+                    }
+                }
+                lane_events(&mut slots, ext, &series, &coeffs, on, &data);
+                if let Some(sm) = sampler.as_mut() {
+                    if on[0] {
+                        let d = &data[0];
+                        loop {
+                            let t = k_sample as f64 * sm.dt;
+                            if t > d.t1 {
+                                break;
+                            }
+                            let ys = if t == d.t0 {
+                                d.y0
+                            } else if t == d.t1 {
+                                d.y1
+                            } else {
+                                lane_horner(&series, 0, t - d.t0)
+                            };
+                            (sm.sink)(t, &ys);
+                            k_sample += 1;
+                        }
+                    }
+                }
+                // Each lane to its step's end; a run that is over gives its output.
+                for l in 0..$l {
+                    if on[l] {
+                        let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
+                        if let Some(end) = slot.run.commit(slot.cyl, &slot.bp[..slot.nbp], &opts, &data[l]) {
+                            ended[l] = Some(end.map(|_| ()));
+                        }
+                    }
+                    if let Some(end) = ended[l].take() {
+                        let slot = slots[l].take().expect("a lane that ends holds a run");
                         out[slot.case] = Some(conclude(slot.cyl, end.map(|_| slot.tracker), &ext[l], slot.run.stats));
                     }
                 }
@@ -127,61 +470,72 @@ macro_rules! taylor_lanes_body {
     }};
 }
 
-type LanesFn = fn(&[&Cylinder], &SolverSettings, &mut [Vec<Extremum>], &mut [Option<RunOutput>]);
+type LanesFn = fn(&[&Cylinder], &SolverSettings, &mut [Vec<Extremum>], &mut [Option<RunOutput>], Option<Sampler<'_>>);
 
 /// The Taylor-series runs of `cyls` (paper model only) through `L` lanes on the generic path:
 /// `out[k]` gets case k's output.
 #[inline(never)]
-fn taylor_lanes_generic<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>]) {
-    taylor_lanes_body!(L, cyls, settings, ext, out)
+fn taylor_lanes_generic<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>], sampler: Option<Sampler<'_>>) {
+    taylor_lanes_body!(L, cyls, settings, ext, out, sampler)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn taylor_lanes_avx2_impl<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>]) {
-    taylor_lanes_body!(L, cyls, settings, ext, out)
+unsafe fn taylor_lanes_avx2_impl<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>], sampler: Option<Sampler<'_>>) {
+    taylor_lanes_body!(L, cyls, settings, ext, out, sampler)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2")]
-unsafe fn taylor_lanes_avx512_impl<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>]) {
-    taylor_lanes_body!(L, cyls, settings, ext, out)
+unsafe fn taylor_lanes_avx512_impl<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>], sampler: Option<Sampler<'_>>) {
+    taylor_lanes_body!(L, cyls, settings, ext, out, sampler)
 }
 
-/// [`taylor_lanes_avx2_impl`] behind a safe signature; only reached when [`SimdPath::current`]
-/// or [`SimdPath::supported`] said the CPU runs AVX2.
+/// [`taylor_lanes_avx2_impl`] behind a safe signature; only reached through [`lanes_fn`], for
+/// a path the CPU supports.
 #[cfg(target_arch = "x86_64")]
-fn taylor_lanes_avx2<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>]) {
-    // SAFETY: only selected by `lanes_fn` for a path the CPU supports.
-    unsafe { taylor_lanes_avx2_impl::<L>(cyls, settings, ext, out) }
+fn taylor_lanes_avx2<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>], sampler: Option<Sampler<'_>>) {
+    // SAFETY: `lanes_fn` only hands this out for a path the CPU supports.
+    unsafe { taylor_lanes_avx2_impl::<L>(cyls, settings, ext, out, sampler) }
 }
 
 /// As [`taylor_lanes_avx2`], for AVX-512F.
 #[cfg(target_arch = "x86_64")]
-fn taylor_lanes_avx512<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>]) {
-    // SAFETY: only selected by `lanes_fn` for a path the CPU supports.
-    unsafe { taylor_lanes_avx512_impl::<L>(cyls, settings, ext, out) }
+fn taylor_lanes_avx512<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>], sampler: Option<Sampler<'_>>) {
+    // SAFETY: `lanes_fn` only hands this out for a path the CPU supports.
+    unsafe { taylor_lanes_avx512_impl::<L>(cyls, settings, ext, out, sampler) }
 }
 
-/// The batched loop of `path` with `lanes` lanes (1, 2, 4 or 8; `None` for another count).
-/// `path` must be supported by this CPU.
+/// The batched loop of `path` with `lanes` lanes (1, 2, 4 or 8; `None` for another count or a
+/// path this CPU cannot run).
 fn lanes_fn(path: SimdPath, lanes: usize) -> Option<LanesFn> {
-    debug_assert!(path.supported());
+    if !path.supported() {
+        return None;
+    }
     Some(match (path, lanes) {
+        #[cfg(target_arch = "x86_64")]
+        (SimdPath::Avx512, 1) => taylor_lanes_avx512::<1>,
         #[cfg(target_arch = "x86_64")]
         (SimdPath::Avx512, 8) => taylor_lanes_avx512::<8>,
         #[cfg(target_arch = "x86_64")]
-        (SimdPath::Avx512, 4) => taylor_lanes_avx512::<4>,
+        (SimdPath::Avx2, 1) => taylor_lanes_avx2::<1>,
         #[cfg(target_arch = "x86_64")]
         (SimdPath::Avx2, 4) => taylor_lanes_avx2::<4>,
-        #[cfg(target_arch = "x86_64")]
-        (SimdPath::Avx2, 8) => taylor_lanes_avx2::<8>,
         (_, 1) => taylor_lanes_generic::<1>,
         (_, 2) => taylor_lanes_generic::<2>,
         (_, 4) => taylor_lanes_generic::<4>,
         (_, 8) => taylor_lanes_generic::<8>,
         _ => return None,
     })
+}
+
+/// One Taylor-series run of the paper model (optionally sampled): one lane of the batched loop
+/// on the current path, so that a single run and a batched lane are one code.
+pub(super) fn simulate_taylor_single(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
+    let run = lanes_fn(SimdPath::current(), 1).expect("every path has one lane");
+    let mut out = [None];
+    run(&[cyl], settings, std::slice::from_mut(&mut ws.extrema), &mut out, sampler);
+    out[0].take().expect("the lane gave its output")
 }
 
 /// The instruction-set paths of the batched step loop, chosen at run time ([`SimdPath::current`]).
@@ -341,7 +695,7 @@ pub fn simulate_group_in(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut
         }
         let sub: Vec<&Cylinder> = batched.iter().map(|&k| cyls[k]).collect();
         let mut sub_out: Vec<Option<RunOutput>> = (0..sub.len()).map(|_| None).collect();
-        run(&sub, settings, &mut ws.extrema, &mut sub_out);
+        run(&sub, settings, &mut ws.extrema, &mut sub_out, None);
         for (&k, o) in batched.iter().zip(sub_out) {
             out[k] = o;
         }

@@ -24,7 +24,6 @@ pub use tracker::{Extremum, CREEP_SPEED};
 
 use crate::model::linear;
 use crate::model::{Cylinder, N_STATE};
-use crate::ode::taylor::{integrate_taylor, TaylorStep};
 use crate::ode::{self, Dop853, Dopri5, IntegrateError, Method, Stats};
 use output::{failed, nan_linear};
 use rayon::prelude::*;
@@ -94,7 +93,7 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
         // The extension terms have no Taylor expansion: DOP853 for those.
         MethodKind::Taylor if cyl.coeffs.extended => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
-        MethodKind::Taylor => run_transient_taylor(cyl, settings, ws, sampler),
+        MethodKind::Taylor => return batch::simulate_taylor_single(cyl, settings, ws, sampler),
     };
     conclude(cyl, result, &ws.extrema, stats)
 }
@@ -149,33 +148,6 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
                 tracker.observe(step, extrema);
                 let t1 = step.data.t1;
                 sample_step(&mut k, dt, t1, |t| step.dense(t), sink);
-                Ok(())
-            })
-        }
-    };
-    let (end, stats) = result;
-    (end.map(|_| tracker), stats)
-}
-
-/// [`run_transient`] with the Taylor-series method (the paper model only).
-fn run_transient_taylor(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
-    let opts = settings.options();
-    let y0 = cyl.initial_state();
-    let (bp, nbp) = cyl.breakpoints();
-    ws.extrema.clear();
-    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0, cyl.terms());
-    let extrema = &mut ws.extrema;
-    let result = match sampler {
-        None => integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
-            tracker.observe(step, extrema);
-            Ok(())
-        }),
-        Some(Sampler { dt, sink }) => {
-            sink(0.0, &y0);
-            let mut k: u64 = 1;
-            integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
-                tracker.observe(step, extrema);
-                sample_step(&mut k, dt, step.data.t1, |t| step.dense(t), sink);
                 Ok(())
             })
         }

@@ -9,7 +9,6 @@
 
 use crate::model::{Cylinder, Terms, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::events::{find_root, hermite_range};
-use crate::ode::taylor::TaylorStep;
 use crate::ode::{Method, StepView};
 
 /// With seal friction on, an x extremum is kept only if |v| rose above `CREEP_SPEED · v_Coul`
@@ -52,14 +51,6 @@ pub(crate) trait LaneStep {
     /// and its derivative in θ = (t − t0)/h from those of the components
     /// ([`crate::ode::Method::dense_root`]).
     fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64;
-
-    /// Where component `i` crosses zero inside the step, from `g0` at t0 to `g1` at t1
-    /// ([`LaneStep::dense_root`] of the component; the Taylor series overrides it with the
-    /// root of its own polynomial).
-    #[inline(always)]
-    fn value_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
-        self.dense_root([i], |_, y, d| (y[0], d[0]), g0, g1)
-    }
 
     /// Where the paper model's acceleration (Eq. 1) changes sign inside the step, from `a0` at
     /// t0 to `a1` at t1. The acceleration is linear in (v, p_L, p_U): Newton on their dense
@@ -126,63 +117,6 @@ impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
     }
 }
 
-impl LaneStep for TaylorStep<'_, Cylinder, N_STATE> {
-    #[inline(always)]
-    fn t0(&self) -> f64 {
-        self.data.t0
-    }
-    #[inline(always)]
-    fn t1(&self) -> f64 {
-        self.data.t1
-    }
-    #[inline(always)]
-    fn h(&self) -> f64 {
-        self.data.h
-    }
-    #[inline(always)]
-    fn y0(&self, i: usize) -> f64 {
-        self.data.y0[i]
-    }
-    #[inline(always)]
-    fn y1(&self, i: usize) -> f64 {
-        self.data.y1[i]
-    }
-    #[inline(always)]
-    fn f0(&self, i: usize) -> f64 {
-        self.data.f0[i]
-    }
-    #[inline(always)]
-    fn f1(&self, i: usize) -> f64 {
-        self.data.f1[i]
-    }
-    #[inline(always)]
-    fn piece(&self) -> ValvePiece {
-        *self.piece
-    }
-    #[inline(always)]
-    fn cylinder(&self) -> &Cylinder {
-        self.system()
-    }
-    #[inline(always)]
-    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        TaylorStep::dense(self, t)
-    }
-    #[inline(always)]
-    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
-        TaylorStep::dense_root(self, comps, g, g0, g1)
-    }
-    /// The root of v's series (Halley).
-    #[inline(always)]
-    fn value_root(&mut self, i: usize, g0: f64, g1: f64) -> f64 {
-        TaylorStep::value_root(self, i, g0, g1)
-    }
-    /// The root of dv/dt of v's series: one polynomial, not three (Halley).
-    #[inline(always)]
-    fn acceleration_root(&mut self, a0: f64, a1: f64) -> f64 {
-        TaylorStep::slope_root(self, V, a0, a1)
-    }
-}
-
 /// Running extremes over the whole record, and the post-stop x extrema in the workspace.
 pub(crate) struct Tracker {
     pub(super) t_move: f64,
@@ -206,7 +140,7 @@ impl Tracker {
     /// (Plain comparisons, not `f64::min`/`max`, whose NaN handling costs three instructions
     /// each: the states seen here are accepted or interpolated ones, always finite.)
     #[inline(always)]
-    fn include(&mut self, y: &[f64; N_STATE]) {
+    pub(super) fn include(&mut self, y: &[f64; N_STATE]) {
         let lo = |a: f64, b: f64| if b < a { b } else { a };
         let hi = |a: f64, b: f64| if b > a { b } else { a };
         self.v_abs_max = hi(self.v_abs_max, y[V].abs());
@@ -252,7 +186,7 @@ impl Tracker {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
             if is_max || is_min {
-                let t = if v1 == 0.0 { t1 } else { step.value_root(V, v0, v1) };
+                let t = if v1 == 0.0 { t1 } else { step.dense_root([V], |_, y, d| (y[0], d[0]), v0, v1) };
                 let y = step.dense(t);
                 // With seal friction the piston sticks, and the smooth friction law lets it creep
                 // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no
@@ -322,11 +256,16 @@ impl Tracker {
     /// is far smaller on any step the error control accepts. Only when the range may grow is
     /// the exact extremum located on the dense output, so most steps need no dense output.
     #[inline(always)]
-    fn could_extend<L: LaneStep>(&self, d: &L, i: usize, (lo, hi): (f64, f64)) -> bool {
-        let (y0, y1) = (d.y0(i), d.y1(i));
-        let (d0, d1) = (d.h() * d.f0(i), d.h() * d.f1(i));
-        let (emin, emax) = hermite_range(y0, y1, d0, d1);
-        let margin = 0.05 * (d0.abs() + d1.abs());
-        emax + margin > hi || emin - margin < lo
+    fn could_extend<L: LaneStep>(&self, d: &L, i: usize, range: (f64, f64)) -> bool {
+        could_extend(d.y0(i), d.y1(i), d.h() * d.f0(i), d.h() * d.f1(i), range)
     }
+}
+
+/// [`Tracker::could_extend`] from a component's values `y0`, `y1` at the step's ends and its
+/// changes `d0` = h f0, `d1` = h f1 (the batched Taylor lanes test the same way).
+#[inline(always)]
+pub(super) fn could_extend(y0: f64, y1: f64, d0: f64, d1: f64, (lo, hi): (f64, f64)) -> bool {
+    let (emin, emax) = hermite_range(y0, y1, d0, d1);
+    let margin = 0.05 * (d0.abs() + d1.abs());
+    emax + margin > hi || emin - margin < lo
 }

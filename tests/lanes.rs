@@ -46,8 +46,8 @@ fn batched_results_depend_only_on_the_case_order() {
 
 #[test]
 fn identical_lanes_reproduce_the_single_run_exactly() {
-    // Per-lane error norm and per-lane first step: LANES copies of one case take exactly the
-    // single run's steps, so every output (statistics included) is bit-identical.
+    // Each lane is a run of its own: LANES copies of one case take exactly the single run's
+    // steps, so every output (statistics included) is bit-identical.
     let c = Params::new(5.0, Direction::Hoist).resolve(&OilCatalog::default()).unwrap();
     let single = simulate(&c, &SolverSettings::default());
     let group: Vec<_> = (0..LANES).map(|_| &c).collect();
@@ -55,24 +55,120 @@ fn identical_lanes_reproduce_the_single_run_exactly() {
     assert_eq!(bits(&out), bits(&vec![single; LANES]));
 }
 
-#[test]
-fn cases_that_cannot_share_a_batch_run_singly() {
-    // LANES + 1 cases, the last with another valve schedule: the first LANES share a batch, the
-    // last runs alone and matches the single path exactly.
+/// A small deterministic generator (64-bit LCG, the top 53 bits): the same cases every run.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// `n` random cases over a wide input range: both directions, different valve schedules
+/// (t_ramp, t_move, t_end), stiff and soft oils, light and heavy gates, the three damping
+/// factors over decades, so lane mates differ in every way a batch could couple them; every
+/// 7th case has an extension term (it runs singly, on DOP853), one collapses a chamber (fails).
+fn random_cases(n: usize, seed: u64) -> Vec<hydrosweep::model::Cylinder> {
     let oils = OilCatalog::default();
-    let mut cases: Vec<_> = (0..LANES).map(|k| Params::new(1.0 + k as f64, Direction::Lower).resolve(&oils).unwrap()).collect();
-    let mut p = Params::new(3.0, Direction::Hoist);
-    p.t_move = 4.0;
-    cases.push(p.resolve(&oils).unwrap());
-    let refs: Vec<_> = cases.iter().collect();
+    let mut g = Lcg(seed);
+    let mut out = Vec::new();
+    while out.len() < n {
+        let k = out.len();
+        let dir = if g.next() < 0.5 { Direction::Hoist } else { Direction::Lower };
+        let mut p = Params::new(g.range(0.3, 9.7), dir);
+        p.speed = g.range(0.02, 0.3);
+        p.mass = g.range(5e3, 1e5);
+        p.bulk_modulus = Some(g.range(0.8e9, 1.9e9));
+        p.t_move = g.range(1.0, 6.0);
+        p.t_ramp = g.range(0.0, 0.4 * p.t_move);
+        p.t_end = p.t_move + g.range(1.0, 8.0);
+        p.k_delta = 10f64.powf(g.range(3.0, 5.0));
+        if k % 7 == 3 {
+            p.leak_internal = 1e-13;
+        }
+        if k == n / 2 {
+            // The collapsing case of tests/physics.rs: a soft oil, 1 mm dead length.
+            p = Params::new(9.0, Direction::Hoist);
+            (p.speed, p.dead_length, p.bulk_modulus) = (0.198, 0.001, Some(1.0e6));
+        }
+        if let Ok(c) = p.resolve(&oils) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// A permutation of 0..n from the generator (Fisher–Yates).
+fn shuffled(n: usize, seed: u64) -> Vec<usize> {
+    let mut g = Lcg(seed);
+    let mut idx: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = (g.next() * (i + 1) as f64) as usize;
+        idx.swap(i, j.min(i));
+    }
+    idx
+}
+
+#[test]
+fn a_run_depends_on_its_own_inputs_alone() {
+    // 150 random cases: each row of a batched group, in any order, with any lane count, on
+    // every SIMD path this CPU runs and on 1 to 3 threads, is bit for bit (statistics
+    // included) the single run of its case.
+    use hydrosweep::simulate::batch::SimdPath;
+    use hydrosweep::simulate::simulate_group_in;
+    let cases = random_cases(150, 19);
     let s = SolverSettings::default();
+    let alone: Vec<String> = cases.iter().map(|c| format!("{:?}", simulate(c, &s))).collect();
+    assert!(alone.iter().any(|o| o.contains("Failed")), "the collapsing case must fail");
+    let mut checked = 0;
+    for path in SimdPath::ALL {
+        if !path.supported() {
+            eprintln!("a_run_depends_on_its_own_inputs_alone: SKIPPED the {} path: this CPU cannot run it", path.name());
+            continue;
+        }
+        for lanes in [1, 2, 4, 8] {
+            for seed in [0u64, 1, 2] {
+                // seed 0: the plan's order; else a shuffle. Groups of GROUP as the runner cuts them.
+                let order: Vec<usize> = if seed == 0 { (0..cases.len()).collect() } else { shuffled(cases.len(), seed) };
+                let refs: Vec<_> = order.iter().map(|&k| &cases[k]).collect();
+                let mut ws = LaneWorkspace::default();
+                let mut out = Vec::new();
+                for chunk in refs.chunks(GROUP) {
+                    out.extend(simulate_group_in(chunk, &s, &mut ws, path, lanes).unwrap());
+                }
+                for (o, &k) in out.iter().zip(&order) {
+                    assert_eq!(format!("{o:?}"), alone[k], "case {k}: {} path, {lanes} lanes, order {seed}", path.name());
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 12);
+    // Threads: the parallel dispatch of the runner and the benchmark.
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let v: Vec<RunOutput> = pool.install(|| simulate_par(&cases, &s, |c| c, |_, _, o| o));
+        assert_eq!(bits(&v), alone, "{threads} threads");
+    }
+    // A lane count the loop does not have is refused, not guessed.
+    assert!(simulate_group_in(&[&cases[0]], &s, &mut LaneWorkspace::default(), SimdPath::Generic, 3).is_err());
+}
+
+#[test]
+fn dop853_groups_equal_single_runs() {
+    // DOP853 (and extension terms under the Taylor method) run singly inside a group: the same
+    // bits as a single run, in any order.
+    let cases = random_cases(40, 7);
+    let s = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, ..SolverSettings::default() };
+    let alone: Vec<String> = cases.iter().map(|c| format!("{:?}", simulate(c, &s))).collect();
+    let order = shuffled(cases.len(), 5);
+    let refs: Vec<_> = order.iter().map(|&k| &cases[k]).collect();
     let out = simulate_group(&refs, &s, &mut LaneWorkspace::default());
-    assert_eq!(out.len(), LANES + 1);
-    assert_eq!(bits(&out[LANES..]), bits(&[simulate(&cases[LANES], &s)]));
-    for o in &out[..LANES] {
-        assert_eq!(o.status, hydrosweep::simulate::Status::Ok, "{}", o.message);
-        // One batch: all lanes report its step count.
-        assert_eq!(o.stats, out[0].stats);
+    for (o, &k) in out.iter().zip(&order) {
+        assert_eq!(format!("{o:?}"), alone[k], "case {k}");
     }
 }
 

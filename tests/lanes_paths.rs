@@ -107,12 +107,8 @@ fn runnable_paths(test: &str) -> Vec<(&'static str, &'static [(&'static str, &'s
 fn a_failing_lane_keeps_its_own_message_and_the_other_three_their_values() {
     let d = tempfile::tempdir().unwrap();
     for (k, (path, env)) in runnable_paths("a_failing_lane_keeps_its_own_message").into_iter().enumerate() {
-        // Control: four good runs share one batch, so all four rows carry its statistics.
-        let good = sweep(d.path(), &format!("good-{k}"), &four_runs("[[grid]]\nH = [3.0]"), env);
-        let stats = |r: &Vec<String>| (r[col("n_steps")].clone(), r[col("n_rejected")].clone(), r[col("n_rhs")].clone());
-        assert!(good.iter().all(|r| stats(r) == stats(&good[0])), "{path}: the control runs were not batched together");
-
-        // One collapsing chamber among three good runs: the batch fails and is rerun lane by lane.
+        // One collapsing chamber among three good runs in one batch: each lane is a run of its
+        // own, so the failure is that lane's alone.
         let r = sweep(d.path(), &format!("bad-{k}"), &four_runs(COLLAPSE), env);
         assert_eq!(r.len(), 4);
         let status: Vec<&str> = r.iter().map(|row| row[col("status")].as_str()).collect();
@@ -128,28 +124,17 @@ fn a_failing_lane_keeps_its_own_message_and_the_other_three_their_values() {
         }
         assert_eq!(f(&r[1], "k_hyd"), j(&alone, "k_hyd"), "{path}");
 
-        // The three good rows: their single-path values within the accuracy bounds (MODEL.md,
-        // solver defaults; x_center against the swing), inputs and linear columns exactly.
+        // The three good rows: exactly the single path's values (`hydrosweep case`), the
+        // simulated columns and the step statistics included.
         for (row, h) in [(&r[0], 2.0), (&r[2], 5.0), (&r[3], 7.0)] {
             let s = single(h, &[], env);
             let what = format!("{path}: H = {h}");
             assert_eq!(row[col("message")], "", "{what}");
-            for name in ["H", "speed", "bulk_modulus", "x_nominal", "k_hyd", "f_d_lin", "zeta_lin", "eig1_im"] {
-                assert_eq!(f(row, name), j(&s, name), "{what}: {name}");
+            for name in ["H", "speed", "bulk_modulus", "x_nominal", "k_hyd", "f_d_lin", "zeta_lin", "eig1_im", "x_stop", "f_sim", "zeta_sim", "x_amplitude", "x_center", "v_max", "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min"] {
+                assert_eq!(f(row, name).to_bits(), j(&s, name).to_bits(), "{what}: {name}");
             }
-            let rel = |name: &str| (f(row, name) - j(&s, name)).abs() / j(&s, name).abs();
-            assert!(rel("f_sim") <= 1e-6, "{what}: f_sim {:e}", rel("f_sim"));
-            assert!(rel("zeta_sim") <= 1e-2, "{what}: zeta_sim {:e}", rel("zeta_sim"));
-            assert!(rel("x_amplitude") <= 1e-4 && rel("v_max") <= 1e-4, "{what}");
-            let center = (f(row, "x_center") - j(&s, "x_center")).abs() / j(&s, "x_amplitude");
-            assert!(center <= 1e-4, "{what}: x_center {center:e} of the swing");
-            for side in ["lower", "upper"] {
-                let scale = j(&s, &format!("p_{side}_max")).abs().max(j(&s, &format!("p_{side}_min")).abs());
-                for which in ["max", "min"] {
-                    let name = format!("p_{side}_{which}");
-                    let e = (f(row, &name) - j(&s, &name)).abs() / scale;
-                    assert!(e <= 1e-4, "{what}: {name} {e:e}");
-                }
+            for name in ["n_steps", "n_rejected", "n_rhs"] {
+                assert_eq!(row[col(name)].parse::<f64>().unwrap(), j(&s, name), "{what}: {name}");
             }
         }
     }

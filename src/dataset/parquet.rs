@@ -32,7 +32,11 @@ use std::sync::Arc;
 /// bench transient instead of 810, and every error against the rtol 1e-12 DOP853 reference
 /// shrinks (every 3rd case of the bench workload, batched: f_sim 6.5e-10, zeta_sim 3.4e-4,
 /// x_amplitude 5.2e-7, against 6.4e-9, 1.1e-3 and 2.9e-6).
-pub const MODEL_VERSION: &str = "5";
+/// "6": each batched lane is a run of its own (its own steps: a run's outputs no longer depend
+/// on its lane mates and equal `hydrosweep case` bit for bit), and the Taylor series' roots are
+/// found by Halley from the predicted root in single runs too (issue #19): the paper model's
+/// values move in the last bits, within every accuracy bound; DOP853's are unchanged.
+pub const MODEL_VERSION: &str = "6";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

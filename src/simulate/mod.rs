@@ -31,9 +31,10 @@ use std::borrow::Borrow;
 use tracker::Tracker;
 
 /// Runs per parallel work item: the lanes of the batched path stream through them (a lane that
-/// finishes its run takes the next). A run's outputs do not depend on its group, its lane
-/// mates or the number of threads (each lane is a run of its own, `batch`).
-pub const GROUP: usize = 64;
+/// finishes its run takes the next; at a group's end lanes idle, about 1.5 runs' time per
+/// group of 4 lanes, 2 % of 256). A run's outputs do not depend on its group, its lane mates
+/// or the number of threads (each lane is a run of its own, `batch`).
+pub const GROUP: usize = 256;
 
 /// Simulate `items` on the current rayon pool, in order: each item becomes a case (`case`), the
 /// cases go in fixed groups of [`GROUP`] through [`simulate_group`] (batched through SIMD

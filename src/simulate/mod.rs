@@ -17,24 +17,24 @@ pub mod resonance;
 pub mod settings;
 pub mod tracker;
 
-pub use batch::{simulate_group, LaneWorkspace, LANES};
+pub use batch::{simulate_group, simulate_group_in, LaneWorkspace, LANES};
 pub use output::{RunOutput, Status};
 pub use settings::{MethodKind, SolverSettings};
 pub use tracker::{Extremum, CREEP_SPEED};
 
 use crate::model::linear;
 use crate::model::{Cylinder, N_STATE};
-use crate::ode::taylor::{integrate_taylor, TaylorStep};
 use crate::ode::{self, Dop853, Dopri5, IntegrateError, Method, Stats};
 use output::{failed, nan_linear};
 use rayon::prelude::*;
 use std::borrow::Borrow;
 use tracker::Tracker;
 
-/// Runs per parallel work item on the batched path: 16 batches of [`LANES`]. The groups are
-/// fixed slices of the input, so the batches, and so the results, do not depend on the number
-/// of threads.
-pub const GROUP: usize = 64;
+/// Runs per parallel work item: the lanes of the batched path stream through them (a lane that
+/// finishes its run takes the next; at a group's end lanes idle, about 1.5 runs' time per
+/// group of 4 lanes, 2 % of 256). A run's outputs do not depend on its group, its lane mates
+/// or the number of threads (each lane is a run of its own, `batch`).
+pub const GROUP: usize = 256;
 
 /// Simulate `items` on the current rayon pool, in order: each item becomes a case (`case`), the
 /// cases go in fixed groups of [`GROUP`] through [`simulate_group`] (batched through SIMD
@@ -89,19 +89,26 @@ pub struct Sampler<'a> {
 /// chamber volume reaching zero, an eigen failure) is reported in `status` and `message`; the
 /// measured columns are then NaN.
 pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
-    let (linear, eigen_error) = match linear::analyse(cyl) {
-        Ok(l) => (l, None),
-        Err(e) => (nan_linear(cyl), Some(e.to_string())),
-    };
     let (result, stats) = match settings.method {
         MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
         // The extension terms have no Taylor expansion: DOP853 for those.
         MethodKind::Taylor if cyl.coeffs.extended => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
-        MethodKind::Taylor => run_transient_taylor(cyl, settings, ws, sampler),
+        MethodKind::Taylor => return batch::simulate_taylor_single(cyl, settings, ws, sampler),
+    };
+    conclude(cyl, result, &ws.extrema, stats)
+}
+
+/// A run's output from its transient (the tracker at the end, or the error), its x extrema and
+/// statistics, and the linear analysis of its case: the one place a single run and a batched
+/// lane finish.
+pub(crate) fn conclude(cyl: &Cylinder, result: Result<Tracker, IntegrateError>, extrema: &[Extremum], stats: Stats) -> RunOutput {
+    let (linear, eigen_error) = match linear::analyse(cyl) {
+        Ok(l) => (l, None),
+        Err(e) => (nan_linear(cyl), Some(e.to_string())),
     };
     match (result, eigen_error) {
-        (Ok(tracker), None) => tracker.finish(cyl, &ws.extrema, stats, linear),
+        (Ok(tracker), None) => tracker.finish(cyl, extrema, stats, linear),
         (Err(err), _) => failed(err.to_string(), stats, linear),
         (Ok(_), Some(msg)) => failed(msg, stats, linear),
     }
@@ -142,33 +149,6 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
                 tracker.observe(step, extrema);
                 let t1 = step.data.t1;
                 sample_step(&mut k, dt, t1, |t| step.dense(t), sink);
-                Ok(())
-            })
-        }
-    };
-    let (end, stats) = result;
-    (end.map(|_| tracker), stats)
-}
-
-/// [`run_transient`] with the Taylor-series method (the paper model only).
-fn run_transient_taylor(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
-    let opts = settings.options();
-    let y0 = cyl.initial_state();
-    let (bp, nbp) = cyl.breakpoints();
-    ws.extrema.clear();
-    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0, cyl.terms());
-    let extrema = &mut ws.extrema;
-    let result = match sampler {
-        None => integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
-            tracker.observe(step, extrema);
-            Ok(())
-        }),
-        Some(Sampler { dt, sink }) => {
-            sink(0.0, &y0);
-            let mut k: u64 = 1;
-            integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
-                tracker.observe(step, extrema);
-                sample_step(&mut k, dt, step.data.t1, |t| step.dense(t), sink);
                 Ok(())
             })
         }

@@ -1,97 +1,27 @@
 //! Exact derivatives of the linear columns (`k_hyd`, `f_n_lin`, `f_d_lin`, `zeta_lin`) with
-//! respect to any numeric input, by forward-mode dual numbers through the closed form of
-//! [`crate::model::linear`]:
+//! respect to any numeric input, by forward-mode dual numbers ([`Dual`], which implements the
+//! model's number type `Real`) through the model's own linearization,
+//! [`crate::model::linear::hold_system`]: the derived quantities, the operating moduli of air
+//! and wall compliance, leakage, the vent and f_v, the hold matrix A and k_hyd are the same
+//! source as the output columns, evaluated on duals; the eigenvalues' derivatives come from the
+//! characteristic polynomial of A ([`crate::model::linear::analyse_dual`]). So every extension
+//! term of MODEL.md that enters the linear columns enters their derivatives.
 //!
-//! ```text
-//! A_L = π D²/4,  A_U = π (D² − d²)/4,  x* = H + s v_s (T − τ),
-//! V_L = A_L (x* + L0),  V_U = A_U (S − x* + L0),  k_hyd = E (A_L²/V_L + A_U²/V_U),
-//! c = π ρ ν k_δ k_l D,  ω_n = √(k/m),  ζ = c / (2√(k m)),  f_n = ω_n/2π,  f_d = f_n √(1 − ζ²).
-//! ```
-//!
-//! The columns themselves come from the eigenvalues (`linear::analyse`), which agree with the
-//! closed form to rounding; the local analysis reports the exact derivative as an elasticity
-//! (θ/y)·dy/dθ, comparable with the central-difference elasticity.
+//! The local analysis reports the exact derivative as an elasticity (θ/y)·dy/dθ, comparable
+//! with the central-difference elasticity. Coulomb/Stribeck friction and end stops do not enter
+//! the linear columns (MODEL.md), so their keys have derivative 0.
 
+pub use crate::model::physics::Dual;
 use crate::model::{Cylinder, KeyValue};
-use std::f64::consts::PI;
-use std::ops::{Add, Div, Mul, Sub};
 
 /// The linear outputs with a closed form.
 pub const EXACT_OUTPUTS: [&str; 4] = ["k_hyd", "f_n_lin", "f_d_lin", "zeta_lin"];
 
-/// A dual number v + d ε (ε² = 0): the value and its derivative along one input.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dual {
-    /// Value.
-    pub v: f64,
-    /// Derivative.
-    pub d: f64,
-}
-
-impl Dual {
-    fn c(v: f64) -> Dual {
-        Dual { v, d: 0.0 }
-    }
-    fn sqrt(self) -> Dual {
-        let s = self.v.sqrt();
-        Dual { v: s, d: self.d / (2.0 * s) }
-    }
-}
-
-impl Add for Dual {
-    type Output = Dual;
-    fn add(self, o: Dual) -> Dual {
-        Dual { v: self.v + o.v, d: self.d + o.d }
-    }
-}
-impl Sub for Dual {
-    type Output = Dual;
-    fn sub(self, o: Dual) -> Dual {
-        Dual { v: self.v - o.v, d: self.d - o.d }
-    }
-}
-impl Mul for Dual {
-    type Output = Dual;
-    fn mul(self, o: Dual) -> Dual {
-        Dual { v: self.v * o.v, d: self.d * o.v + self.v * o.d }
-    }
-}
-impl Div for Dual {
-    type Output = Dual;
-    fn div(self, o: Dual) -> Dual {
-        Dual { v: self.v / o.v, d: (self.d * o.v - self.v * o.d) / (o.v * o.v) }
-    }
-}
-
 /// (k_hyd, f_n_lin, f_d_lin, zeta_lin) of `cyl` and their derivatives with respect to the
 /// numeric input `factor` (a key of the key table; a key the hold does not depend on, or a
-/// non-numeric one, gives derivatives 0).
+/// non-numeric one, gives derivatives 0). NaN values if the eigenvalues cannot be computed.
 pub fn linear_duals(cyl: &Cylinder, factor: &str) -> [Dual; 4] {
-    let p = &cyl.inputs;
-    let get = |key: &str| -> Dual {
-        let v = match p.get(key) {
-            Some(KeyValue::Num(x)) => x,
-            _ => f64::NAN,
-        };
-        Dual { v, d: if key == factor { 1.0 } else { 0.0 } }
-    };
-    let s = Dual::c(cyl.derived.sign);
-    let (bore, rod) = (get("bore"), get("rod"));
-    let q = Dual::c(PI / 4.0);
-    let al = q * bore * bore;
-    let au = q * (bore * bore - rod * rod);
-    let x = get("H") + s * get("speed") * (get("t_move") - get("t_ramp"));
-    let l0 = get("dead_length");
-    let vl = al * (x + l0);
-    let vu = au * (get("stroke") - x + l0);
-    let k = get("bulk_modulus") * (al * al / vl + au * au / vu);
-    let c = Dual::c(PI) * get("density") * get("viscosity_cst") * Dual::c(1e-6) * get("k_delta") * get("k_l") * bore;
-    let m = get("mass");
-    let omega = (k / m).sqrt();
-    let zeta = c / (Dual::c(2.0) * (k * m).sqrt());
-    let f_n = omega / Dual::c(2.0 * PI);
-    let f_d = if zeta.v < 1.0 { f_n * (Dual::c(1.0) - zeta * zeta).sqrt() } else { Dual::c(0.0) };
-    [k, f_n, f_d, zeta]
+    crate::model::linear::analyse_dual(cyl, factor).unwrap_or([Dual { v: f64::NAN, d: f64::NAN }; 4])
 }
 
 /// The exact elasticity (θ/y)·dy/dθ of linear output `output` (one of [`EXACT_OUTPUTS`])

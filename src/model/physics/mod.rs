@@ -20,6 +20,7 @@
 
 pub mod air;
 pub mod chamber;
+pub mod dual;
 pub mod friction;
 pub mod leakage;
 pub mod piston;
@@ -28,6 +29,7 @@ pub mod stops;
 pub mod taylor;
 pub mod valve;
 
+pub use dual::Dual;
 pub use real::{Lanes, Real};
 pub use valve::ValvePiece;
 

@@ -147,6 +147,45 @@ pub struct Coeffs<R> {
     pub stop_damping: R,
 }
 
+impl Coeffs<f64> {
+    /// The same coefficients in another number type, each field [`Real::splat`] (a [`Dual`]
+    /// constant, a constant jet, or the same value in every lane).
+    pub fn splat<S: Real>(&self) -> Coeffs<S> {
+        let k = S::splat;
+        Coeffs {
+            sign: k(self.sign),
+            speed: k(self.speed),
+            dead: k(self.dead),
+            stroke: k(self.stroke),
+            bulk: k(self.bulk),
+            area_lower: k(self.area_lower),
+            area_upper: k(self.area_upper),
+            weight: k(self.weight),
+            damping: k(self.damping),
+            inv_mass: k(self.inv_mass),
+            terms: self.terms,
+            extended: self.extended,
+            air_fraction: k(self.air_fraction),
+            inv_polytropic: k(self.inv_polytropic),
+            p_atm: k(self.p_atm),
+            wall_compliance: k(self.wall_compliance),
+            leak_internal: k(self.leak_internal),
+            leak_external_lower: k(self.leak_external_lower),
+            leak_external_upper: k(self.leak_external_upper),
+            vent_conductance: k(self.vent_conductance),
+            p_tank: k(self.p_tank),
+            friction_coulomb: k(self.friction_coulomb),
+            friction_pressure: k(self.friction_pressure),
+            stribeck_gain: k(self.stribeck_gain),
+            inv_v_stribeck: k(self.inv_v_stribeck),
+            inv_v_coulomb: k(self.inv_v_coulomb),
+            friction_viscous: k(self.friction_viscous),
+            stop_stiffness: k(self.stop_stiffness),
+            stop_damping: k(self.stop_damping),
+        }
+    }
+}
+
 impl<const L: usize> Coeffs<Lanes<L>> {
     /// The coefficients of `L` cases side by side, lane `l` from `cases[l]`. The cases must
     /// share their [`Terms`] (the batcher groups them so); they are taken from lane 0.

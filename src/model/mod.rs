@@ -237,18 +237,46 @@ impl Cylinder {
     }
 }
 
-/// The paper model's expansion ([`physics::taylor::series`]), capped at
-/// [`MAX_OMEGA_H_TAYLOR`] / ω. The extension terms have no expansion: a case with any of them on
-/// is integrated by DOP853 (`crate::simulate`).
+/// The paper model's expansion ([`physics::taylor::series`], hand-written), capped at
+/// [`MAX_OMEGA_H_TAYLOR`] / ω. With any extension term on, the expansion of the one right-hand
+/// side by Taylor-mode AD ([`physics::jet::series`]), capped the same way (ω² with K_s/m added
+/// in contact with an end stop) and, where the terms have switches (end-stop contact and
+/// release, friction's max(p, 0)), ended just past the first switch the expansion crosses
+/// ([`physics::jet::first_switch`]): a jet expands the branch active at the step's start.
 impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
     #[inline(always)]
     fn series(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE], out: &mut crate::ode::taylor::Series<N_STATE>) -> f64 {
-        debug_assert!(!self.coeffs.extended, "the Taylor expansion is the paper model's");
+        if self.coeffs.extended {
+            return self.series_extended(piece, t, y, out);
+        }
         let w2 = physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out);
         if w2 > 0.0 {
             MAX_OMEGA_H_TAYLOR / w2.sqrt()
         } else {
             f64::INFINITY
+        }
+    }
+}
+
+impl Cylinder {
+    /// [`crate::ode::taylor::TaylorSystem::series`] with extension terms (see there).
+    #[inline(never)]
+    fn series_extended(&self, piece: &ValvePiece, t: f64, y: &[f64; N_STATE], out: &mut crate::ode::taylor::Series<N_STATE>) -> f64 {
+        let c = &self.coeffs;
+        physics::jet::series(c, piece.at(t), piece.slope, piece.held, *y, out);
+        let (a, b) = physics::chamber::lengths(c, y[X]);
+        let mut w2 = c.bulk * c.inv_mass * (c.area_lower / a + c.area_upper / b);
+        if c.terms.stops && (y[X] < 0.0 || y[X] > c.stroke) {
+            w2 += c.stop_stiffness * c.inv_mass;
+        }
+        let cap = if w2 > 0.0 { MAX_OMEGA_H_TAYLOR / w2.sqrt() } else { f64::INFINITY };
+        // Search the switches over the cap, or over the piece when there is none.
+        let span = if cap.is_finite() { cap } else { f64::MAX };
+        match physics::jet::first_switch(c, out, span) {
+            // Just past the switch (1e-9 of the way, at least 1e-13 s): the next step starts on
+            // the new branch; over the sliver the old branch's series is an O(sliver²) error.
+            Some(r) => (r * (1.0 + 1e-9) + 1e-13).min(cap),
+            None => cap,
         }
     }
 }

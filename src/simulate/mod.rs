@@ -96,8 +96,6 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
     let (result, stats) = match settings.method {
         MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
-        // The extension terms have no Taylor expansion: DOP853 for those.
-        MethodKind::Taylor if cyl.coeffs.extended => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Taylor => run_transient_taylor(cyl, settings, ws, sampler),
     };
     match (result, eigen_error) {
@@ -150,7 +148,7 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
     (end.map(|_| tracker), stats)
 }
 
-/// [`run_transient`] with the Taylor-series method (the paper model only).
+/// [`run_transient`] with the Taylor-series method (extension terms: `Cylinder`'s jet series).
 fn run_transient_taylor(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
     let opts = settings.options();
     let y0 = cyl.initial_state();

@@ -12,7 +12,9 @@
 //!   effective bulk modulus), [`leakage`] (internal and external leakage, the vented rod
 //!   chamber), [`friction`] (seal friction), [`stops`] (end stops).
 //!
-//! - [`taylor`]: the Taylor coefficients of the paper model's solution (the Taylor-series method).
+//! - [`taylor`]: the Taylor coefficients of the paper model's solution (the Taylor-series method),
+//!   hand-written; [`jet`]: the Taylor coefficients of [`rhs`] with every term, by Taylor-mode
+//!   AD ([`Jet`] implements [`Real`]); [`dual`]: exact first derivatives ([`Dual`]).
 //!
 //! [`rhs`] composes them into dy/dt for y = (x, v, p_L, p_U). With every extension term off it
 //! takes the paper's path, operation for operation: the terms are branches not taken, never
@@ -22,6 +24,7 @@ pub mod air;
 pub mod chamber;
 pub mod dual;
 pub mod friction;
+pub mod jet;
 pub mod leakage;
 pub mod piston;
 pub mod real;
@@ -30,6 +33,7 @@ pub mod taylor;
 pub mod valve;
 
 pub use dual::Dual;
+pub use jet::Jet;
 pub use real::{Lanes, Real};
 pub use valve::ValvePiece;
 

@@ -89,13 +89,29 @@ pub struct Sampler<'a> {
 /// chamber volume reaching zero, an eigen failure) is reported in `status` and `message`; the
 /// measured columns are then NaN.
 pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
+    simulate_by(cyl, settings, ws, sampler, false)
+}
+
+/// [`simulate_with`] by the Taylor series whatever the terms (`settings.method` is ignored):
+/// a case with extension terms takes the series of the one right-hand side by Taylor-mode AD
+/// (`model::physics::jet`), with its switches. Not what `method = "taylor"` runs for such a
+/// case (DOP853): today the jet costs about 15x DOP853's CPU per transient (docs/MODEL.md).
+pub fn simulate_taylor_all_terms(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
+    simulate_by(cyl, settings, ws, sampler, true)
+}
+
+fn simulate_by(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>, jet: bool) -> RunOutput {
     let (linear, eigen_error) = match linear::analyse(cyl) {
         Ok(l) => (l, None),
         Err(e) => (nan_linear(cyl), Some(e.to_string())),
     };
     let (result, stats) = match settings.method {
+        _ if jet => run_transient_taylor(cyl, settings, ws, sampler),
         MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
+        // The jet series of the extension terms costs more than DOP853 (see
+        // `simulate_taylor_all_terms`): DOP853 for those.
+        MethodKind::Taylor if cyl.coeffs.extended => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Taylor => run_transient_taylor(cyl, settings, ws, sampler),
     };
     match (result, eigen_error) {

@@ -382,12 +382,15 @@ pub fn friction_band(c: &Coeffs<f64>) -> f64 {
 /// [`friction_band`]), g = x, x − S (the end stops' contact), and, in
 /// contact at the lower or upper stop, g = −K_s x − D_s v or −K_s (x − S) − D_s v (release).
 /// Returns the first τ in (0, `h`] where one of them changes sign from its sign just after
-/// τ = 0, or `None`. Sampled at 16 points of the interval, then bisected to 1e-15 of h:
-/// a double crossing between two samples (a grazing contact) is not seen.
+/// τ = 0, or `None`. Sampled at 16 points of the interval, then bisected to 1e-15 of h; a
+/// grazing crossing (in and out between two samples) is found at the extremum of g between
+/// them (where g' changes sign). Not seen: two extrema of g between two samples.
 pub fn first_switch(c: &Coeffs<f64>, s: &Series<4>, h: f64) -> Option<f64> {
-    let poly = |i: usize, tau: f64| -> f64 { crate::ode::taylor::horner(s, i, tau) };
+    // Each switching function with its derivative in τ, from the series.
+    let poly = |i: usize, tau: f64| -> (f64, f64) { crate::ode::taylor::horner_d(s, i, tau) };
     let (ks, ds, stroke) = (c.stop_stiffness, c.stop_damping, c.stroke);
-    let mut gs: Vec<Box<dyn Fn(f64) -> f64 + '_>> = Vec::new();
+    type G<'a> = Box<dyn Fn(f64) -> (f64, f64) + 'a>;
+    let mut gs: Vec<G<'_>> = Vec::new();
     if c.terms.friction && c.friction_pressure > 0.0 {
         gs.push(Box::new(move |t| poly(2, t)));
         gs.push(Box::new(move |t| poly(3, t)));
@@ -396,14 +399,27 @@ pub fn first_switch(c: &Coeffs<f64>, s: &Series<4>, h: f64) -> Option<f64> {
         // The velocity band of the friction's steep part (see `friction_band`): entering it
         // (or leaving it) is a switch.
         let band = friction_band(c);
-        gs.push(Box::new(move |t| poly(1, t) - band));
-        gs.push(Box::new(move |t| poly(1, t) + band));
+        gs.push(Box::new(move |t| {
+            let (v, a) = poly(1, t);
+            (v - band, a)
+        }));
+        gs.push(Box::new(move |t| {
+            let (v, a) = poly(1, t);
+            (v + band, a)
+        }));
     }
     if c.terms.stops {
         gs.push(Box::new(move |t| poly(0, t)));
-        gs.push(Box::new(move |t| poly(0, t) - stroke));
-        gs.push(Box::new(move |t| -(ks * poly(0, t)) - ds * poly(1, t)));
-        gs.push(Box::new(move |t| -(ks * (poly(0, t) - stroke)) - ds * poly(1, t)));
+        gs.push(Box::new(move |t| {
+            let (x, v) = poly(0, t);
+            (x - stroke, v)
+        }));
+        let release = move |t: f64, off: f64| {
+            let ((x, v), (_, a)) = (poly(0, t), poly(1, t));
+            (-(ks * (x - off)) - ds * v, -(ks * v) - ds * a)
+        };
+        gs.push(Box::new(move |t| release(t, 0.0)));
+        gs.push(Box::new(move |t| release(t, stroke)));
     }
     if gs.is_empty() || !(h > 0.0) {
         return None;
@@ -411,30 +427,54 @@ pub fn first_switch(c: &Coeffs<f64>, s: &Series<4>, h: f64) -> Option<f64> {
     const SAMPLES: usize = 16;
     let mut first: Option<f64> = None;
     for g in &gs {
-        // The sign just after τ = 0: of g(0), or where g(0) = 0 of g a little later.
-        let g0 = g(0.0);
-        let s0 = if g0 != 0.0 { g0.signum() } else { g(h * 1e-9).signum() };
-        let mut lo = 0.0;
+        // The sign just after τ = 0: of g(0), or where g(0) = 0 of g'(0) (then of g a little later).
+        let (g0, d0) = g(0.0);
+        let s0 = if g0 != 0.0 {
+            g0.signum()
+        } else if d0 != 0.0 {
+            d0.signum()
+        } else {
+            g(h * 1e-9).0.signum()
+        };
+        let other = |x: f64| x.signum() != s0 && x != 0.0;
+        let (mut lo, mut dlo) = (0.0, d0);
         for m in 1..=SAMPLES {
-            let t = h * m as f64 / SAMPLES as f64;
             if first.is_some_and(|f| lo >= f) {
                 break;
             }
-            let gt = g(t);
-            if gt.signum() != s0 && gt != 0.0 || gt == 0.0 && m == SAMPLES {
+            let t = h * m as f64 / SAMPLES as f64;
+            let (gt, dt) = g(t);
+            // A crossing between the samples: a sign change, or (a grazing contact: in and out
+            // between two samples) an extremum of g of the other sign, found where g' = 0.
+            let mut hi = if other(gt) { Some(t) } else { None };
+            if hi.is_none() && dlo.signum() != dt.signum() && dlo != 0.0 {
                 let (mut a, mut b) = (lo, t);
                 while b - a > 1e-15 * h {
                     let mid = 0.5 * (a + b);
-                    if g(mid).signum() == s0 && g(mid) != 0.0 {
+                    if g(mid).1.signum() == dlo.signum() {
                         a = mid;
                     } else {
                         b = mid;
                     }
                 }
+                if other(g(b).0) {
+                    hi = Some(b);
+                }
+            }
+            if let Some(t_hi) = hi {
+                let (mut a, mut b) = (lo, t_hi);
+                while b - a > 1e-15 * h {
+                    let mid = 0.5 * (a + b);
+                    if other(g(mid).0) {
+                        b = mid;
+                    } else {
+                        a = mid;
+                    }
+                }
                 first = Some(first.map_or(b, |f: f64| f.min(b)));
                 break;
             }
-            lo = t;
+            (lo, dlo) = (t, dt);
         }
     }
     first

@@ -89,10 +89,24 @@ pub struct Sampler<'a> {
 /// chamber volume reaching zero, an eigen failure) is reported in `status` and `message`; the
 /// measured columns are then NaN.
 pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
+    simulate_by(cyl, settings, ws, sampler, false)
+}
+
+/// [`simulate_with`] by the Taylor series whatever the terms (`settings.method` is ignored):
+/// a case with extension terms takes the series of the one right-hand side by Taylor-mode AD
+/// (`model::physics::jet`), with its switches. Not what `method = "taylor"` runs for such a
+/// case (DOP853): today the jet costs about 15x DOP853's CPU per transient (docs/MODEL.md).
+pub fn simulate_taylor_all_terms(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
+    simulate_by(cyl, settings, ws, sampler, true)
+}
+
+fn simulate_by(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>, jet: bool) -> RunOutput {
     let (result, stats) = match settings.method {
+        _ if jet => run_transient_taylor(cyl, settings, ws, sampler),
         MethodKind::Dopri5 => run_transient::<Dopri5<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Dop853 => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
-        // The extension terms have no Taylor expansion: DOP853 for those.
+        // The jet series of the extension terms costs more than DOP853 (see
+        // `simulate_taylor_all_terms`): DOP853 for those.
         MethodKind::Taylor if cyl.coeffs.extended => run_transient::<Dop853<N_STATE>>(cyl, settings, ws, sampler),
         MethodKind::Taylor => return batch::simulate_taylor_single(cyl, settings, ws, sampler),
     };
@@ -149,6 +163,33 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
                 tracker.observe(step, extrema);
                 let t1 = step.data.t1;
                 sample_step(&mut k, dt, t1, |t| step.dense(t), sink);
+                Ok(())
+            })
+        }
+    };
+    let (end, stats) = result;
+    (end.map(|_| tracker), stats)
+}
+
+/// [`run_transient`] with the Taylor-series method (extension terms: `Cylinder`'s jet series).
+fn run_transient_taylor(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
+    let opts = settings.options();
+    let y0 = cyl.initial_state();
+    let (bp, nbp) = cyl.breakpoints();
+    ws.extrema.clear();
+    let mut tracker = Tracker::new(cyl.inputs.t_move, &y0, cyl.terms());
+    let extrema = &mut ws.extrema;
+    let result = match sampler {
+        None => integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
+            tracker.observe(step, extrema);
+            Ok(())
+        }),
+        Some(Sampler { dt, sink }) => {
+            sink(0.0, &y0);
+            let mut k: u64 = 1;
+            integrate_taylor(cyl, y0, &bp[..nbp], &opts, &mut |step: &mut TaylorStep<'_, Cylinder, N_STATE>| {
+                tracker.observe(step, extrema);
+                sample_step(&mut k, dt, step.data.t1, |t| step.dense(t), sink);
                 Ok(())
             })
         }

@@ -278,3 +278,30 @@ fn statrs_free_erfc(x: f64) -> f64 {
         2.0 - r
     }
 }
+
+/// Issue 20, defect 1: the randomized-QMC intervals (R = 8 independent scrambles, Student t)
+/// cover the analytic indices at their nominal level, and their width is the actual error.
+/// 40 seeds × (6 Ishigami + 16 G) intervals at N = 1024. The pooled coverage of 40 × k
+/// intervals has a binomial sd of about sqrt(0.95 · 0.05 / 240) = 1.4 % for Ishigami (less for
+/// G); intervals of one seed are correlated, so the band is ±5 % around 0.95 ([0.90, 0.995]),
+/// and the per-index coverage (40 seeds, sd 3.4 %) must reach 0.8. The full measurement (200
+/// seeds, N = 256 … 8192) is `cargo run --release --example coverage`; docs/MODEL.md.
+#[test]
+fn rqmc_intervals_cover_at_nominal_level() {
+    use hydrosweep::sensitivity::coverage::{measure, TestFunction};
+    let z = 1.959963984540054;
+    for f in [TestFunction::Ishigami, TestFunction::g8()] {
+        let c = measure(&f, 1024, 8, 40, 0.95).unwrap();
+        let (cov, ratio) = (c.pooled(), c.mean_width_ratio(z));
+        eprintln!("{}: pooled coverage {cov:.3}, half-width / (1.96 rmse) {ratio:.2}", c.function);
+        assert!((0.90..=0.995).contains(&cov), "{}: coverage {cov}", c.function);
+        assert!((0.7..=1.5).contains(&ratio), "{}: width ratio {ratio}", c.function);
+        for ic in &c.per_index {
+            assert!(ic.coverage >= 0.8, "{} {} x{}: {ic:?}", c.function, ic.index, ic.factor + 1);
+        }
+        // The single-scramble bootstrap (R = 1) fails this: it treats the Sobol' points as
+        // independent and its intervals are several times the error (issue 20).
+        let boot = measure(&f, 1024, 1, 40, 0.95).unwrap();
+        assert!(boot.mean_width_ratio(z) > 2.0, "{}: bootstrap width ratio {}", c.function, boot.mean_width_ratio(z));
+    }
+}

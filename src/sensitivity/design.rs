@@ -84,20 +84,34 @@ fn out_of_range(id: u64, len: u64) -> SensitivityError {
 // Saltelli / Sobol'
 // ---------------------------------------------------------------------------------------------
 
-/// Block layout of a Saltelli design: D factors, with or without the BA rows.
+/// Block layout of a Saltelli design: D factors, with or without the BA rows, and R
+/// independently scrambled replicates.
 ///
 /// Base point `j` owns rows `j·step .. (j+1)·step`, in the order
 /// `A_j, AB_j,1 … AB_j,D, [BA_j,1 … BA_j,D], B_j` (SALib's `sobol.sample`), with
-/// `step = 2D + 2` (second order) or `D + 2`.
+/// `step = 2D + 2` (second order) or `D + 2`. Base point `j` belongs to replicate `j mod R`
+/// (see [`SobolDesign`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct SaltelliLayout {
     /// Number of factors D.
     pub d: usize,
     /// Whether the BA rows (second-order indices) are present.
     pub second_order: bool,
+    /// Independently scrambled replicates R (1: one scrambled sequence).
+    pub replicates: usize,
 }
 
 impl SaltelliLayout {
+    /// The layout of `d` factors with one scrambled sequence (R = 1).
+    pub fn single(d: usize, second_order: bool) -> Self {
+        SaltelliLayout { d, second_order, replicates: 1 }
+    }
+
+    /// The replicate of base point `j`: `j mod R`.
+    pub fn replicate(&self, j: usize) -> usize {
+        j % self.replicates.max(1)
+    }
+
     /// Rows per base point.
     pub fn step(&self) -> usize {
         if self.second_order {
@@ -143,24 +157,55 @@ impl SaltelliLayout {
     }
 }
 
-/// A Saltelli design on a scrambled Sobol' sequence of dimension 2D (A = first D columns,
-/// B = last D columns of point j), as SALib 1.5+'s `SALib.sample.sobol.sample`.
+/// A Saltelli design on scrambled Sobol' sequences of dimension 2D (A = first D columns,
+/// B = last D columns of a point), as SALib 1.5+'s `SALib.sample.sobol.sample`.
 ///
-/// Prefix-stable: the sequence does not depend on `n`, so the design with `2n` base points
-/// starts with the `n` design, row for row (same `run_id`, same coordinates); growing `n`
-/// keeps every earlier run.
+/// **Replicates (randomized QMC).** The N base points are split over R independently
+/// scrambled sequences (R a power of two dividing N): base point `j` is point `j div R` of
+/// replicate `r = j mod R`. Replicate 0 is scrambled with `seed` itself (so R = 1 is the
+/// single-sequence design), replicate r ≥ 1 with a seed mixed from (`seed`, r). Each
+/// replicate's N/R points are the first N/R points of its own sequence, a (t, m, 2D)-net,
+/// and the replicates are independent, which is what the interval of [`super::sobol_indices`]
+/// is made of.
+///
+/// Prefix-stable: the sequences do not depend on `n`, so the design with `2n` base points
+/// starts with the `n` design, row for row (same `run_id`, same coordinates): the first `n`
+/// base points of the `2n` design are the first `n/R` points of every replicate. Growing `n`
+/// (same R) keeps every earlier run.
 #[derive(Debug, Clone)]
 pub struct SobolDesign {
     layout: SaltelliLayout,
     n: u64,
     seed: u64,
-    seq: SobolSequence,
+    seqs: Vec<SobolSequence>,
+}
+
+const TAG_REPLICATE: u64 = 0x5245_504C_4943_0001;
+
+/// The scrambling seed of replicate `r` of a design seeded `seed` (`seed` itself for r = 0).
+pub fn replicate_seed(seed: u64, r: u64) -> u64 {
+    if r == 0 {
+        seed
+    } else {
+        stream(seed, TAG_REPLICATE, r).next_u64()
+    }
 }
 
 impl SobolDesign {
     /// `n` base points (a power of two: every prefix N/2^k is then a (t, m, 2D)-net) for `d`
     /// factors.
     pub fn new(d: usize, n: u64, second_order: bool, seed: u64) -> Result<Self, SensitivityError> {
+        Self::with_replicates(d, n, second_order, seed, 1)
+    }
+
+    /// `n` base points over `replicates` independently scrambled sequences (R a power of
+    /// two, 1 ≤ R ≤ n).
+    pub fn with_replicates(d: usize, n: u64, second_order: bool, seed: u64, replicates: u64) -> Result<Self, SensitivityError> {
+        if !replicates.is_power_of_two() || replicates > n.max(1) {
+            return Err(SensitivityError::InvalidDesign {
+                reason: format!("Sobol' replicates = {replicates} must be a power of two no larger than n = {n}"),
+            });
+        }
         if d == 0 {
             return Err(SensitivityError::InvalidDesign { reason: "no factors".into() });
         }
@@ -169,19 +214,30 @@ impl SobolDesign {
                 reason: format!("Sobol' n = {n} must be a power of two"),
             });
         }
-        let seq = SobolSequence::new(2 * d, seed)?;
-        let layout = SaltelliLayout { d, second_order };
+        let seqs = (0..replicates).map(|r| SobolSequence::new(2 * d, replicate_seed(seed, r))).collect::<Result<Vec<_>, _>>()?;
+        let layout = SaltelliLayout { d, second_order, replicates: replicates as usize };
         if n.checked_mul(layout.step() as u64).is_none() {
             return Err(SensitivityError::InvalidDesign { reason: format!("n = {n} too large") });
         }
-        Ok(SobolDesign { layout, n, seed, seq })
+        Ok(SobolDesign { layout, n, seed, seqs })
+    }
+
+    /// Independently scrambled replicates R.
+    pub fn replicates(&self) -> u64 {
+        self.seqs.len() as u64
+    }
+
+    /// Unit point of base point `j` (2D coordinates: A then B) into `x`.
+    fn point(&self, j: u64, x: &mut [f64]) {
+        let r = self.seqs.len() as u64;
+        self.seqs[(j % r) as usize].point(j / r, x);
     }
 
     /// The same design with `n` base points (a larger power of two extends it).
     pub fn with_n(&self, n: u64) -> Result<Self, SensitivityError> {
-        if !n.is_power_of_two() {
+        if !n.is_power_of_two() || n < self.replicates() {
             return Err(SensitivityError::InvalidDesign {
-                reason: format!("Sobol' n = {n} must be a power of two"),
+                reason: format!("Sobol' n = {n} must be a power of two, at least replicates = {}", self.replicates()),
             });
         }
         Ok(SobolDesign { n, ..self.clone() })
@@ -226,7 +282,7 @@ impl SobolDesign {
     pub fn base_point(&self, j: u64) -> (Vec<f64>, Vec<f64>) {
         let d = self.layout.d;
         let mut x = vec![0.0; 2 * d];
-        self.seq.point(j, &mut x);
+        self.point(j, &mut x);
         let b = x.split_off(d);
         (x, b)
     }
@@ -253,7 +309,7 @@ impl SobolDesign {
             heap = vec![0.0; 2 * d];
             &mut heap
         };
-        self.seq.point(meta.sample, ab);
+        self.point(meta.sample, ab);
         let (a, b) = ab.split_at(d);
         let out = &mut unit[..d];
         match (meta.matrix, meta.factor) {

@@ -91,6 +91,21 @@ impl Estimate {
         }
     }
 
+    /// The randomized-QMC interval: `value ± t · sd(reps) / √R` with Student's t quantile of
+    /// R − 1 degrees of freedom at (1 + level)/2, `reps` the estimates of the R independent
+    /// replicates (NaN with fewer than 2).
+    fn from_replicates(value: f64, reps: &[f64], opts: &BootstrapOptions) -> Self {
+        let r = reps.len();
+        if r < 2 || reps.iter().any(|x| !x.is_finite()) {
+            return Estimate { value, conf: f64::NAN, lo: f64::NAN, hi: f64::NAN };
+        }
+        let rf = r as f64;
+        let mean = reps.iter().sum::<f64>() / rf;
+        let var = reps.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (rf - 1.0);
+        let conf = student_t_ppf(0.5 + opts.conf_level / 2.0, rf - 1.0) * (var / rf).sqrt();
+        Estimate { value, conf, lo: value - conf, hi: value + conf }
+    }
+
     fn exact(value: f64) -> Self {
         Estimate { value, conf: 0.0, lo: value, hi: value }
     }
@@ -104,6 +119,12 @@ impl Estimate {
     pub fn percentile_covers(&self, x: f64) -> bool {
         self.lo <= x && x <= self.hi
     }
+}
+
+/// Student's t quantile at probability `p` with `dof` degrees of freedom.
+pub fn student_t_ppf(p: f64, dof: f64) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    StudentsT::new(0.0, 1.0, dof).expect("dof > 0").inverse_cdf(p)
 }
 
 /// Quantile `q` of sorted data by linear interpolation (numpy's default method).
@@ -271,8 +292,16 @@ fn resample_indices(rng: &mut SplitMix64, m: usize) -> Vec<usize> {
 /// 4. ST_i = mean((f_A − f_ABi)²) / (2V) (Jansen 1999);
 /// 5. S_ij = mean(f_BAi f_ABj − f_A f_B) / V − S1_i − S1_j (Saltelli 2002).
 ///
-/// Each bootstrap resample redraws N_used base points with replacement and recomputes 2–5
-/// on them (V included), as SALib does.
+/// **Intervals.** With R ≥ 2 replicates ([`SaltelliLayout::replicates`], independently
+/// scrambled sequences) the interval is randomized-QMC: 2–5 are evaluated on each replicate's
+/// used base points alone (V included), and the half-width is `t_{R−1} · sd / √R` of those R
+/// estimates (Student's t at (1 + level)/2, `lo`/`hi` = value ∓ conf), centred on the pooled
+/// estimate above. Its coverage is measured in `examples/coverage.rs` (see docs/MODEL.md).
+/// With R = 1 (one scrambled sequence) the interval is SALib's bootstrap: each resample
+/// redraws N_used base points with replacement and recomputes 2–5 on them (V included). The
+/// bootstrap assumes independent points; on a scrambled Sobol' sequence it overstates the
+/// error many times over (the points are far more even than independent draws), so it is
+/// kept only for compatibility and for independent samples.
 pub fn sobol_indices(
     output: &str,
     layout: SaltelliLayout,
@@ -344,26 +373,44 @@ pub fn sobol_indices(
         }
     }
     let point = data.estimate(m, |k| k);
-    let boots: Vec<Raw> = (0..opts.resamples as u64)
-        .into_par_iter()
-        .map(|b| {
-            let idx = resample_indices(&mut stream(opts.seed, TAG_SOBOL_BOOT, b), m);
-            data.estimate(m, |k| idx[k])
-        })
-        .collect();
-    let collect = |value: f64, pick: &dyn Fn(&Raw) -> f64| {
-        let mut bs: Vec<f64> = boots.iter().map(pick).collect();
-        Estimate::from_boot(value, &mut bs, opts)
-    };
-    let s1 = (0..d).map(|i| collect(point.s1[i], &|r| r.s1[i])).collect();
-    let st = (0..d).map(|i| collect(point.st[i], &|r| r.st[i])).collect();
-    let s2 = (0..np)
-        .map(|p| PairEstimate {
-            i: pair_list[p].0,
-            j: pair_list[p].1,
-            estimate: collect(point.s2[p], &|r| r.s2[p]),
-        })
-        .collect();
+    let (s1, st, s2);
+    if layout.replicates >= 2 {
+        // Randomized QMC: the estimators on each replicate's used base points (standardised
+        // as the whole, V recomputed per replicate), their spread over the R replicates.
+        let reps: Vec<Raw> = (0..layout.replicates)
+            .into_par_iter()
+            .filter_map(|r| {
+                let idx: Vec<usize> = (0..m).filter(|&k| layout.replicate(kept[k]) == r).collect();
+                (!idx.is_empty()).then(|| data.estimate(idx.len(), |k| idx[k]))
+            })
+            .collect();
+        let collect = |value: f64, pick: &dyn Fn(&Raw) -> f64| {
+            let v: Vec<f64> = reps.iter().map(pick).collect();
+            Estimate::from_replicates(value, &v, opts)
+        };
+        s1 = (0..d).map(|i| collect(point.s1[i], &|r| r.s1[i])).collect();
+        st = (0..d).map(|i| collect(point.st[i], &|r| r.st[i])).collect();
+        s2 = (0..np)
+            .map(|p| PairEstimate { i: pair_list[p].0, j: pair_list[p].1, estimate: collect(point.s2[p], &|r| r.s2[p]) })
+            .collect();
+    } else {
+        let boots: Vec<Raw> = (0..opts.resamples as u64)
+            .into_par_iter()
+            .map(|b| {
+                let idx = resample_indices(&mut stream(opts.seed, TAG_SOBOL_BOOT, b), m);
+                data.estimate(m, |k| idx[k])
+            })
+            .collect();
+        let collect = |value: f64, pick: &dyn Fn(&Raw) -> f64| {
+            let mut bs: Vec<f64> = boots.iter().map(pick).collect();
+            Estimate::from_boot(value, &mut bs, opts)
+        };
+        s1 = (0..d).map(|i| collect(point.s1[i], &|r| r.s1[i])).collect();
+        st = (0..d).map(|i| collect(point.st[i], &|r| r.st[i])).collect();
+        s2 = (0..np)
+            .map(|p| PairEstimate { i: pair_list[p].0, j: pair_list[p].1, estimate: collect(point.s2[p], &|r| r.s2[p]) })
+            .collect();
+    }
     Ok(SobolIndices { output: output.to_string(), n, n_used: m, constant: false, s1, st, s2 })
 }
 

@@ -40,6 +40,7 @@
 
 #![warn(missing_docs)]
 
+pub mod coverage;
 pub mod design;
 pub mod dist;
 pub mod estimate;
@@ -47,12 +48,12 @@ mod rng;
 pub mod sobol_seq;
 
 pub use design::{
-    LocalDesign, LocalRow, Matrix, MorrisDesign, Row, RowMeta, SaltelliLayout, Side, SobolDesign,
+    replicate_seed, LocalDesign, LocalRow, Matrix, MorrisDesign, Row, RowMeta, SaltelliLayout, Side, SobolDesign,
     Trajectory, DEFAULT_LOCAL_STEP,
 };
 pub use dist::{Dist, Factor, FactorValue, Support};
 pub use estimate::{
-    local_elasticities, morris_indices, sobol_convergence, sobol_indices, BootstrapOptions,
+    local_elasticities, morris_indices, sobol_convergence, sobol_indices, student_t_ppf, BootstrapOptions,
     Estimate, LocalSensitivity, MorrisIndices, PairEstimate, SobolIndices,
 };
 pub use sobol_seq::{SobolSequence, MAX_DIMS};

@@ -50,7 +50,7 @@ impl SensitivityDesign {
         let d = sa.factors.len();
         let base = spec.base_params();
         let design = match &sa.method {
-            SaMethod::Sobol { n, second_order, seed } => SaDesign::Sobol(SobolDesign::new(d, *n, *second_order, *seed).map_err(|e| at(e.to_string()))?),
+            SaMethod::Sobol { n, second_order, seed, replicates } => SaDesign::Sobol(SobolDesign::with_replicates(d, *n, *second_order, *seed, *replicates).map_err(|e| at(e.to_string()))?),
             SaMethod::Morris { r, levels, seed } => SaDesign::Morris(MorrisDesign::new(d, *r, *levels, *seed).map_err(|e| at(e.to_string()))?),
             SaMethod::Local { factors, step } => {
                 // The point is [base] over the model defaults, resolved.
@@ -250,12 +250,14 @@ impl Design for SensitivityDesign {
         let _ = match &self.design {
             SaDesign::Sobol(s) => writeln!(
                 out,
-                "runs: {} (sensitivity: sobol, n = {} base samples x {} runs per base point{}, seed {})",
+                "runs: {} (sensitivity: sobol, n = {} base samples x {} runs per base point{}, seed {}, {} replicates of {} points)",
                 thousands(total),
                 s.n(),
                 self.step(),
                 if s.second_order() { ", second order" } else { "" },
-                s.seed()
+                s.seed(),
+                s.replicates(),
+                s.n() / s.replicates()
             ),
             SaDesign::Morris(m) => writeln!(
                 out,

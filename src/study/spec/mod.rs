@@ -299,6 +299,10 @@ impl ModelKind {
     }
 }
 
+/// Default `[sensitivity] replicates` of a Sobol' design (see sweeps/README.md): 8 independent
+/// scrambles, whose Student-t interval covers at its nominal level (docs/MODEL.md, coverage).
+pub const DEFAULT_REPLICATES: u64 = 8;
+
 /// The sampling method of `[sensitivity]`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SaMethod {
@@ -310,6 +314,9 @@ pub enum SaMethod {
         second_order: bool,
         /// Seed of the scrambling.
         seed: u64,
+        /// Independently scrambled replicates R (a power of 2, at most n; default
+        /// [`DEFAULT_REPLICATES`]): the intervals come from their spread.
+        replicates: u64,
     },
     /// Morris' elementary-effects screening.
     Morris {
@@ -396,8 +403,12 @@ impl Spec {
             }
         }
         if let Some(sa) = &self.sensitivity {
+            // One scrambled sequence (replicates = 1) keeps the text of the specs written before
+            // replicates existed, so their datasets keep their identity.
+            let reps = |r: u64| if r == 1 { String::new() } else { format!(", replicates: {r}") };
             let method = match (&sa.method, without_n) {
-                (SaMethod::Sobol { second_order, seed, .. }, true) => format!("Sobol {{ second_order: {second_order}, seed: {seed} }}"),
+                (SaMethod::Sobol { second_order, seed, replicates, .. }, true) => format!("Sobol {{ second_order: {second_order}, seed: {seed}{} }}", reps(*replicates)),
+                (SaMethod::Sobol { n, second_order, seed, replicates }, false) => format!("Sobol {{ n: {n}, second_order: {second_order}, seed: {seed}{} }}", reps(*replicates)),
                 (m, _) => format!("{m:?}"),
             };
             let _ = writeln!(c, "sensitivity {method}");

@@ -1,7 +1,7 @@
 //! The TOML reader of a spec: spans to lines, strict key checking, and every value validated
 //! where it is written, so each error names file:line and the dotted key.
 
-use super::{Axis, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, Setting, Spec, SpecError};
+use super::{Axis, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, DEFAULT_REPLICATES, Setting, Spec, SpecError};
 use crate::sensitivity::{Dist, Factor, FactorValue, DEFAULT_LOCAL_STEP};
 use crate::model::params::{key_spec, suggest, KeyKind};
 use crate::model::{Oil, OilCatalog, ParamError, Params, Value, BUILTIN_OILS};
@@ -700,7 +700,7 @@ impl<'t> Parser<'t> {
         };
         let m = self.string("sensitivity.method", mv)?;
         let allowed: &[&str] = match m.as_str() {
-            "sobol" => &["method", "n", "second_order", "seed"],
+            "sobol" => &["method", "n", "second_order", "seed", "replicates"],
             "morris" => &["method", "r", "levels", "seed"],
             "local" => &["method", "factors", "step"],
             other => {
@@ -731,7 +731,22 @@ impl<'t> Parser<'t> {
                     Some((_, v)) => self.boolean("sensitivity.second_order", v)?,
                     None => true,
                 };
-                SaMethod::Sobol { n, second_order, seed }
+                let replicates = match get("replicates") {
+                    Some((_, v)) => {
+                        let r = self.uint("sensitivity.replicates", v, 1, 1 << 30)?;
+                        if !r.is_power_of_two() || r > n {
+                            return Err(self.err_at(v.span().start, "sensitivity.replicates".to_string(), format!("{r} is outside the allowed range: a power of 2 from 1 to n = {n} (each replicate gets n / replicates base points)")));
+                        }
+                        r
+                    }
+                    None => {
+                        if n < DEFAULT_REPLICATES {
+                            return Err(self.err_at(nv.span().start, "sensitivity.n".to_string(), format!("{n} is below the default replicates = {DEFAULT_REPLICATES} (independent scrambles, each with n / replicates base points): use n >= {DEFAULT_REPLICATES} or set replicates (a power of 2 up to n)")));
+                        }
+                        DEFAULT_REPLICATES
+                    }
+                };
+                SaMethod::Sobol { n, second_order, seed, replicates }
             }
             "morris" => {
                 let Some((_, rv)) = get("r") else {

@@ -272,3 +272,53 @@ fn sensitivity_sweeps_are_valid_plans() {
     }
     assert_eq!(n, 5);
 }
+
+const FAILURE_CASE: &str = r#"
+name = "failure-case"
+
+[base]
+direction = "hoist"
+
+[solver]
+max_steps = 124
+
+[sensitivity]
+method = "sobol"
+n = 512
+second_order = false
+seed = 3
+
+[factors]
+H = { uniform = [0.5, 9.5] }
+bore = { uniform = [0.26, 0.34] }
+t_end = { uniform = [8.0, 9.5] }
+"#;
+
+/// Issue 20, defect 2: failed transients (max_steps = 124) no longer cost the linear outputs
+/// their base points: S1 of k_hyd (and f_d_lin) is that of the failure-free study, within its
+/// interval, while the measured outputs that are NaN drop their base points with a warning
+/// that says dropping can bias.
+#[test]
+fn failed_runs_do_not_bias_outputs_that_exist() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fail = run_spec(tmp.path(), "fail", FAILURE_CASE);
+    let ok = run_spec(tmp.path(), "ok", &FAILURE_CASE.replace("max_steps = 124", ""));
+    let outs = ["--outputs", "k_hyd,f_d_lin,x_amplitude"];
+    let (vf, errf) = analyze_json(&fail, &outs);
+    let (vo, _) = analyze_json(&ok, &outs);
+    assert!(f(&vf["failed_runs"]) > 100.0, "the failure case fails runs: {}", vf["failed_runs"]);
+    assert_eq!(vo["failed_runs"], 0);
+    for out in ["k_hyd", "f_d_lin"] {
+        let o = vf["outputs"].as_array().unwrap().iter().find(|o| o["output"] == out).unwrap();
+        assert_eq!(o["n_used"], 512, "{out} keeps every base point");
+        for fac in ["H", "bore", "t_end"] {
+            let (a, b) = (index(&vf, out, "S1", fac, None), index(&vo, out, "S1", fac, None));
+            let (lo, hi) = (f(&b["conf_low"]), f(&b["conf_high"]));
+            assert!(lo <= f(&a["value"]) && f(&a["value"]) <= hi, "{out} S1 {fac}: {} outside [{lo}, {hi}]", a["value"]);
+        }
+    }
+    let xa = vf["outputs"].as_array().unwrap().iter().find(|o| o["output"] == "x_amplitude").unwrap();
+    assert!(f(&xa["n_used"]) < 500.0, "x_amplitude is NaN where the transient failed");
+    assert!(errf.contains("x_amplitude") && errf.contains("biase"), "warning: {errf}");
+    assert!(!errf.contains("`k_hyd`") && !errf.contains("k_hyd,"), "no drop warning for k_hyd: {errf}");
+}

@@ -42,10 +42,12 @@ impl Runs {
         self.run_id.is_empty()
     }
 
-    /// Column `name` with failed rows set to NaN.
+    /// Column `name` as stored (null as NaN). A failed run keeps the columns it has: its
+    /// linear columns (k_hyd, f_d_lin, ...) are computed before the transient and are finite,
+    /// its measured columns are NaN. An estimator uses every row where the output is finite,
+    /// so a failed transient does not cost the linear outputs any base point (issue 20).
     pub fn output(&self, name: &str) -> Option<Vec<f64>> {
-        let col = self.columns.get(name)?;
-        Some(col.iter().zip(&self.ok).map(|(&v, &ok)| if ok { v } else { f64::NAN }).collect())
+        self.columns.get(name).cloned()
     }
 }
 

@@ -139,6 +139,9 @@ pub struct Report {
     pub model: String,
     /// `sobol`, `morris` or `local`.
     pub method: &'static str,
+    /// Sobol': independently scrambled replicates R of the design (intervals from their
+    /// spread when R ≥ 2, else the bootstrap); 0 for other methods.
+    pub replicates: u64,
     /// Rows analysed.
     pub runs: u64,
     /// Rows whose status is not `ok`.
@@ -188,7 +191,7 @@ impl Report {
             .collect();
         let doc = serde_json::json!({
             "dataset": self.dataset, "spec_name": self.spec_name, "model": self.model,
-            "method": self.method, "runs": self.runs, "failed_runs": self.failed_runs,
+            "method": self.method, "replicates": self.replicates, "runs": self.runs, "failed_runs": self.failed_runs,
             "factors": self.factors, "options": self.options, "outputs": outputs,
             "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
             "warnings": self.warnings, "files": self.files,
@@ -212,7 +215,15 @@ impl Report {
             self.runs,
             self.failed_runs
         );
-        if self.method != "local" {
+        if self.method == "sobol" && self.replicates >= 2 {
+            let _ = writeln!(
+                s,
+                "intervals: {}% over {} independently scrambled replicates (Student t with {} degrees of freedom; [lo, hi] = value ± conf)",
+                o.conf_level * 100.0,
+                self.replicates,
+                self.replicates - 1
+            );
+        } else if self.method != "local" {
             let _ = writeln!(
                 s,
                 "bootstrap: {} resamples, {}% intervals (± is the normal half-width, [lo, hi] the percentile bounds), seed {}",
@@ -378,6 +389,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     })?;
     let mut spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
     spec.allow_implausible = true; // accepted when the dataset was written
+    let legacy = legacy_single_scramble(&mut spec, &m.plan_sha256);
     let plan = crate::study::Plan::new(spec, true)?;
     let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
     let factors = sens.factor_names();
@@ -425,6 +437,10 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         spec_name: m.spec_name.clone(),
         model: model.to_string(),
         method: design.method(),
+        replicates: match design {
+            DesignRef::Sobol(d) => d.replicates(),
+            _ => 0,
+        },
         runs: runs.len() as u64,
         failed_runs: runs.ok.iter().filter(|ok| !**ok).count() as u64,
         factors: factors.clone(),
@@ -435,6 +451,14 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         explicit_outputs: opts.outputs.is_some(),
         files: Vec::new(),
     };
+    if legacy {
+        report.warnings.push(
+            "this Sobol' dataset was written before replicates existed: one scrambled sequence (replicates = 1), so its \
+             intervals are SALib's bootstrap, which treats the quasi-random points as independent and overstates the error \
+             (often several times); rerun with the current spec (replicates = 8 by default) for intervals that mean their level"
+                .to_string(),
+        );
+    }
     // Outputs with the same dropped share (typically: every output loses the base points of
     // the failed runs) share one warning line.
     let mut dropped: Vec<((usize, usize, &'static str), Vec<String>)> = Vec::new();
@@ -460,8 +484,21 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     }
     for ((used, n, unit), outs) in dropped {
         let which = if outs.len() == 1 { format!("output `{}`", outs[0]) } else { format!("outputs {}", outs.join(", ")) };
+        let y = &outputs.iter().find(|(o, _)| *o == outs[0]).expect("an analysed output").1;
+        let bias = match design {
+            DesignRef::Sobol(d) => match failure_dependence(d, y, &factors) {
+                Some(why) => format!(
+                    "; the dropped base points depend on the factors ({why}), so these indices describe only the region where \
+                     the output exists and are biased against the full ranges"
+                ),
+                None => "; no dependence of the dropped base points on any factor is detectable (|z| < 4), but dropping rows \
+                         biases the indices whenever the failure region depends on the factors"
+                    .to_string(),
+            },
+            _ => "; dropping rows biases the indices whenever the failure region depends on the factors".to_string(),
+        };
         report.warnings.push(format!(
-            "{which}: {} of {n} {unit} ({:.1} %) dropped for failed or NaN runs; {used} used",
+            "{which}: {} of {n} {unit} ({:.1} %) dropped for failed or NaN runs; {used} used{bias}",
             n - used,
             (n - used) as f64 / n as f64 * 100.0
         ));
@@ -485,6 +522,56 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         report.files.push(path);
     }
     Ok(report)
+}
+
+/// Whether the base points an output loses (any row non-finite) depend on the factors: for
+/// each factor, the mean unit coordinate of the dropped base points' A rows against ½, as a
+/// z-score (sd √(1/12 / k) for k dropped points). `Some` names the factors with |z| ≥ 4.
+fn failure_dependence(design: &crate::sensitivity::SobolDesign, y: &[f64], factors: &[String]) -> Option<String> {
+    let step = design.layout().step();
+    let dropped: Vec<u64> = (0..y.len() / step).filter(|&j| y[j * step..(j + 1) * step].iter().any(|v| !v.is_finite())).map(|j| j as u64).collect();
+    let k = dropped.len() as f64;
+    if dropped.is_empty() || dropped.len() * step == y.len() {
+        return None;
+    }
+    let d = factors.len();
+    let mut mean = vec![0.0; d];
+    for &j in &dropped {
+        let (a, _) = design.base_point(j);
+        for i in 0..d {
+            mean[i] += a[i] / k;
+        }
+    }
+    let sd = (1.0 / 12.0 / k).sqrt();
+    let hits: Vec<String> = (0..d)
+        .filter_map(|i| {
+            let z = (mean[i] - 0.5) / sd;
+            (z.abs() >= 4.0).then(|| format!("{}: mean unit coordinate {:.2} vs 0.5, z = {z:.1}", factors[i], mean[i]))
+        })
+        .collect();
+    (!hits.is_empty()).then(|| hits.join("; "))
+}
+
+/// A dataset written before `[sensitivity] replicates` existed has one scrambled sequence; its
+/// spec (without the key) now parses to the default replicates, a different design. When the
+/// manifest's plan sha256 is that of the spec with `replicates = 1`, take that design and
+/// return true.
+fn legacy_single_scramble(spec: &mut crate::study::Spec, manifest_plan_sha256: &str) -> bool {
+    use crate::study::spec::SaMethod;
+    if manifest_plan_sha256.is_empty() || spec.plan_sha256(false) == manifest_plan_sha256 {
+        return false;
+    }
+    let Some(sa) = spec.sensitivity.as_mut() else { return false };
+    let SaMethod::Sobol { replicates, .. } = &mut sa.method else { return false };
+    let before = *replicates;
+    *replicates = 1;
+    if spec.plan_sha256(false) == manifest_plan_sha256 {
+        return true;
+    }
+    if let Some(SaMethod::Sobol { replicates, .. }) = spec.sensitivity.as_mut().map(|s| &mut s.method) {
+        *replicates = before;
+    }
+    false
 }
 
 /// Every row's `sa_sample`, `sa_matrix` and `sa_factor` must be the design's: a dataset that

@@ -60,8 +60,9 @@ fn a_sobol_dataset_holds_the_design_in_salibs_order_with_its_provenance() {
         assert_eq!((factor[10 * j].as_str(), factor[10 * j + 9].as_str()), ("<null>", "<null>"));
         assert!(sample[10 * j..10 * j + 10].iter().all(|&s| s == j as u64));
     }
-    // The values are the design's: AB_i is A with column i from B, by the same inverse CDFs.
-    let design = SobolDesign::new(4, 8, true, 7).unwrap();
+    // The values are the design's: AB_i is A with column i from B, by the same inverse CDFs
+    // (the spec's default replicates = 8: base point j is point j div 8 of scramble j mod 8).
+    let design = SobolDesign::with_replicates(4, 8, true, 7, 8).unwrap();
     let h = Factor::new("H", Dist::Uniform { a: 0.5, b: 9.5 }).unwrap();
     let hs = f64s(&column(&out, "H"));
     for id in 0..80u64 {

@@ -302,7 +302,7 @@ mod tests {
 
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("indices.parquet");
-        super::super::table::write_indices(&p, &rows, "name = \"x\"", "abc", "{}").unwrap();
+        super::super::table::write_indices(&p, &rows, "name = \"x\"", "abc", "{}", &[]).unwrap();
         let f = std::fs::File::open(&p).unwrap();
         let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
         assert_eq!(b.metadata().file_metadata().num_rows(), 5);

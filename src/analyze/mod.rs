@@ -40,7 +40,7 @@ use std::path::{Path, PathBuf};
 pub const CYLINDER_OUTPUTS: &[&str] = &[
     "k_hyd", "f_n_lin", "f_d_lin", "zeta_lin", "eig1_re", "eig1_im", "eig2_re", "eig2_im", "eig3_re", "eig3_im",
     "x_stop", "f_sim", "zeta_sim", "x_amplitude", "x_center", "position_error", "t_settle", "v_max",
-    "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min",
+    "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min", "resonance_margin",
 ];
 
 /// Share of dropped base points above which a warning is given.
@@ -160,6 +160,9 @@ pub struct Report {
     pub explicit_outputs: bool,
     /// Files written.
     pub files: Vec<PathBuf>,
+    /// Outputs of an earlier `indices.parquet` (same dataset, same options) kept in the
+    /// files beside the ones analysed now.
+    pub kept: Vec<String>,
 }
 
 impl Report {
@@ -194,7 +197,7 @@ impl Report {
             "method": self.method, "replicates": self.replicates, "runs": self.runs, "failed_runs": self.failed_runs,
             "factors": self.factors, "options": self.options, "outputs": outputs,
             "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
-            "warnings": self.warnings, "files": self.files,
+            "warnings": self.warnings, "files": self.files, "kept_outputs": self.kept,
         });
         serde_json::to_string_pretty(&doc).expect("JSON of plain values") + "\n"
     }
@@ -236,11 +239,13 @@ impl Report {
         for (name, r) in &self.outputs {
             let (used, n, unit) = r.usage();
             let _ = writeln!(s);
-            let _ = writeln!(
-                s,
-                "== {name}: {used} of {n} {unit} used{}",
-                if r.constant() { " (constant output: every index is 0)" } else { "" }
-            );
+            if r.constant() {
+                // Nothing varies, so there is nothing to rank: the zeros in indices.parquet mean
+                // "no variance", not "no influence" (listed in its hydrosweep.constant_outputs).
+                let _ = writeln!(s, "== {name}: constant over the {used} of {n} {unit} used: no variance to apportion, not ranked");
+                continue;
+            }
+            let _ = writeln!(s, "== {name}: {used} of {n} {unit} used");
             match r {
                 OutputIndices::Sobol { indices, .. } => {
                     let mut order: Vec<usize> = (0..self.factors.len()).collect();
@@ -300,6 +305,9 @@ impl Report {
             let _ = writeln!(s);
             for f in &self.files {
                 let _ = writeln!(s, "wrote {}", f.display());
+            }
+            if !self.kept.is_empty() {
+                let _ = writeln!(s, "kept the earlier indices of {} (same dataset and options)", self.kept.join(", "));
             }
         }
         s
@@ -450,6 +458,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         warnings: Vec::new(),
         explicit_outputs: opts.outputs.is_some(),
         files: Vec::new(),
+        kept: Vec::new(),
     };
     if legacy {
         report.warnings.push(
@@ -510,18 +519,78 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     let out = dir.join(SENSITIVITY_DIR);
     std::fs::create_dir_all(&out).map_err(|e| DatasetError::io(&out, e))?;
     let opts_json = serde_json::to_string(&report.options).expect("JSON of plain values");
-    let rows = report.index_rows();
+    let mut rows = report.index_rows();
+    let mut conv: Vec<ConvergenceRow> = if report.method == "sobol" && report.options.convergence {
+        report.outputs.iter().flat_map(|(o, r)| estimate::convergence_rows(o, r, &report.factors)).collect()
+    } else {
+        Vec::new()
+    };
+    let mut constant: Vec<String> = report.outputs.iter().filter(|(_, r)| r.constant()).map(|(o, _)| o.clone()).collect();
     let path = out.join("indices.parquet");
-    table::write_indices(&path, &rows, &m.spec_toml, &m.spec_sha256, &opts_json)?;
+    let conv_path = out.join("convergence.parquet");
+    // An earlier analysis of the same dataset with the same options keeps the outputs not
+    // analysed now (`--outputs x` adds or refreshes x, it does not drop the others).
+    if path.is_file() {
+        match table::read_earlier(&path, &conv_path) {
+            Ok(e) if e.spec_sha256 == m.spec_sha256 && same_options(&e.options_json, &report.options) => {
+                let kept: Vec<String> = {
+                    let mut v: Vec<String> = Vec::new();
+                    for r in &e.indices {
+                        if !names.contains(&r.output) && !v.contains(&r.output) {
+                            v.push(r.output.clone());
+                        }
+                    }
+                    v
+                };
+                if !kept.is_empty() {
+                    let mut merged: Vec<IndexRow> = e.indices.into_iter().filter(|r| kept.contains(&r.output)).collect();
+                    merged.append(&mut rows);
+                    rows = merged;
+                    if !conv.is_empty() || report.method == "sobol" && report.options.convergence {
+                        let mut mc: Vec<ConvergenceRow> = e.convergence.into_iter().filter(|r| kept.contains(&r.output)).collect();
+                        mc.append(&mut conv);
+                        conv = mc;
+                    }
+                    let mut c: Vec<String> = e.constant_outputs.into_iter().filter(|o| kept.contains(o)).collect();
+                    c.append(&mut constant);
+                    constant = c;
+                    report.kept = kept;
+                }
+            }
+            Ok(e) => {
+                let outs: std::collections::BTreeSet<&str> = e.indices.iter().map(|r| r.output.as_str()).filter(|o| !names.iter().any(|n| n == o)).collect();
+                if !outs.is_empty() {
+                    report.warnings.push(format!(
+                        "{} held {} other output(s) ({}) from an analysis of {}; replaced, not merged",
+                        path.display(),
+                        outs.len(),
+                        outs.into_iter().collect::<Vec<_>>().join(", "),
+                        if e.spec_sha256 != m.spec_sha256 { "another spec (the dataset changed)" } else { "other options (--resamples, --conf, --seed or --no-convergence)" }
+                    ));
+                }
+            }
+            Err(err) => report.warnings.push(format!("{}: unreadable ({err}); replaced", path.display())),
+        }
+    }
+    table::write_indices(&path, &rows, &m.spec_toml, &m.spec_sha256, &opts_json, &constant)?;
     report.files.push(path);
     if report.method == "sobol" && report.options.convergence {
-        let conv: Vec<ConvergenceRow> =
-            report.outputs.iter().flat_map(|(o, r)| estimate::convergence_rows(o, r, &report.factors)).collect();
-        let path = out.join("convergence.parquet");
-        table::write_convergence(&path, &conv, &m.spec_toml, &m.spec_sha256, &opts_json)?;
-        report.files.push(path);
+        table::write_convergence(&conv_path, &conv, &m.spec_toml, &m.spec_sha256, &opts_json, &constant)?;
+        report.files.push(conv_path);
     }
     Ok(report)
+}
+
+/// Whether an earlier file's options JSON are `opts` (the outputs aside).
+fn same_options(earlier_json: &str, opts: &Options) -> bool {
+    let Ok(mut a) = serde_json::from_str::<serde_json::Value>(earlier_json) else { return false };
+    let mut b = serde_json::to_value(opts).expect("JSON of plain values");
+    for v in [&mut a, &mut b] {
+        if let Some(o) = v.as_object_mut() {
+            o.remove("outputs");
+        }
+    }
+    a == b
 }
 
 /// Whether the base points an output loses (any row non-finite) depend on the factors: for

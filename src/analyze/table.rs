@@ -69,14 +69,17 @@ pub fn convergence_schema() -> SchemaRef {
     ]))
 }
 
-fn metadata(spec_toml: &str, spec_sha256: &str, names: &[&str], options_json: &str) -> Vec<KeyValue> {
+fn metadata(spec_toml: &str, spec_sha256: &str, names: &[&str], options_json: &str, constant: &[String]) -> Vec<KeyValue> {
     let mut kv = file_metadata(Some(spec_toml), Some(spec_sha256), units(names));
     kv.push(KeyValue::new("hydrosweep.analyze".to_string(), options_json.to_string()));
+    kv.push(KeyValue::new("hydrosweep.constant_outputs".to_string(), serde_json::to_string(constant).expect("JSON of strings")));
     kv
 }
 
-/// Write `rows` as `path`, atomically.
-pub fn write_indices(path: &Path, rows: &[IndexRow], spec_toml: &str, spec_sha256: &str, options_json: &str) -> Result<(), DatasetError> {
+/// Write `rows` as `path`, atomically. `constant` (the outputs that were constant over their
+/// used rows, whose rows hold zeros that mean nothing) goes into the file's metadata as
+/// `hydrosweep.constant_outputs`, a JSON list.
+pub fn write_indices(path: &Path, rows: &[IndexRow], spec_toml: &str, spec_sha256: &str, options_json: &str, constant: &[String]) -> Result<(), DatasetError> {
     let schema = indices_schema();
     let f64s = |g: fn(&IndexRow) -> f64| -> ArrayRef { Arc::new(Float64Array::from_iter_values(rows.iter().map(g))) };
     let arrays: Vec<ArrayRef> = vec![
@@ -93,11 +96,11 @@ pub fn write_indices(path: &Path, rows: &[IndexRow], spec_toml: &str, spec_sha25
     ];
     let batch = RecordBatch::try_new(schema.clone(), arrays).expect("indices batch matches its schema");
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
-    write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json))
+    write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json, constant))
 }
 
-/// Write `rows` as `path`, atomically.
-pub fn write_convergence(path: &Path, rows: &[ConvergenceRow], spec_toml: &str, spec_sha256: &str, options_json: &str) -> Result<(), DatasetError> {
+/// Write `rows` as `path`, atomically (`constant` as in [`write_indices`]).
+pub fn write_convergence(path: &Path, rows: &[ConvergenceRow], spec_toml: &str, spec_sha256: &str, options_json: &str, constant: &[String]) -> Result<(), DatasetError> {
     let schema = convergence_schema();
     let arrays: Vec<ArrayRef> = vec![
         dict_array(rows.iter().map(|r| Some(r.output.as_str()))),
@@ -111,7 +114,7 @@ pub fn write_convergence(path: &Path, rows: &[ConvergenceRow], spec_toml: &str, 
     ];
     let batch = RecordBatch::try_new(schema.clone(), arrays).expect("convergence batch matches its schema");
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
-    write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json))
+    write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json, constant))
 }
 
 /// Write through a private temporary directory beside `path` (two `analyze` processes on the
@@ -121,4 +124,125 @@ fn write_atomic(path: &Path, schema: SchemaRef, batch: RecordBatch, metadata: Ve
     let tmp = tempfile::Builder::new().prefix(".analyze-").tempdir_in(dir).map_err(|e| DatasetError::io(dir, e))?;
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     write_parquet_via(&tmp.path().join(name), path, schema, &[batch], metadata)
+}
+
+/// An earlier `indices.parquet` or `convergence.parquet`, read back for merging.
+#[derive(Debug, Clone, Default)]
+pub struct Earlier {
+    /// The file's `hydrosweep.spec_sha256`.
+    pub spec_sha256: String,
+    /// The file's `hydrosweep.analyze` options JSON.
+    pub options_json: String,
+    /// The file's `hydrosweep.constant_outputs` (JSON list; empty when absent).
+    pub constant_outputs: Vec<String>,
+    /// Index rows (indices.parquet).
+    pub indices: Vec<IndexRow>,
+    /// Convergence rows (convergence.parquet).
+    pub convergence: Vec<ConvergenceRow>,
+}
+
+/// A label read back as the `&'static str` the row types hold (known labels without
+/// allocation; anything else, e.g. a method added later, is leaked once per row, which is
+/// bounded by the file).
+fn label(s: &str) -> &'static str {
+    const KNOWN: &[&str] = &["sobol", "morris", "local", "pce", "S1", "ST", "S2", "mu", "mu_star", "sigma", "elasticity", "derivative"];
+    KNOWN.iter().find(|k| **k == s).copied().unwrap_or_else(|| Box::leak(s.to_string().into_boxed_str()))
+}
+
+fn read_batches(path: &Path) -> Result<(Vec<RecordBatch>, HashMap<String, String>), DatasetError> {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let file = std::fs::File::open(path).map_err(|e| DatasetError::io(path, e))?;
+    let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| DatasetError::format(path, e.to_string()))?;
+    let kv: HashMap<String, String> = b
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .map(|v| v.iter().map(|k| (k.key.clone(), k.value.clone().unwrap_or_default())).collect())
+        .unwrap_or_default();
+    let reader = b.build().map_err(|e| DatasetError::format(path, e.to_string()))?;
+    let batches = reader.collect::<Result<Vec<_>, _>>().map_err(|e| DatasetError::format(path, e.to_string()))?;
+    Ok((batches, kv))
+}
+
+fn col_strings(path: &Path, b: &RecordBatch, name: &str) -> Result<Vec<Option<String>>, DatasetError> {
+    use arrow::array::{Array, AsArray};
+    let c = b.column_by_name(name).ok_or_else(|| DatasetError::format(path, format!("no `{name}` column")))?;
+    let s = arrow::compute::cast(c, &DataType::Utf8).map_err(|e| DatasetError::format(path, e.to_string()))?;
+    let s = s.as_string::<i32>();
+    Ok((0..s.len()).map(|i| (!s.is_null(i)).then(|| s.value(i).to_string())).collect())
+}
+
+fn col_f64(path: &Path, b: &RecordBatch, name: &str) -> Result<Vec<f64>, DatasetError> {
+    use arrow::array::AsArray;
+    use arrow::datatypes::Float64Type;
+    let c = b.column_by_name(name).ok_or_else(|| DatasetError::format(path, format!("no `{name}` column")))?;
+    let f = c.as_primitive_opt::<Float64Type>().ok_or_else(|| DatasetError::format(path, format!("`{name}` is not float64")))?;
+    Ok(f.values().to_vec())
+}
+
+fn col_u64(path: &Path, b: &RecordBatch, name: &str) -> Result<Vec<u64>, DatasetError> {
+    use arrow::array::AsArray;
+    use arrow::datatypes::UInt64Type;
+    let c = b.column_by_name(name).ok_or_else(|| DatasetError::format(path, format!("no `{name}` column")))?;
+    let f = c.as_primitive_opt::<UInt64Type>().ok_or_else(|| DatasetError::format(path, format!("`{name}` is not uint64")))?;
+    Ok(f.values().to_vec())
+}
+
+/// Read an earlier `indices.parquet` (and `convergence.parquet` beside it, when present).
+pub fn read_earlier(indices: &Path, convergence: &Path) -> Result<Earlier, DatasetError> {
+    let (batches, kv) = read_batches(indices)?;
+    let mut e = Earlier {
+        spec_sha256: kv.get("hydrosweep.spec_sha256").cloned().unwrap_or_default(),
+        options_json: kv.get("hydrosweep.analyze").cloned().unwrap_or_default(),
+        constant_outputs: kv.get("hydrosweep.constant_outputs").and_then(|s| serde_json::from_str(s).ok()).unwrap_or_default(),
+        ..Default::default()
+    };
+    let need = |v: Option<String>, name: &str| v.ok_or_else(|| DatasetError::format(indices, format!("null in `{name}`")));
+    for b in &batches {
+        let (o, m, ix, f, f2) = (
+            col_strings(indices, b, "output")?,
+            col_strings(indices, b, "method")?,
+            col_strings(indices, b, "index")?,
+            col_strings(indices, b, "factor")?,
+            col_strings(indices, b, "factor2")?,
+        );
+        let (v, c, lo, hi, n) =
+            (col_f64(indices, b, "value")?, col_f64(indices, b, "conf")?, col_f64(indices, b, "conf_low")?, col_f64(indices, b, "conf_high")?, col_u64(indices, b, "n_used")?);
+        for k in 0..b.num_rows() {
+            e.indices.push(IndexRow {
+                output: need(o[k].clone(), "output")?,
+                method: label(&need(m[k].clone(), "method")?),
+                index: label(&need(ix[k].clone(), "index")?),
+                factor: need(f[k].clone(), "factor")?,
+                factor2: f2[k].clone(),
+                value: v[k],
+                conf: c[k],
+                conf_low: lo[k],
+                conf_high: hi[k],
+                n_used: n[k],
+            });
+        }
+    }
+    if convergence.is_file() {
+        let (batches, _) = read_batches(convergence)?;
+        let need = |v: Option<String>, name: &str| v.ok_or_else(|| DatasetError::format(convergence, format!("null in `{name}`")));
+        for b in &batches {
+            let (o, ix, f, f2) =
+                (col_strings(convergence, b, "output")?, col_strings(convergence, b, "index")?, col_strings(convergence, b, "factor")?, col_strings(convergence, b, "factor2")?);
+            let (n, v, c, nu) = (col_u64(convergence, b, "n")?, col_f64(convergence, b, "value")?, col_f64(convergence, b, "conf")?, col_u64(convergence, b, "n_used")?);
+            for k in 0..b.num_rows() {
+                e.convergence.push(ConvergenceRow {
+                    output: need(o[k].clone(), "output")?,
+                    index: label(&need(ix[k].clone(), "index")?),
+                    factor: need(f[k].clone(), "factor")?,
+                    factor2: f2[k].clone(),
+                    n: n[k],
+                    value: v[k],
+                    conf: c[k],
+                    n_used: nu[k],
+                });
+            }
+        }
+    }
+    Ok(e)
 }

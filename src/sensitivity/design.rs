@@ -702,6 +702,48 @@ mod tests {
     }
 
     #[test]
+    fn replicates_are_independent_scrambles_and_prefix_stable() {
+        use crate::sensitivity::{replicate_seed, SobolSequence};
+        let (d, r) = (3usize, 8u64);
+        let small = SobolDesign::with_replicates(d, 64, true, 5, r).unwrap();
+        let big = small.with_n(256).unwrap();
+        let fresh = SobolDesign::with_replicates(d, 256, true, 5, r).unwrap();
+        for id in 0..small.len() {
+            assert_eq!(small.row(id).unwrap(), big.row(id).unwrap());
+            assert_eq!(small.row(id).unwrap(), fresh.row(id).unwrap());
+        }
+        // Base point j is point j div R of the sequence scrambled with replicate_seed(seed, j mod R);
+        // replicate 0 is the single-scramble design.
+        let single = SobolDesign::new(d, 64, true, 5).unwrap();
+        for j in 0..256u64 {
+            let seq = SobolSequence::new(2 * d, replicate_seed(5, j % r)).unwrap();
+            let mut x = vec![0.0; 2 * d];
+            seq.point(j / r, &mut x);
+            let (a, b) = fresh.base_point(j);
+            assert_eq!([a, b].concat(), x, "base point {j}");
+            if j % r == 0 && j / r < 64 {
+                assert_eq!(fresh.base_point(j), single.base_point(j / r));
+            }
+        }
+        // Each replicate's first N/R points are a net: in every dimension, each of the N/R
+        // intervals [k R/N, (k+1) R/N) holds exactly one point.
+        for rep in 0..r {
+            for dim in 0..2 * d {
+                let mut hit = vec![0; 32];
+                for k in 0..32u64 {
+                    let (a, b) = fresh.base_point(k * r + rep);
+                    let u = [a, b].concat()[dim];
+                    hit[(u * 32.0) as usize] += 1;
+                }
+                assert!(hit.iter().all(|&h| h == 1), "replicate {rep}, dim {dim}: {hit:?}");
+            }
+        }
+        assert!(SobolDesign::with_replicates(d, 64, true, 5, 3).is_err());
+        assert!(SobolDesign::with_replicates(d, 4, true, 5, 8).is_err());
+        assert!(small.with_n(4).is_err());
+    }
+
+    #[test]
     fn morris_trajectories() {
         let des = MorrisDesign::new(4, 20, 4, 3).unwrap();
         let delta = des.delta();

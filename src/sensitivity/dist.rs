@@ -103,7 +103,8 @@ pub enum Dist {
         b: f64,
     },
     /// A discrete choice among `values` (all numbers or all labels), with equal probabilities
-    /// or the given positive `weights` (normalised).
+    /// or the given positive `weights`, which are relative: value i has probability
+    /// `w_i / Σ w` (`[2, 1, 1]` is `[0.5, 0.25, 0.25]`; `plan` prints the probabilities).
     Choice {
         /// The values, in order (the unit interval is split in this order).
         values: Vec<FactorValue>,
@@ -183,6 +184,12 @@ impl Factor {
                 if a >= b {
                     return Err(bad(&name, format!("uniform needs a < b, got [{a}, {b}]")));
                 }
+                if !(b - a).is_finite() {
+                    return Err(bad(
+                        &name,
+                        format!("uniform [{a:e}, {b:e}]: the width b - a overflows to infinity; allowed: a finite width, b - a <= {:e}", f64::MAX),
+                    ));
+                }
                 Prepared::None
             }
             Dist::LogUniform { a, b } => {
@@ -201,6 +208,9 @@ impl Factor {
                 finite("sigma", *sigma)?;
                 if *sigma <= 0.0 {
                     return Err(bad(&name, format!("normal needs sigma > 0, got {sigma}")));
+                }
+                if !(mu.abs() + 9.0 * sigma).is_finite() {
+                    return Err(bad(&name, format!("normal [{mu}, {sigma}]: mu ± 9 sigma overflows to infinity; allowed: |mu| + 9 sigma <= {:e}", f64::MAX)));
                 }
                 match truncate {
                     None => Prepared::None,
@@ -245,6 +255,12 @@ impl Factor {
                     return Err(bad(
                         &name,
                         format!("triangular mode {mode} lies outside [{a}, {b}]"),
+                    ));
+                }
+                if !((b - a) * (b - a)).is_finite() {
+                    return Err(bad(
+                        &name,
+                        format!("triangular [{a:e}, {b:e}]: (b - a)² overflows in the inverse CDF; allowed: b - a <= {:e}", f64::MAX.sqrt()),
                     ));
                 }
                 Prepared::None
@@ -335,6 +351,19 @@ impl Factor {
                 Support::Interval { lo: f64::NEG_INFINITY, hi: f64::INFINITY }
             }
             Dist::Choice { values, .. } => Support::Set(values.clone()),
+        }
+    }
+
+    /// For a choice, the probability of each value (the weights normalised to sum 1: weights
+    /// are relative); `None` for other distributions.
+    pub fn probabilities(&self) -> Option<Vec<f64>> {
+        match &self.prep {
+            Prepared::Cumulative(cum) => Some(cum.iter().scan(0.0, |prev, &c| {
+                let p = c - *prev;
+                *prev = c;
+                Some(p)
+            }).collect()),
+            _ => None,
         }
     }
 

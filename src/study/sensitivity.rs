@@ -285,6 +285,10 @@ impl Design for SensitivityDesign {
                 }
                 _ => {
                     let _ = writeln!(out, "  factor {:width$}  {:?}", f.key, f.factor.dist());
+                    if let (crate::sensitivity::Dist::Choice { values, .. }, Some(p)) = (f.factor.dist(), f.factor.probabilities()) {
+                        let ps: Vec<String> = values.iter().zip(&p).map(|(v, p)| format!("{v}: {p:.4}")).collect();
+                        let _ = writeln!(out, "  {:width$}         probabilities (weights are relative): {}", "", ps.join(", "));
+                    }
                 }
             }
         }

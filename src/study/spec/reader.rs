@@ -836,6 +836,11 @@ impl<'t> Parser<'t> {
                 KeyKind::Number
             };
             let factor = self.factor(&path, key, kind, v, oils)?;
+            if let SaMethod::Morris { levels, .. } = &method {
+                if let Some(why) = morris_refusal(&factor, *levels) {
+                    return Err(self.err_at(k.span().start, path, why));
+                }
+            }
             out.push(FactorSpec { key: key.to_string(), factor, line: self.line(k.span().start) });
         }
         if out.is_empty() {
@@ -1024,6 +1029,33 @@ impl<'t> Parser<'t> {
 }
 
 /// `key_spec`'s error, with the list of parameter keys.
+/// Why a factor cannot be part of a Morris design, if it cannot. Morris moves each factor by
+/// Δ = p/(2(p−1)) on the p-level grid {0, 1/(p−1), …, 1} of the unit interval and divides by
+/// Δ: a choice factor's values are not such a grid (3 oils on 4 levels are drawn 25 / 21 / 54 %
+/// and one pair is never stepped), and an untruncated normal has no value at levels 0 and 1
+/// (its ±∞ tails; clamped, they would sit at ±8.2 σ). Both are refused with what to do.
+fn morris_refusal(f: &Factor, levels: u32) -> Option<String> {
+    match f.dist() {
+        Dist::Choice { values, .. } => Some(format!(
+            "a `choice` factor ({} values) cannot be a Morris factor: Morris steps each factor by Δ = {levels}/(2·{}) on a {levels}-level grid of \
+             the unit interval, which does not map onto {} discrete values (some would be drawn more often, some pairs never stepped); \
+             fix it in [base], run one Morris study per value, or use method = \"sobol\"",
+            values.len(),
+            levels - 1,
+            values.len()
+        )),
+        Dist::Normal { mu, sigma, truncate: None } => Some(format!(
+            "an untruncated normal cannot be a Morris factor: the Morris grid reaches the ends of the unit interval, where the normal is ±∞ \
+             (clamped, levels 0 and 1 would be mu ∓ 8.2 sigma = {} and {}); add a truncation, e.g. truncate = [{}, {}] (mu ± 3 sigma)",
+            mu - 8.2 * sigma,
+            mu + 8.2 * sigma,
+            mu - 3.0 * sigma,
+            mu + 3.0 * sigma
+        )),
+        _ => None,
+    }
+}
+
 fn unknown_param(e: ParamError) -> String {
     let keys: Vec<&str> = crate::model::KEYS.iter().map(|k| k.key).collect();
     format!("{e}; parameter keys: {}", keys.join(", "))

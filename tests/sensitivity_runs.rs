@@ -251,3 +251,64 @@ fn a_local_design_differentiates_around_base_and_the_ishigami_dataset_is_the_fun
         assert_eq!(y[k], exact, "row {k}");
     }
 }
+
+const ISHI: &str = r#"
+name = "ishi-extend"
+model = "ishigami"
+[sensitivity]
+method = "sobol"
+n = 128
+second_order = false
+seed = 3
+[factors]
+x1 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x2 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x3 = { uniform = [-3.141592653589793, 3.141592653589793] }
+"#;
+
+fn already_present(o: &std::process::Output) -> u64 {
+    let t = text(o);
+    let i = t.find(" already present").unwrap_or_else(|| panic!("no count in {t}"));
+    let start = t[..i].rfind('(').unwrap() + 1;
+    t[start..i].parse().unwrap()
+}
+
+/// Issue 20, defect 7: what extending n computes, as sweeps/README says. A Sobol' dataset is cut
+/// into parts of 256 base points; --resume with a larger n keeps every full part as it is and
+/// recomputes a last part that was not full (n = 128 → 256 recomputes the 128 base points, with
+/// the same values), so n = 256 → 512 computes only the new base points. And a smaller n, or
+/// another seed, is refused with what differs.
+#[test]
+fn extending_n_keeps_full_parts_and_says_what_differs() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ext");
+    let spec = |n: u64, seed: u64| write_spec(d.path(), &format!("s{n}-{seed}.toml"), &ISHI.replace("n = 128", &format!("n = {n}")).replace("seed = 3", &format!("seed = {seed}")));
+    let go = |n: u64, seed: u64, resume: bool| {
+        let s = spec(n, seed);
+        let mut a = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        if resume {
+            a.push("--resume");
+        }
+        run(&a)
+    };
+    let step = 5u64; // D + 2
+    let o = go(128, 3, false);
+    assert!(o.status.success(), "{}", text(&o));
+    let r128 = rows(&out, "runs");
+    let o = go(256, 3, true);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(already_present(&o), 0, "the partial part of n = 128 is recomputed");
+    let r256 = rows(&out, "runs");
+    assert_eq!(&r256[..r128.len()], &r128[..], "recomputed with the same values");
+    let part0 = std::fs::read(&common::parts(&out, "runs")[0]).unwrap();
+    let o = go(512, 3, true);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(already_present(&o), 256 * step, "the full part of n = 256 is kept");
+    assert_eq!(std::fs::read(&common::parts(&out, "runs")[0]).unwrap(), part0, "kept part untouched");
+    assert_eq!(&rows(&out, "runs")[..r256.len()], &r256[..]);
+    for (n, seed, what) in [(256, 3, "n = 256 is smaller than the dataset's n = 512"), (512, 4, "seed = 4 differs from the dataset's seed = 3")] {
+        let o = go(n, seed, true);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(what), "{what}: {}", text(&o));
+    }
+}

@@ -102,6 +102,9 @@ pub fn check(out: &Path, plan: &Plan, plan_sha256: &str) -> Result<Extends, Erro
         _ => return Ok(Extends::NotApplicable),
     };
     if plan.grid().is_none() || plan.spec().model != crate::study::spec::ModelKind::Cylinder {
+        if let Some(why) = sensitivity_difference(&source, plan) {
+            return Ok(Extends::No(why));
+        }
         return Ok(Extends::No("only a grid of cylinder runs can be extended".into()));
     }
     if source.model_version != crate::dataset::parquet::MODEL_VERSION {
@@ -158,6 +161,68 @@ pub fn check(out: &Path, plan: &Plan, plan_sha256: &str) -> Result<Extends, Erro
         )));
     }
     Ok(Extends::Yes(Box::new(Extension { out: out.to_path_buf(), previous: source, carried })))
+}
+
+/// For a sensitivity plan against a dataset of a sensitivity spec: what differs, in words (a
+/// Sobol' design extends only to a larger n with everything else the same).
+fn sensitivity_difference(source: &Manifest, plan: &Plan) -> Option<String> {
+    use crate::study::spec::SaMethod;
+    let new = plan.spec();
+    let new_sa = new.sensitivity.as_ref()?;
+    let mut old = Spec::parse(&source.spec_toml, &source.spec_file).ok()?;
+    old.allow_implausible = true;
+    let Some(old_sa) = old.sensitivity.as_ref() else {
+        return Some("the dataset is not a sensitivity study (it has no [sensitivity] table), this spec is".into());
+    };
+    let kind = |m: &SaMethod| match m {
+        SaMethod::Sobol { .. } => "sobol",
+        SaMethod::Morris { .. } => "morris",
+        SaMethod::Local { .. } => "local",
+    };
+    let mut diffs: Vec<String> = Vec::new();
+    match (&old_sa.method, &new_sa.method) {
+        (SaMethod::Sobol { n: n0, second_order: o0, seed: s0, replicates: r0 }, SaMethod::Sobol { n: n1, second_order: o1, seed: s1, replicates: r1 }) => {
+            if n1 < n0 {
+                diffs.push(format!("n = {n1} is smaller than the dataset's n = {n0} (a Sobol' design only grows: a larger power of 2 keeps every run)"));
+            }
+            if s0 != s1 {
+                diffs.push(format!("seed = {s1} differs from the dataset's seed = {s0} (another scramble: no run carries over)"));
+            }
+            if r0 != r1 {
+                diffs.push(format!("replicates = {r1} differs from the dataset's replicates = {r0} (other scrambles: no run carries over)"));
+            }
+            if o0 != o1 {
+                diffs.push(format!("second_order = {o1} differs from the dataset's second_order = {o0} (another row layout)"));
+            }
+        }
+        (a, b) if kind(a) != kind(b) => diffs.push(format!("method = {:?} differs from the dataset's method = {:?}", kind(b), kind(a))),
+        (a, b) if a != b => diffs.push(format!("the [sensitivity] settings differ ({b:?} here, {a:?} in the dataset)")),
+        _ => {}
+    }
+    let names = |sa: &crate::study::spec::SensitivitySpec| sa.factors.iter().map(|f| f.key.clone()).collect::<Vec<_>>();
+    if names(old_sa) != names(new_sa) {
+        diffs.push(format!("the factors differ ({} here, {} in the dataset)", names(new_sa).join(", "), names(old_sa).join(", ")));
+    } else {
+        for (a, b) in old_sa.factors.iter().zip(&new_sa.factors) {
+            if a.factor.dist() != b.factor.dist() {
+                diffs.push(format!("factor `{}` has another distribution ({:?} here, {:?} in the dataset)", a.key, b.factor.dist(), a.factor.dist()));
+            }
+        }
+    }
+    // Everything else (model, [base], solver, output, resonance): the canonical plan text
+    // without the [sensitivity] lines.
+    let rest = |s: &Spec| s.canonical(true).lines().filter(|l| !l.starts_with("sensitivity ") && !l.starts_with("  ")).map(str::to_string).collect::<Vec<_>>();
+    let (ro, rn) = (rest(&old), rest(plan.spec()));
+    if let Some((a, b)) = ro.iter().zip(&rn).find(|(a, b)| a != b) {
+        diffs.push(format!("the settings outside [sensitivity] differ (`{b}` here, `{a}` in the dataset)"));
+    } else if ro.len() != rn.len() {
+        diffs.push("the settings outside [sensitivity] differ".into());
+    }
+    if diffs.is_empty() {
+        return matches!(new_sa.method, SaMethod::Sobol { .. })
+            .then(|| "a Sobol' design with a larger power-of-2 n and everything else the same extends it with --resume".into());
+    }
+    Some(format!("{} (a sensitivity design extends only to a larger Sobol' n)", diffs.join("; ")))
 }
 
 /// Move the earlier dataset aside into `out/.previous`: the manifest first (from then on the

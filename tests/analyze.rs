@@ -322,3 +322,78 @@ fn failed_runs_do_not_bias_outputs_that_exist() {
     assert!(errf.contains("x_amplitude") && errf.contains("biase"), "warning: {errf}");
     assert!(!errf.contains("`k_hyd`") && !errf.contains("k_hyd,"), "no drop warning for k_hyd: {errf}");
 }
+
+const SMALL_CYL: &str = r#"
+name = "small-cyl"
+
+[base]
+direction = "hoist"
+t_end = 8.0
+
+[sensitivity]
+method = "sobol"
+n = 16
+second_order = false
+seed = 5
+
+[factors]
+H = { uniform = [0.5, 9.5] }
+bore = { uniform = [0.26, 0.34] }
+
+[resonance]
+bands = [[3.0, 4.5], [11.0, 13.0]]
+"#;
+
+fn outputs_of(p: &Path) -> (Vec<String>, Vec<String>) {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let b = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(p).unwrap()).unwrap();
+    let kv = b.metadata().file_metadata().key_value_metadata().cloned().unwrap_or_default();
+    let constant: Vec<String> =
+        kv.iter().find(|k| k.key == "hydrosweep.constant_outputs").and_then(|k| serde_json::from_str(k.value.as_deref().unwrap()).ok()).unwrap();
+    let mut outs = Vec::new();
+    for batch in b.build().unwrap() {
+        let batch = batch.unwrap();
+        let c = arrow::compute::cast(batch.column_by_name("output").unwrap(), &arrow::datatypes::DataType::Utf8).unwrap();
+        use arrow::array::AsArray;
+        for s in c.as_string::<i32>().iter().flatten() {
+            if !outs.iter().any(|o: &String| o == s) {
+                outs.push(s.to_string());
+            }
+        }
+    }
+    (outs, constant)
+}
+
+/// Issue 20, defect 6: resonance_margin is a default output; constant outputs (eig3_*) are
+/// reported as constant, not ranked, and listed in the file's metadata; `--outputs x` merges
+/// into an earlier indices.parquet of the same dataset and options, and replaces (with a
+/// warning) one made with other options.
+#[test]
+fn outputs_merge_constants_and_resonance_margin() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = run_spec(tmp.path(), "small", SMALL_CYL);
+    let o = run(&["analyze", ds.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(t.contains("== resonance_margin:"), "{t}");
+    assert!(t.contains("== eig3_re: constant over the 16 of 16 base points used: no variance to apportion, not ranked"), "{t}");
+    let idx = ds.join("sensitivity").join("indices.parquet");
+    let conv = ds.join("sensitivity").join("convergence.parquet");
+    let (all, constant) = outputs_of(&idx);
+    assert!(all.len() >= 22 && all.contains(&"resonance_margin".to_string()), "{all:?}");
+    assert!(constant.contains(&"eig3_re".to_string()) && constant.contains(&"eig3_im".to_string()) && !constant.contains(&"k_hyd".to_string()), "{constant:?}");
+    let (before, _) = analyze_json(&ds, &[]);
+    // One output again: the others stay, the file's rows are the same set.
+    let (v, _) = analyze_json(&ds, &["--outputs", "f_d_lin"]);
+    assert_eq!(v["kept_outputs"].as_array().unwrap().len(), all.len() - 1);
+    let (merged, constant2) = outputs_of(&idx);
+    assert_eq!(merged.len(), all.len(), "{merged:?}");
+    assert_eq!(constant2.len(), constant.len());
+    assert_eq!(outputs_of(&conv).0.len(), all.len());
+    assert_eq!(index(&v, "f_d_lin", "S1", "H", None), index(&before, "f_d_lin", "S1", "H", None));
+    // Other options: replaced, and said so.
+    let o = run(&["analyze", ds.to_str().unwrap(), "--outputs", "k_hyd", "--conf", "0.9"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("replaced, not merged"), "{}", text(&o));
+    assert_eq!(outputs_of(&idx).0, vec!["k_hyd".to_string()]);
+}

@@ -312,3 +312,39 @@ fn extending_n_keeps_full_parts_and_says_what_differs() {
         assert!(text(&o).contains(what), "{what}: {}", text(&o));
     }
 }
+
+/// Issue 20, defects 3-5: Morris refuses a choice factor and an untruncated normal (saying
+/// what to do), a uniform whose width overflows is refused, and choice weights are relative,
+/// printed as probabilities by `plan`.
+#[test]
+fn morris_factors_overflow_and_relative_weights() {
+    let d = tempfile::tempdir().unwrap();
+    let plan = |name: &str, body: &str| {
+        let s = write_spec(d.path(), name, body);
+        run(&["plan", s.to_str().unwrap()])
+    };
+    let morris = "name = \"m\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\nmethod = \"morris\"\nr = 4\n[factors]\nH = { uniform = [1.0, 9.0] }\n";
+    for (extra, key, words) in [
+        ("oil = { choice = [\"ISO VG32\", \"Skydrol LD-4\", \"Skydrol 500B-4\"] }\n", "factors.oil", "cannot be a Morris factor"),
+        ("bulk_modulus = { normal = [1.25e9, 5e7] }\n", "factors.bulk_modulus", "truncate = ["),
+    ] {
+        let o = plan("m.toml", &format!("{morris}{extra}"));
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(key) && text(&o).contains(words), "{}", text(&o));
+    }
+    // Truncated, the normal is fine for Morris.
+    let o = plan("m.toml", &format!("{morris}bulk_modulus = {{ normal = [1.25e9, 5e7], truncate = [1.1e9, 1.4e9] }}\n"));
+    assert!(o.status.success(), "{}", text(&o));
+    let sobol = "name = \"s\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\nmethod = \"sobol\"\nn = 8\n[factors]\n";
+    let o = plan("u.toml", &format!("{sobol}H = {{ uniform = [-1e308, 1e308] }}\n"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("factors.H") && text(&o).contains("overflows"), "{}", text(&o));
+    let o = plan("w.toml", &format!("{sobol}H = {{ uniform = [1.0, 9.0] }}\noil = {{ choice = [\"ISO VG32\", \"Skydrol LD-4\"], weights = [0.5, 0.6] }}\n"));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("\"ISO VG32\": 0.4545, \"Skydrol LD-4\": 0.5455"), "{}", text(&o));
+    // And the design draws them so: over 4096 base points (A rows), 5/11 ISO VG32.
+    let f = Factor::new("oil", Dist::Choice { values: vec![hydrosweep::sensitivity::FactorValue::Text("a".into()), hydrosweep::sensitivity::FactorValue::Text("b".into())], weights: Some(vec![0.5, 0.6]) }).unwrap();
+    let des = SobolDesign::with_replicates(1, 4096, false, 1, 8).unwrap();
+    let a = (0..4096u64).filter(|&j| f.choice_index(des.base_point(j).0[0]) == Some(0)).count() as f64 / 4096.0;
+    assert!((a - 5.0 / 11.0).abs() < 2e-3, "{a}");
+}

@@ -15,6 +15,11 @@ per output:
 - `local_<output>.png`: the elasticities, ranked by magnitude (and the exact derivative's
   elasticity where there is one).
 
+Outputs that were constant over their used rows (listed in the file's
+`hydrosweep.constant_outputs` metadata, e.g. the eig3 columns) have no variance to apportion:
+their zero indices mean nothing and they are not plotted (a note on stderr says so; naming
+one in --outputs is an error).
+
 Prints the files written.
 """
 
@@ -38,6 +43,15 @@ def _read(path: Path):
         if c in df.columns:
             df[c] = df[c].astype(object)
     return df
+
+
+def constant_outputs(path: Path) -> list[str]:
+    """The outputs `hydrosweep analyze` found constant (file metadata; [] for older files)."""
+    import json
+
+    meta = pq.read_metadata(path).metadata or {}
+    raw = meta.get(b"hydrosweep.constant_outputs")
+    return list(json.loads(raw)) if raw else []
 
 
 def _safe(name: str) -> str:
@@ -180,11 +194,20 @@ def make_plots(dataset: Path, out: Path, outputs: list[str] | None = None) -> li
     conv = _read(sens / "convergence.parquet") if (sens / "convergence.parquet").is_file() else None
     out.mkdir(parents=True, exist_ok=True)
     names = list(dict.fromkeys(df["output"]))
+    constant = set(constant_outputs(idx_path))
     if outputs:
         unknown = [o for o in outputs if o not in names]
         if unknown:
             raise SystemExit(f"--outputs: {', '.join(unknown)} not in {idx_path} (has {', '.join(names)})")
+        flat = [o for o in outputs if o in constant]
+        if flat:
+            raise SystemExit(f"--outputs: {', '.join(flat)} constant over the analysed runs: no indices to plot")
         names = outputs
+    else:
+        skipped = [o for o in names if o in constant]
+        if skipped:
+            print(f"not plotted (constant, no variance to apportion): {', '.join(skipped)}", file=sys.stderr)
+        names = [o for o in names if o not in constant]
     files: list[Path] = []
     for o in names:
         d = df[df["output"] == o]

@@ -276,3 +276,20 @@ def test_plots(sobol_ds, morris_ds, local_ds, tmp_path):
         _nontrivial_png(out / name)
     bad = subprocess.run(cmd + [str(sobol_ds), "--out", str(out), "--outputs", "nope"], capture_output=True, text=True)
     assert bad.returncode != 0 and "--outputs" in bad.stderr
+
+
+def test_constant_outputs_are_not_plotted(sobol_ds, tmp_path):
+    """eig3_re is constant (issue 20): listed in the metadata, not plotted, refused by name."""
+    sys.path.insert(0, str(ANALYSIS))
+    import sensitivity_plots
+
+    idx = sobol_ds / "sensitivity" / "indices.parquet"
+    const = sensitivity_plots.constant_outputs(idx)
+    assert "eig3_re" in const and "k_hyd" not in const
+    out = tmp_path / "figs"
+    files = sensitivity_plots.make_plots(sobol_ds, out)
+    names = {p.name for p in files}
+    assert "sobol_k_hyd.png" in names and not any("eig3" in n for n in names), names
+    cmd = [sys.executable, str(ANALYSIS / "sensitivity_plots.py")]
+    bad = subprocess.run(cmd + [str(sobol_ds), "--out", str(out), "--outputs", "eig3_re"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "constant" in bad.stderr

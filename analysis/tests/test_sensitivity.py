@@ -155,9 +155,9 @@ def factor_names(df) -> list[str]:
 
 
 def output_values(t, name: str) -> np.ndarray:
-    y = np.array(t.column(name).to_pylist(), dtype=float)
-    ok = np.array([s == "ok" for s in t.column("status").to_pylist()])
-    return np.where(ok, y, np.nan)
+    # An output uses every row where it is finite, whatever the run's status (a failed
+    # transient keeps its linear columns; issue 20); nulls are NaN.
+    return np.array([np.nan if v is None else v for v in t.column(name).to_pylist()], dtype=float)
 
 
 def _check_sobol(ds: Path, second_order: bool) -> int:
@@ -192,7 +192,8 @@ def _check_sobol(ds: Path, second_order: bool) -> int:
             for _, r in s2.iterrows():
                 i, j = names.index(r["factor"]), names.index(r["factor2"])
                 assert abs(r["value"] - si["S2"][i, j]) < TOL, (output, r["factor"], r["factor2"])
-        # Same confidence convention (Z * sd of bootstrap estimates): same order of magnitude.
+        # Our intervals come from the replicates (Student t), SALib's from its bootstrap: the
+        # same order of magnitude.
         conf = ours[ours["index"] == "ST"]["conf"].to_numpy(float)
         ratio = conf / np.maximum(si["ST_conf"], 1e-300)
         assert np.all(np.isfinite(conf)) and np.median(ratio) > 0.1 and np.median(ratio) < 10, (output, ratio)
@@ -293,3 +294,35 @@ def test_constant_outputs_are_not_plotted(sobol_ds, tmp_path):
     cmd = [sys.executable, str(ANALYSIS / "sensitivity_plots.py")]
     bad = subprocess.run(cmd + [str(sobol_ds), "--out", str(out), "--outputs", "eig3_re"], capture_output=True, text=True)
     assert bad.returncode != 0 and "constant" in bad.stderr
+
+
+ISHIGAMI_GROUPS_SPEC = ISHIGAMI_SPEC.replace("seed = 9\n", "seed = 9\ngroups = { x13 = [\"x1\", \"x3\"] }\n")
+
+
+def test_sobol_groups_equal_salib(tmp_path_factory):
+    """Factor groups (issue 20): the grouped design moves x1 and x3 together in AB/BA, and the
+    per-group S1, ST, S2 equal SALib's `sobol.analyze` with `groups` on the same rows."""
+    ds = _study(tmp_path_factory, "sa_groups", ISHIGAMI_GROUPS_SPEC)
+    t = runs_table(ds)
+    df = indices(ds)
+    names = factor_names(df)
+    assert names == ["x13", "x2"]
+    step = 2 * 2 + 2
+    mats = t.column("sa_matrix").to_pylist()[:step]
+    facs = t.column("sa_factor").to_pylist()[:step]
+    assert mats == ["A", "AB", "AB", "BA", "BA", "B"] and facs[1:3] == ["x13", "x2"]
+    x = np.column_stack([np.array(t.column(c).to_pylist(), dtype=float) for c in ("x1", "x2", "x3")])
+    a, b, ab13 = x[0], x[step - 1], x[1]
+    assert ab13[0] == b[0] and ab13[2] == b[2] and ab13[1] == a[1]
+    problem = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-np.pi, np.pi]] * 3, "groups": ["x13", "x2", "x13"]}
+    y = output_values(t, "y")
+    si = sobol_analyze.analyze(problem, y, calc_second_order=True, num_resamples=10, print_to_console=False, seed=1)
+    for k, g in enumerate(names):
+        for idx in ("S1", "ST"):
+            v = df[(df["index"] == idx) & (df["factor"] == g)]["value"].item()
+            assert abs(v - si[idx][k]) < TOL, (idx, g, v, si[idx][k])
+    s2 = df[df["index"] == "S2"]["value"].item()
+    assert abs(s2 - si["S2"][0, 1]) < TOL
+    # And the analytic group index: S1 of {x1, x3} = 1 - S1(x2) = 0.5576 within the interval.
+    r = df[(df["index"] == "S1") & (df["factor"] == "x13")]
+    assert abs(r["value"].item() - 0.5576) <= r["conf"].item() + 1e-3

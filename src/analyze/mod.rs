@@ -400,7 +400,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     let legacy = legacy_single_scramble(&mut spec, &m.plan_sha256);
     let plan = crate::study::Plan::new(spec, true)?;
     let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
-    let factors = sens.factor_names();
+    let factors = sens.index_names();
     let design = match sens.design() {
         SaDesign::Sobol(d) => DesignRef::Sobol(d),
         SaDesign::Morris(d) => DesignRef::Morris(d),

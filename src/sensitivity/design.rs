@@ -61,7 +61,8 @@ pub struct RowMeta {
     pub sample: u64,
     /// The matrix (or design kind) of the row.
     pub matrix: Matrix,
-    /// The factor that differs from the row's reference: the AB/BA column, the factor a
+    /// The factor that differs from the row's reference: the AB/BA column (the group, in a grouped
+    /// Sobol' design), the factor a
     /// Morris step moved, the factor a local row perturbs; `None` for A, B, the first point
     /// of a trajectory and the local base point.
     pub factor: Option<usize>,
@@ -175,6 +176,10 @@ impl SaltelliLayout {
 #[derive(Debug, Clone)]
 pub struct SobolDesign {
     layout: SaltelliLayout,
+    /// Factors D (the layout's `d` is the number of groups G, D without groups).
+    dims: usize,
+    /// Group of each factor (`None`: every factor its own group).
+    groups: Option<Vec<usize>>,
     n: u64,
     seed: u64,
     seqs: Vec<SobolSequence>,
@@ -219,7 +224,45 @@ impl SobolDesign {
         if n.checked_mul(layout.step() as u64).is_none() {
             return Err(SensitivityError::InvalidDesign { reason: format!("n = {n} too large") });
         }
-        Ok(SobolDesign { layout, n, seed, seqs })
+        Ok(SobolDesign { layout, dims: d, groups: None, n, seed, seqs })
+    }
+
+    /// The same design with factor groups (SALib's `groups`): `group[i]` is the group of factor
+    /// i, the groups numbered 0..G in order of first appearance. An AB_g (BA_g) row takes every
+    /// factor of group g from B (A) at once, so a base point has G + 2 (2G + 2) rows and the
+    /// indices are per group. The A and B points are those of the ungrouped design.
+    pub fn with_groups(self, group: Vec<usize>) -> Result<Self, SensitivityError> {
+        if group.len() != self.dims {
+            return Err(SensitivityError::InvalidDesign { reason: format!("{} group labels for {} factors", group.len(), self.dims) });
+        }
+        let g = group.iter().max().map_or(0, |m| m + 1);
+        let mut next = 0;
+        for &x in &group {
+            if x > next {
+                return Err(SensitivityError::InvalidDesign { reason: format!("groups must be numbered in order of first appearance, got {group:?}") });
+            }
+            if x == next {
+                next += 1;
+            }
+        }
+        let layout = SaltelliLayout { d: g, ..self.layout };
+        if self.n.checked_mul(layout.step() as u64).is_none() {
+            return Err(SensitivityError::InvalidDesign { reason: format!("n = {} too large", self.n) });
+        }
+        Ok(SobolDesign { layout, groups: Some(group), ..self })
+    }
+
+    /// The group of each factor, if the design has groups.
+    pub fn groups(&self) -> Option<&[usize]> {
+        self.groups.as_deref()
+    }
+
+    /// Whether factor `i` belongs to index (group, or factor) `k`.
+    fn in_index(&self, i: usize, k: usize) -> bool {
+        match &self.groups {
+            Some(g) => g[i] == k,
+            None => i == k,
+        }
     }
 
     /// Independently scrambled replicates R.
@@ -248,9 +291,9 @@ impl SobolDesign {
         self.layout
     }
 
-    /// Number of factors D.
+    /// Number of factors D (the number of indices is `layout().d`, the groups).
     pub fn dims(&self) -> usize {
-        self.layout.d
+        self.dims
     }
 
     /// Number of base points N.
@@ -280,7 +323,7 @@ impl SobolDesign {
 
     /// Rows A_j and B_j of base point `j` (each D long).
     pub fn base_point(&self, j: u64) -> (Vec<f64>, Vec<f64>) {
-        let d = self.layout.d;
+        let d = self.dims;
         let mut x = vec![0.0; 2 * d];
         self.point(j, &mut x);
         let b = x.split_off(d);
@@ -300,7 +343,7 @@ impl SobolDesign {
     /// Row `id` into `unit[..D]` (no allocation); returns its provenance.
     pub fn row_into(&self, id: u64, unit: &mut [f64]) -> Result<RowMeta, SensitivityError> {
         let meta = self.meta(id)?;
-        let d = self.layout.d;
+        let d = self.dims;
         let mut x = [0.0f64; 128];
         let mut heap;
         let ab: &mut [f64] = if 2 * d <= x.len() {
@@ -315,13 +358,21 @@ impl SobolDesign {
         match (meta.matrix, meta.factor) {
             (Matrix::A, _) => out.copy_from_slice(a),
             (Matrix::B, _) => out.copy_from_slice(b),
-            (Matrix::AB, Some(i)) => {
+            (Matrix::AB, Some(k)) => {
                 out.copy_from_slice(a);
-                out[i] = b[i];
+                for i in 0..d {
+                    if self.in_index(i, k) {
+                        out[i] = b[i];
+                    }
+                }
             }
-            (Matrix::BA, Some(i)) => {
+            (Matrix::BA, Some(k)) => {
                 out.copy_from_slice(b);
-                out[i] = a[i];
+                for i in 0..d {
+                    if self.in_index(i, k) {
+                        out[i] = a[i];
+                    }
+                }
             }
             _ => unreachable!(),
         }
@@ -330,7 +381,7 @@ impl SobolDesign {
 
     /// Row `id`.
     pub fn row(&self, id: u64) -> Result<Row, SensitivityError> {
-        let mut unit = vec![0.0; self.layout.d];
+        let mut unit = vec![0.0; self.dims];
         let meta = self.row_into(id, &mut unit)?;
         Ok(Row { meta, unit })
     }

@@ -33,6 +33,8 @@ pub enum SaDesign {
 pub struct SensitivityDesign {
     design: SaDesign,
     factors: Vec<FactorSpec>,
+    /// The names of the indices (groups, or the factors).
+    index_names: Vec<String>,
     base: Params,
     model: ModelKind,
     oils: OilCatalog,
@@ -50,7 +52,13 @@ impl SensitivityDesign {
         let d = sa.factors.len();
         let base = spec.base_params();
         let design = match &sa.method {
-            SaMethod::Sobol { n, second_order, seed, replicates } => SaDesign::Sobol(SobolDesign::with_replicates(d, *n, *second_order, *seed, *replicates).map_err(|e| at(e.to_string()))?),
+            SaMethod::Sobol { n, second_order, seed, replicates } => {
+                let des = SobolDesign::with_replicates(d, *n, *second_order, *seed, *replicates).map_err(|e| at(e.to_string()))?;
+                SaDesign::Sobol(match sa.group_of_factors() {
+                    Some(g) => des.with_groups(g).map_err(|e| at(e.to_string()))?,
+                    None => des,
+                })
+            }
             SaMethod::Morris { r, levels, seed } => SaDesign::Morris(MorrisDesign::new(d, *r, *levels, *seed).map_err(|e| at(e.to_string()))?),
             SaMethod::Local { factors, step } => {
                 // The point is [base] over the model defaults, resolved.
@@ -65,7 +73,7 @@ impl SensitivityDesign {
                 SaDesign::Local(LocalDesign::new(factors.clone(), values, *step).map_err(|e| at(e.to_string()))?)
             }
         };
-        let me = SensitivityDesign { design, factors: sa.factors.clone(), base, model: spec.model.clone(), oils: spec.oils.clone() };
+        let me = SensitivityDesign { design, factors: sa.factors.clone(), index_names: sa.index_names(), base, model: spec.model.clone(), oils: spec.oils.clone() };
         let total = me.total();
         if total > MAX_RUNS && !yes {
             return Err(at(format!(
@@ -98,6 +106,12 @@ impl SensitivityDesign {
     /// The factor names, in design column order.
     pub fn factor_names(&self) -> Vec<String> {
         self.factors.iter().map(|f| f.key.clone()).collect()
+    }
+
+    /// The names of the indices, in design order: the factor names, or with Sobol' groups the
+    /// group names (the dataset's `sa_factor` of an AB/BA row, the `factor` of an index).
+    pub fn index_names(&self) -> Vec<String> {
+        self.index_names.clone()
     }
 
     /// Runs per base point (Sobol': 2D+2 or D+2), per trajectory (Morris: D+1), or all (local).
@@ -231,6 +245,7 @@ impl Design for SensitivityDesign {
         let meta = self.meta(run_id);
         let names = self.factor_names();
         let values: Vec<String> = names.iter().zip(self.values(run_id)).map(|(k, v)| format!("{k} = {v}")).collect();
+        let names = &self.index_names;
         spec.error(
             line,
             Some(key),
@@ -277,6 +292,11 @@ impl Design for SensitivityDesign {
             let b: Vec<String> = spec.base.iter().map(|x| format!("{} = {}", x.key, x.value)).collect();
             let _ = writeln!(out, "base: {}", b.join(", "));
         }
+        if let Some(sa) = spec.sensitivity.as_ref().filter(|s| !s.groups.is_empty()) {
+            for (g, fs) in &sa.groups {
+                let _ = writeln!(out, "  group {g}: {} (moved together; one index)", fs.join(", "));
+            }
+        }
         let width = self.factors.iter().map(|f| f.key.len()).max().unwrap_or(0);
         for (i, f) in self.factors.iter().enumerate() {
             match &self.design {
@@ -296,7 +316,7 @@ impl Design for SensitivityDesign {
 
     fn tag(&self, run_id: u64) -> Option<RowTag> {
         let m = self.meta(run_id);
-        Some(RowTag { sample: m.sample, matrix: m.matrix.as_str(), factor: m.factor.map(|i| self.factors[i].key.clone()) })
+        Some(RowTag { sample: m.sample, matrix: m.matrix.as_str(), factor: m.factor.map(|i| self.index_names[i].clone()) })
     }
 
     fn as_any(&self) -> &dyn std::any::Any {

@@ -355,8 +355,43 @@ pub struct SensitivitySpec {
     /// The factors in file order (for `local`, in the order of `factors = [...]`, their
     /// distributions unused).
     pub factors: Vec<FactorSpec>,
+    /// Sobol' factor groups (`[sensitivity] groups = { name = ["a", "b"] }`): (name, factors),
+    /// in file order; empty without groups. A factor in no group is a group of its own.
+    pub groups: Vec<(String, Vec<String>)>,
     /// Line of the `[sensitivity]` header.
     pub line: usize,
+}
+
+impl SensitivitySpec {
+    /// The names of the indices (design columns of AB/BA): with groups, one per group in order
+    /// of its first factor (an ungrouped factor under its own name); else the factor names.
+    pub fn index_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = Vec::new();
+        for f in &self.factors {
+            let n = self.groups.iter().find(|(_, fs)| fs.contains(&f.key)).map(|(g, _)| g.clone()).unwrap_or_else(|| f.key.clone());
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+        names
+    }
+
+    /// With groups, the group index of each factor (numbered as [`Self::index_names`]).
+    pub fn group_of_factors(&self) -> Option<Vec<usize>> {
+        if self.groups.is_empty() {
+            return None;
+        }
+        let names = self.index_names();
+        Some(
+            self.factors
+                .iter()
+                .map(|f| {
+                    let n = self.groups.iter().find(|(_, fs)| fs.contains(&f.key)).map(|(g, _)| g.as_str()).unwrap_or(f.key.as_str());
+                    names.iter().position(|x| x == n).expect("named above")
+                })
+                .collect(),
+        )
+    }
 }
 
 impl Spec {
@@ -414,6 +449,9 @@ impl Spec {
             let _ = writeln!(c, "sensitivity {method}");
             for f in &sa.factors {
                 let _ = writeln!(c, "  {} = {:?}", f.key, f.factor.dist());
+            }
+            if !sa.groups.is_empty() {
+                let _ = writeln!(c, "  groups {:?}", sa.groups);
             }
         }
         for o in &self.custom_oils {

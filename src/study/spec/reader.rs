@@ -700,7 +700,7 @@ impl<'t> Parser<'t> {
         };
         let m = self.string("sensitivity.method", mv)?;
         let allowed: &[&str] = match m.as_str() {
-            "sobol" => &["method", "n", "second_order", "seed", "replicates"],
+            "sobol" => &["method", "n", "second_order", "seed", "replicates", "groups"],
             "morris" => &["method", "r", "levels", "seed"],
             "local" => &["method", "factors", "step"],
             other => {
@@ -808,7 +808,7 @@ impl<'t> Parser<'t> {
                     .iter()
                     .map(|n| FactorSpec { key: n.clone(), factor: Factor::new(n.clone(), Dist::Uniform { a: 0.0, b: 1.0 }).expect("a valid placeholder"), line })
                     .collect();
-                return Ok(SensitivitySpec { method: SaMethod::Local { factors: names, step }, factors, line });
+                return Ok(SensitivitySpec { method: SaMethod::Local { factors: names, step }, factors, groups: Vec::new(), line });
             }
         };
         let Some((ft, fat)) = factors else {
@@ -850,7 +850,48 @@ impl<'t> Parser<'t> {
             let missing: Vec<&String> = inputs.iter().filter(|i| !out.iter().any(|f| &f.key == *i)).collect();
             return Err(self.err_at(fat, "factors".to_string(), format!("model = {:?} takes the factors {}: missing {}", model.as_str(), inputs.join(", "), missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "))));
         }
-        Ok(SensitivitySpec { method, factors: out, line: self.line(header) })
+        let groups = match get("groups") {
+            Some((_, gv)) => self.groups(gv, &out)?,
+            None => Vec::new(),
+        };
+        Ok(SensitivitySpec { method, factors: out, groups, line: self.line(header) })
+    }
+
+    /// `groups = { name = ["factor", ...], ... }` (Sobol'): every named factor exists and is in
+    /// one group only, a group has at least one factor, a group's name is not the name of a
+    /// factor outside it.
+    fn groups(&self, gv: &Spanned<DeValue<'_>>, factors: &[FactorSpec]) -> Result<Vec<(String, Vec<String>)>, SpecError> {
+        let DeValue::Table(t) = gv.get_ref() else {
+            return Err(self.err_at(gv.span().start, "sensitivity.groups".to_string(), format!("expected a table of groups, e.g. groups = {{ oil_props = [\"density\", \"viscosity\"] }}, found {}", type_name(gv.get_ref()))));
+        };
+        let names: Vec<&str> = factors.iter().map(|f| f.key.as_str()).collect();
+        let mut out: Vec<(String, Vec<String>)> = Vec::new();
+        for (k, v) in t.iter() {
+            let g: &str = k.get_ref();
+            let path = format!("sensitivity.groups.{}", path_part(g));
+            let DeValue::Array(items) = v.get_ref() else {
+                return Err(self.err_at(v.span().start, path, format!("expected a list of factor names, found {}", type_name(v.get_ref()))));
+            };
+            let mut members = Vec::new();
+            for item in items {
+                let f = self.string(&path, item)?;
+                if !names.contains(&f.as_str()) {
+                    return Err(self.err_at(item.span().start, path, format!("`{f}` is not a factor (factors: {})", names.join(", "))));
+                }
+                if let Some((other, _)) = out.iter().find(|(_, m)| m.contains(&f)).or(members.contains(&f).then_some(&(g.to_string(), Vec::new()))) {
+                    return Err(self.err_at(item.span().start, path, format!("`{f}` is already in group `{other}`: a factor belongs to one group")));
+                }
+                members.push(f);
+            }
+            if members.is_empty() {
+                return Err(self.err_at(v.span().start, path, "empty: a group needs at least one factor"));
+            }
+            if names.contains(&g) && !members.iter().any(|m| m == g) {
+                return Err(self.err_at(k.span().start, path, format!("`{g}` is the name of a factor outside this group: name the group differently")));
+            }
+            out.push((g.to_string(), members));
+        }
+        Ok(out)
     }
 
     /// One `[factors]` entry: `{ uniform = [a, b] }`, `{ loguniform = [a, b] }`,

@@ -305,3 +305,40 @@ fn rqmc_intervals_cover_at_nominal_level() {
         assert!(boot.mean_width_ratio(z) > 2.0, "{}: bootstrap width ratio {}", c.function, boot.mean_width_ratio(z));
     }
 }
+
+/// Issue 20, factor groups: a grouped design moves a group's columns together in AB_g / BA_g,
+/// keeps the A and B points of the ungrouped design, and estimates the group's closed index:
+/// Ishigami with {x1, x3} as one group has S1 = ST = (V1 + V13)/V = 1 − S1(x2) = 0.5576, and
+/// x2 alone S1 = ST = 0.4424, S2 = 0; the intervals cover them.
+#[test]
+fn factor_groups_move_together_and_give_closed_indices() {
+    let base = SobolDesign::with_replicates(3, 1 << 13, true, 4, 8).unwrap();
+    let des = base.clone().with_groups(vec![0, 1, 0]).unwrap();
+    assert_eq!((des.layout().d, des.layout().step(), des.dims()), (2, 6, 3));
+    let (a, b) = des.base_point(5);
+    assert_eq!((a.clone(), b.clone()), base.base_point(5));
+    let row = |k: u64| des.row(5 * 6 + k).unwrap().unit;
+    assert_eq!(row(0), a);
+    assert_eq!(row(1), vec![b[0], a[1], b[2]], "AB_x13");
+    assert_eq!(row(2), vec![a[0], b[1], a[2]], "AB_x2");
+    assert_eq!(row(3), vec![a[0], b[1], a[2]], "BA_x13");
+    assert_eq!(row(5), b);
+    assert!(base.clone().with_groups(vec![1, 0, 0]).is_err() && base.with_groups(vec![0, 1]).is_err());
+    let y: Vec<f64> = (0..des.len())
+        .map(|id| {
+            let u = des.row(id).unwrap().unit;
+            let x: Vec<f64> = u.iter().map(|v| -PI + 2.0 * PI * v).collect();
+            ishigami(&x)
+        })
+        .collect();
+    let si = sobol_indices("y", des.layout(), &y, &BootstrapOptions::default()).unwrap();
+    let (s1, _, _) = ishigami_analytic();
+    let g = 1.0 - s1[1];
+    for (e, want) in [(si.s1[0], g), (si.st[0], g), (si.s1[1], s1[1]), (si.st[1], s1[1]), (si.s2[0].estimate, 0.0)] {
+        eprintln!("{e:?} vs {want}");
+        assert!((e.value - want).abs() < 0.02, "{e:?} vs {want}");
+    }
+    for (e, want) in [(si.s1[0], g), (si.st[0], g), (si.s1[1], s1[1]), (si.st[1], s1[1])] {
+        assert!(e.normal_covers(want), "{e:?} vs {want}");
+    }
+}

@@ -348,3 +348,42 @@ fn morris_factors_overflow_and_relative_weights() {
     let a = (0..4096u64).filter(|&j| f.choice_index(des.base_point(j).0[0]) == Some(0)).count() as f64 / 4096.0;
     assert!((a - 5.0 / 11.0).abs() < 2e-3, "{a}");
 }
+
+/// Factor groups in the spec: refused when a name is not a factor, a factor is in two groups,
+/// a group is empty or named after another factor, or the method is not Sobol'; accepted
+/// groups are printed by `plan` and tag the AB rows with the group's name.
+#[test]
+fn sobol_groups_in_the_spec() {
+    let d = tempfile::tempdir().unwrap();
+    let body = |groups: &str, method: &str| {
+        format!("name = \"g\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\n{method}\n{groups}\n[factors]\nH = {{ uniform = [1.0, 9.0] }}\nbore = {{ uniform = [0.26, 0.34] }}\nk_l = {{ uniform = [0.5, 1.5] }}\n")
+    };
+    let sobol = "method = \"sobol\"\nn = 8\nsecond_order = false";
+    for (groups, words) in [
+        ("groups = { geo = [\"H\", \"nope\"] }", "`nope` is not a factor"),
+        ("groups = { geo = [\"H\", \"bore\"], two = [\"bore\"] }", "already in group `geo`"),
+        ("groups = { geo = [] }", "empty"),
+        ("groups = { k_l = [\"H\", \"bore\"] }", "outside this group"),
+    ] {
+        let s = write_spec(d.path(), "g.toml", &body(groups, sobol));
+        let o = run(&["plan", s.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{groups}: {}", text(&o));
+        assert!(text(&o).contains("sensitivity.groups") && text(&o).contains(words), "{groups}: {}", text(&o));
+    }
+    let s = write_spec(d.path(), "g.toml", &body("groups = { geo = [\"H\", \"bore\"] }", "method = \"morris\"\nr = 4"));
+    let o = run(&["plan", s.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let s = write_spec(d.path(), "g.toml", &body("groups = { geo = [\"H\", \"bore\"] }", sobol));
+    let o = run(&["plan", s.to_str().unwrap()]);
+    assert!(o.status.success() && text(&o).contains("group geo: H, bore"), "{}", text(&o));
+    let out = d.path().join("out");
+    let o = run(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let f = column(&out, "sa_factor");
+    assert_eq!(&f[..4], &["<null>", "geo", "k_l", "<null>"].map(String::from));
+    let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "k_hyd", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["factors"], serde_json::json!(["geo", "k_l"]));
+    assert_eq!(v["grouped"], true);
+}

@@ -146,8 +146,10 @@ pub struct Report {
     pub runs: u64,
     /// Rows whose status is not `ok`.
     pub failed_runs: u64,
-    /// Factor names, in design order.
+    /// Factor names, in design order (with Sobol' groups: the group names).
     pub factors: Vec<String>,
+    /// Whether `factors` are Sobol' factor groups.
+    pub grouped: bool,
     /// The options used (`seed` resolved).
     pub options: Options,
     /// Estimates per output, in output order.
@@ -195,7 +197,7 @@ impl Report {
         let doc = serde_json::json!({
             "dataset": self.dataset, "spec_name": self.spec_name, "model": self.model,
             "method": self.method, "replicates": self.replicates, "runs": self.runs, "failed_runs": self.failed_runs,
-            "factors": self.factors, "options": self.options, "outputs": outputs,
+            "factors": self.factors, "grouped": self.grouped, "options": self.options, "outputs": outputs,
             "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
             "warnings": self.warnings, "files": self.files, "kept_outputs": self.kept,
         });
@@ -209,12 +211,13 @@ impl Report {
         let o = &self.options;
         let _ = writeln!(
             s,
-            "dataset: {} (spec {}, model {}, {} study of {} factors, {} runs, {} failed)",
+            "dataset: {} (spec {}, model {}, {} study of {} {}, {} runs, {} failed)",
             self.dataset.display(),
             self.spec_name,
             self.model,
             self.method,
             self.factors.len(),
+            if self.grouped { "factor groups" } else { "factors" },
             self.runs,
             self.failed_runs
         );
@@ -452,6 +455,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         runs: runs.len() as u64,
         failed_runs: runs.ok.iter().filter(|ok| !**ok).count() as u64,
         factors: factors.clone(),
+        grouped: matches!(design, DesignRef::Sobol(d) if d.groups().is_some()),
         options,
         outputs: Vec::new(),
         failed: Vec::new(),

@@ -209,6 +209,9 @@ fn sensitivity_difference(source: &Manifest, plan: &Plan) -> Option<String> {
             }
         }
     }
+    if old_sa.groups != new_sa.groups {
+        diffs.push(format!("the groups differ ({:?} here, {:?} in the dataset)", new_sa.groups, old_sa.groups));
+    }
     // Everything else (model, [base], solver, output, resonance): the canonical plan text
     // without the [sensitivity] lines.
     let rest = |s: &Spec| s.canonical(true).lines().filter(|l| !l.starts_with("sensitivity ") && !l.starts_with("  ")).map(str::to_string).collect::<Vec<_>>();

@@ -5,8 +5,9 @@
 Reads DIR/sensitivity/indices.parquet (and convergence.parquet for Sobol' studies) and writes,
 per output:
 
-- `sobol_<output>.png`: S1 and ST bars per factor (ranked by ST) with the bootstrap
-  percentile intervals as error bars;
+- `sobol_<output>.png`: S1 and ST bars per factor (ranked by ST) with the intervals
+  `[conf_low, conf_high]` as error bars (Student t over the replicates; the bootstrap's
+  percentiles for a single-scramble dataset);
 - `s2_<output>.png`: the second-order indices S_ij as a heat map (second-order studies);
 - `convergence_<output>.png`: S1 and ST against the number of base points N/8 ... N, with
   the normal half-width as a band;

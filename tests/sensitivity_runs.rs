@@ -60,8 +60,9 @@ fn a_sobol_dataset_holds_the_design_in_salibs_order_with_its_provenance() {
         assert_eq!((factor[10 * j].as_str(), factor[10 * j + 9].as_str()), ("<null>", "<null>"));
         assert!(sample[10 * j..10 * j + 10].iter().all(|&s| s == j as u64));
     }
-    // The values are the design's: AB_i is A with column i from B, by the same inverse CDFs.
-    let design = SobolDesign::new(4, 8, true, 7).unwrap();
+    // The values are the design's: AB_i is A with column i from B, by the same inverse CDFs
+    // (the spec's default replicates = 8: base point j is point j div 8 of scramble j mod 8).
+    let design = SobolDesign::with_replicates(4, 8, true, 7, 8).unwrap();
     let h = Factor::new("H", Dist::Uniform { a: 0.5, b: 9.5 }).unwrap();
     let hs = f64s(&column(&out, "H"));
     for id in 0..80u64 {
@@ -249,4 +250,140 @@ fn a_local_design_differentiates_around_base_and_the_ishigami_dataset_is_the_fun
         let exact = x1[k].sin() + 7.0 * x2[k].sin().powi(2) + 0.1 * x3[k].powi(4) * x1[k].sin();
         assert_eq!(y[k], exact, "row {k}");
     }
+}
+
+const ISHI: &str = r#"
+name = "ishi-extend"
+model = "ishigami"
+[sensitivity]
+method = "sobol"
+n = 128
+second_order = false
+seed = 3
+[factors]
+x1 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x2 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x3 = { uniform = [-3.141592653589793, 3.141592653589793] }
+"#;
+
+fn already_present(o: &std::process::Output) -> u64 {
+    let t = text(o);
+    let i = t.find(" already present").unwrap_or_else(|| panic!("no count in {t}"));
+    let start = t[..i].rfind('(').unwrap() + 1;
+    t[start..i].parse().unwrap()
+}
+
+/// Issue 20, defect 7: what extending n computes, as sweeps/README says. A Sobol' dataset is cut
+/// into parts of 256 base points; --resume with a larger n keeps every full part as it is and
+/// recomputes a last part that was not full (n = 128 → 256 recomputes the 128 base points, with
+/// the same values), so n = 256 → 512 computes only the new base points. And a smaller n, or
+/// another seed, is refused with what differs.
+#[test]
+fn extending_n_keeps_full_parts_and_says_what_differs() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ext");
+    let spec = |n: u64, seed: u64| write_spec(d.path(), &format!("s{n}-{seed}.toml"), &ISHI.replace("n = 128", &format!("n = {n}")).replace("seed = 3", &format!("seed = {seed}")));
+    let go = |n: u64, seed: u64, resume: bool| {
+        let s = spec(n, seed);
+        let mut a = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        if resume {
+            a.push("--resume");
+        }
+        run(&a)
+    };
+    let step = 5u64; // D + 2
+    let o = go(128, 3, false);
+    assert!(o.status.success(), "{}", text(&o));
+    let r128 = rows(&out, "runs");
+    let o = go(256, 3, true);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(already_present(&o), 0, "the partial part of n = 128 is recomputed");
+    let r256 = rows(&out, "runs");
+    assert_eq!(&r256[..r128.len()], &r128[..], "recomputed with the same values");
+    let part0 = std::fs::read(&common::parts(&out, "runs")[0]).unwrap();
+    let o = go(512, 3, true);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(already_present(&o), 256 * step, "the full part of n = 256 is kept");
+    assert_eq!(std::fs::read(&common::parts(&out, "runs")[0]).unwrap(), part0, "kept part untouched");
+    assert_eq!(&rows(&out, "runs")[..r256.len()], &r256[..]);
+    for (n, seed, what) in [(256, 3, "n = 256 is smaller than the dataset's n = 512"), (512, 4, "seed = 4 differs from the dataset's seed = 3")] {
+        let o = go(n, seed, true);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(what), "{what}: {}", text(&o));
+    }
+}
+
+/// Issue 20, defects 3-5: Morris refuses a choice factor and an untruncated normal (saying
+/// what to do), a uniform whose width overflows is refused, and choice weights are relative,
+/// printed as probabilities by `plan`.
+#[test]
+fn morris_factors_overflow_and_relative_weights() {
+    let d = tempfile::tempdir().unwrap();
+    let plan = |name: &str, body: &str| {
+        let s = write_spec(d.path(), name, body);
+        run(&["plan", s.to_str().unwrap()])
+    };
+    let morris = "name = \"m\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\nmethod = \"morris\"\nr = 4\n[factors]\nH = { uniform = [1.0, 9.0] }\n";
+    for (extra, key, words) in [
+        ("oil = { choice = [\"ISO VG32\", \"Skydrol LD-4\", \"Skydrol 500B-4\"] }\n", "factors.oil", "cannot be a Morris factor"),
+        ("bulk_modulus = { normal = [1.25e9, 5e7] }\n", "factors.bulk_modulus", "truncate = ["),
+    ] {
+        let o = plan("m.toml", &format!("{morris}{extra}"));
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(key) && text(&o).contains(words), "{}", text(&o));
+    }
+    // Truncated, the normal is fine for Morris.
+    let o = plan("m.toml", &format!("{morris}bulk_modulus = {{ normal = [1.25e9, 5e7], truncate = [1.1e9, 1.4e9] }}\n"));
+    assert!(o.status.success(), "{}", text(&o));
+    let sobol = "name = \"s\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\nmethod = \"sobol\"\nn = 8\n[factors]\n";
+    let o = plan("u.toml", &format!("{sobol}H = {{ uniform = [-1e308, 1e308] }}\n"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("factors.H") && text(&o).contains("overflows"), "{}", text(&o));
+    let o = plan("w.toml", &format!("{sobol}H = {{ uniform = [1.0, 9.0] }}\noil = {{ choice = [\"ISO VG32\", \"Skydrol LD-4\"], weights = [0.5, 0.6] }}\n"));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("\"ISO VG32\": 0.4545, \"Skydrol LD-4\": 0.5455"), "{}", text(&o));
+    // And the design draws them so: over 4096 base points (A rows), 5/11 ISO VG32.
+    let f = Factor::new("oil", Dist::Choice { values: vec![hydrosweep::sensitivity::FactorValue::Text("a".into()), hydrosweep::sensitivity::FactorValue::Text("b".into())], weights: Some(vec![0.5, 0.6]) }).unwrap();
+    let des = SobolDesign::with_replicates(1, 4096, false, 1, 8).unwrap();
+    let a = (0..4096u64).filter(|&j| f.choice_index(des.base_point(j).0[0]) == Some(0)).count() as f64 / 4096.0;
+    assert!((a - 5.0 / 11.0).abs() < 2e-3, "{a}");
+}
+
+/// Factor groups in the spec: refused when a name is not a factor, a factor is in two groups,
+/// a group is empty or named after another factor, or the method is not Sobol'; accepted
+/// groups are printed by `plan` and tag the AB rows with the group's name.
+#[test]
+fn sobol_groups_in_the_spec() {
+    let d = tempfile::tempdir().unwrap();
+    let body = |groups: &str, method: &str| {
+        format!("name = \"g\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\n{method}\n{groups}\n[factors]\nH = {{ uniform = [1.0, 9.0] }}\nbore = {{ uniform = [0.26, 0.34] }}\nk_l = {{ uniform = [0.5, 1.5] }}\n")
+    };
+    let sobol = "method = \"sobol\"\nn = 8\nsecond_order = false";
+    for (groups, words) in [
+        ("groups = { geo = [\"H\", \"nope\"] }", "`nope` is not a factor"),
+        ("groups = { geo = [\"H\", \"bore\"], two = [\"bore\"] }", "already in group `geo`"),
+        ("groups = { geo = [] }", "empty"),
+        ("groups = { k_l = [\"H\", \"bore\"] }", "outside this group"),
+    ] {
+        let s = write_spec(d.path(), "g.toml", &body(groups, sobol));
+        let o = run(&["plan", s.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{groups}: {}", text(&o));
+        assert!(text(&o).contains("sensitivity.groups") && text(&o).contains(words), "{groups}: {}", text(&o));
+    }
+    let s = write_spec(d.path(), "g.toml", &body("groups = { geo = [\"H\", \"bore\"] }", "method = \"morris\"\nr = 4"));
+    let o = run(&["plan", s.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let s = write_spec(d.path(), "g.toml", &body("groups = { geo = [\"H\", \"bore\"] }", sobol));
+    let o = run(&["plan", s.to_str().unwrap()]);
+    assert!(o.status.success() && text(&o).contains("group geo: H, bore"), "{}", text(&o));
+    let out = d.path().join("out");
+    let o = run(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let f = column(&out, "sa_factor");
+    assert_eq!(&f[..4], &["<null>", "geo", "k_l", "<null>"].map(String::from));
+    let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "k_hyd", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["factors"], serde_json::json!(["geo", "k_l"]));
+    assert_eq!(v["grouped"], true);
 }

@@ -40,7 +40,7 @@ use std::path::{Path, PathBuf};
 pub const CYLINDER_OUTPUTS: &[&str] = &[
     "k_hyd", "f_n_lin", "f_d_lin", "zeta_lin", "eig1_re", "eig1_im", "eig2_re", "eig2_im", "eig3_re", "eig3_im",
     "x_stop", "f_sim", "zeta_sim", "x_amplitude", "x_center", "position_error", "t_settle", "v_max",
-    "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min",
+    "p_lower_max", "p_lower_min", "p_upper_max", "p_upper_min", "resonance_margin",
 ];
 
 /// Share of dropped base points above which a warning is given.
@@ -150,12 +150,17 @@ pub struct Report {
     pub model: String,
     /// `sobol`, `morris` or `local`.
     pub method: &'static str,
+    /// Sobol': independently scrambled replicates R of the design (intervals from their
+    /// spread when R ≥ 2, else the bootstrap); 0 for other methods.
+    pub replicates: u64,
     /// Rows analysed.
     pub runs: u64,
     /// Rows whose status is not `ok`.
     pub failed_runs: u64,
-    /// Factor names, in design order.
+    /// Factor names, in design order (with Sobol' groups: the group names).
     pub factors: Vec<String>,
+    /// Whether `factors` are Sobol' factor groups.
+    pub grouped: bool,
     /// The options used (`seed` resolved).
     pub options: Options,
     /// Estimates per output, in output order.
@@ -168,6 +173,9 @@ pub struct Report {
     pub explicit_outputs: bool,
     /// Files written.
     pub files: Vec<PathBuf>,
+    /// Outputs of an earlier `indices.parquet` (same dataset, same options) kept in the
+    /// files beside the ones analysed now.
+    pub kept: Vec<String>,
 }
 
 impl Report {
@@ -199,10 +207,10 @@ impl Report {
             .collect();
         let doc = serde_json::json!({
             "dataset": self.dataset, "spec_name": self.spec_name, "model": self.model,
-            "method": self.method, "runs": self.runs, "failed_runs": self.failed_runs,
-            "factors": self.factors, "options": self.options, "outputs": outputs,
+            "method": self.method, "replicates": self.replicates, "runs": self.runs, "failed_runs": self.failed_runs,
+            "factors": self.factors, "grouped": self.grouped, "options": self.options, "outputs": outputs,
             "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
-            "warnings": self.warnings, "files": self.files,
+            "warnings": self.warnings, "files": self.files, "kept_outputs": self.kept,
         });
         serde_json::to_string_pretty(&doc).expect("JSON of plain values") + "\n"
     }
@@ -214,16 +222,25 @@ impl Report {
         let o = &self.options;
         let _ = writeln!(
             s,
-            "dataset: {} (spec {}, model {}, {} study of {} factors, {} runs, {} failed)",
+            "dataset: {} (spec {}, model {}, {} study of {} {}, {} runs, {} failed)",
             self.dataset.display(),
             self.spec_name,
             self.model,
             self.method,
             self.factors.len(),
+            if self.grouped { "factor groups" } else { "factors" },
             self.runs,
             self.failed_runs
         );
-        if self.method != "local" {
+        if self.method == "sobol" && self.replicates >= 2 {
+            let _ = writeln!(
+                s,
+                "intervals: {}% over {} independently scrambled replicates (Student t with {} degrees of freedom; [lo, hi] = value ± conf)",
+                o.conf_level * 100.0,
+                self.replicates,
+                self.replicates - 1
+            );
+        } else if self.method != "local" {
             let _ = writeln!(
                 s,
                 "bootstrap: {} resamples, {}% intervals (± is the normal half-width, [lo, hi] the percentile bounds), seed {}",
@@ -236,11 +253,13 @@ impl Report {
         for (name, r) in &self.outputs {
             let (used, n, unit) = r.usage();
             let _ = writeln!(s);
-            let _ = writeln!(
-                s,
-                "== {name}: {used} of {n} {unit} used{}",
-                if r.constant() { " (constant output: every index is 0)" } else { "" }
-            );
+            if r.constant() {
+                // Nothing varies, so there is nothing to rank: the zeros in indices.parquet mean
+                // "no variance", not "no influence" (listed in its hydrosweep.constant_outputs).
+                let _ = writeln!(s, "== {name}: constant over the {used} of {n} {unit} used: no variance to apportion, not ranked");
+                continue;
+            }
+            let _ = writeln!(s, "== {name}: {used} of {n} {unit} used");
             match r {
                 OutputIndices::Sobol { indices, .. } => {
                     let mut order: Vec<usize> = (0..self.factors.len()).collect();
@@ -300,6 +319,9 @@ impl Report {
             let _ = writeln!(s);
             for f in &self.files {
                 let _ = writeln!(s, "wrote {}", f.display());
+            }
+            if !self.kept.is_empty() {
+                let _ = writeln!(s, "kept the earlier indices of {} (same dataset and options)", self.kept.join(", "));
             }
         }
         s
@@ -389,9 +411,10 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     })?;
     let mut spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
     spec.allow_implausible = true; // accepted when the dataset was written
+    let legacy = legacy_single_scramble(&mut spec, &m.plan_sha256);
     let plan = crate::study::Plan::new(spec, true)?;
     let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
-    let factors = sens.factor_names();
+    let factors = sens.index_names();
     let design = match sens.design() {
         SaDesign::Sobol(d) => DesignRef::Sobol(d),
         SaDesign::Morris(d) => DesignRef::Morris(d),
@@ -445,16 +468,30 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         spec_name: m.spec_name.clone(),
         model: model.to_string(),
         method: design.method(),
+        replicates: match design {
+            DesignRef::Sobol(d) => d.replicates(),
+            _ => 0,
+        },
         runs: runs.len() as u64,
         failed_runs: runs.ok.iter().filter(|ok| !**ok).count() as u64,
         factors: factors.clone(),
+        grouped: matches!(design, DesignRef::Sobol(d) if d.groups().is_some()),
         options,
         outputs: Vec::new(),
         failed: Vec::new(),
         warnings: Vec::new(),
         explicit_outputs: opts.outputs.is_some(),
         files: Vec::new(),
+        kept: Vec::new(),
     };
+    if legacy {
+        report.warnings.push(
+            "this Sobol' dataset was written before replicates existed: one scrambled sequence (replicates = 1), so its \
+             intervals are SALib's bootstrap, which treats the quasi-random points as independent and overstates the error \
+             (often several times); rerun with the current spec (replicates = 8 by default) for intervals that mean their level"
+                .to_string(),
+        );
+    }
     // Outputs with the same dropped share (typically: every output loses the base points of
     // the failed runs) share one warning line.
     let mut dropped: Vec<((usize, usize, &'static str), Vec<String>)> = Vec::new();
@@ -480,8 +517,21 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     }
     for ((used, n, unit), outs) in dropped {
         let which = if outs.len() == 1 { format!("output `{}`", outs[0]) } else { format!("outputs {}", outs.join(", ")) };
+        let y = &outputs.iter().find(|(o, _)| *o == outs[0]).expect("an analysed output").1;
+        let bias = match design {
+            DesignRef::Sobol(d) => match failure_dependence(d, y, &factors) {
+                Some(why) => format!(
+                    "; the dropped base points depend on the factors ({why}), so these indices describe only the region where \
+                     the output exists and are biased against the full ranges"
+                ),
+                None => "; no dependence of the dropped base points on any factor is detectable (|z| < 4), but dropping rows \
+                         biases the indices whenever the failure region depends on the factors"
+                    .to_string(),
+            },
+            _ => "; dropping rows biases the indices whenever the failure region depends on the factors".to_string(),
+        };
         report.warnings.push(format!(
-            "{which}: {} of {n} {unit} ({:.1} %) dropped for failed or NaN runs; {used} used",
+            "{which}: {} of {n} {unit} ({:.1} %) dropped for failed or NaN runs; {used} used{bias}",
             n - used,
             (n - used) as f64 / n as f64 * 100.0
         ));
@@ -493,16 +543,64 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     let out = dir.join(SENSITIVITY_DIR);
     std::fs::create_dir_all(&out).map_err(|e| DatasetError::io(&out, e))?;
     let opts_json = serde_json::to_string(&report.options).expect("JSON of plain values");
-    let rows = report.index_rows();
+    let mut rows = report.index_rows();
+    let mut conv: Vec<ConvergenceRow> = if report.method == "sobol" && report.options.convergence {
+        report.outputs.iter().flat_map(|(o, r)| estimate::convergence_rows(o, r, &report.factors)).collect()
+    } else {
+        Vec::new()
+    };
+    let mut constant: Vec<String> = report.outputs.iter().filter(|(_, r)| r.constant()).map(|(o, _)| o.clone()).collect();
     let path = out.join("indices.parquet");
-    table::write_indices(&path, &rows, &m.spec_toml, &m.spec_sha256, &opts_json)?;
+    let conv_path = out.join("convergence.parquet");
+    // An earlier analysis of the same dataset with the same options keeps the outputs not
+    // analysed now (`--outputs x` adds or refreshes x, it does not drop the others).
+    if path.is_file() {
+        match table::read_earlier(&path, &conv_path) {
+            Ok(e) if e.spec_sha256 == m.spec_sha256 && same_options(&e.options_json, &report.options) => {
+                let kept: Vec<String> = {
+                    let mut v: Vec<String> = Vec::new();
+                    for r in &e.indices {
+                        if !names.contains(&r.output) && !v.contains(&r.output) {
+                            v.push(r.output.clone());
+                        }
+                    }
+                    v
+                };
+                if !kept.is_empty() {
+                    let mut merged: Vec<IndexRow> = e.indices.into_iter().filter(|r| kept.contains(&r.output)).collect();
+                    merged.append(&mut rows);
+                    rows = merged;
+                    if !conv.is_empty() || report.method == "sobol" && report.options.convergence {
+                        let mut mc: Vec<ConvergenceRow> = e.convergence.into_iter().filter(|r| kept.contains(&r.output)).collect();
+                        mc.append(&mut conv);
+                        conv = mc;
+                    }
+                    let mut c: Vec<String> = e.constant_outputs.into_iter().filter(|o| kept.contains(o)).collect();
+                    c.append(&mut constant);
+                    constant = c;
+                    report.kept = kept;
+                }
+            }
+            Ok(e) => {
+                let outs: std::collections::BTreeSet<&str> = e.indices.iter().map(|r| r.output.as_str()).filter(|o| !names.iter().any(|n| n == o)).collect();
+                if !outs.is_empty() {
+                    report.warnings.push(format!(
+                        "{} held {} other output(s) ({}) from an analysis of {}; replaced, not merged",
+                        path.display(),
+                        outs.len(),
+                        outs.into_iter().collect::<Vec<_>>().join(", "),
+                        if e.spec_sha256 != m.spec_sha256 { "another spec (the dataset changed)" } else { "other options (--resamples, --conf, --seed or --no-convergence)" }
+                    ));
+                }
+            }
+            Err(err) => report.warnings.push(format!("{}: unreadable ({err}); replaced", path.display())),
+        }
+    }
+    table::write_indices(&path, &rows, &m.spec_toml, &m.spec_sha256, &opts_json, &constant)?;
     report.files.push(path);
     if report.method == "sobol" && report.options.convergence {
-        let conv: Vec<ConvergenceRow> =
-            report.outputs.iter().flat_map(|(o, r)| estimate::convergence_rows(o, r, &report.factors)).collect();
-        let path = out.join("convergence.parquet");
-        table::write_convergence(&path, &conv, &m.spec_toml, &m.spec_sha256, &opts_json)?;
-        report.files.push(path);
+        table::write_convergence(&conv_path, &conv, &m.spec_toml, &m.spec_sha256, &opts_json, &constant)?;
+        report.files.push(conv_path);
     }
     Ok(report)
 }
@@ -525,7 +623,7 @@ fn check_bootstrap_memory(design: DesignRef<'_>, d: usize, outputs: usize, opts:
         return Err(AnalyzeError::BadOption {
             name: "--resamples",
             reason: format!(
-                "{} resamples of {d} factors, {parallel} output(s) at once, need about {} of memory, more than the budget of {}                  (--memory-budget); allowed: --resamples in [0, {max}], or a larger --memory-budget",
+                "{} resamples of {d} factors, {parallel} output(s) at once, need about {} of memory, more than the budget of {} (--memory-budget); allowed: --resamples in [0, {max}], or a larger --memory-budget",
                 opts.resamples,
                 limits::show_bytes(need),
                 limits::show_bytes(budget)
@@ -533,6 +631,68 @@ fn check_bootstrap_memory(design: DesignRef<'_>, d: usize, outputs: usize, opts:
         });
     }
     Ok(())
+}
+
+/// Whether an earlier file's options JSON are `opts` (the outputs aside).
+fn same_options(earlier_json: &str, opts: &Options) -> bool {
+    let Ok(mut a) = serde_json::from_str::<serde_json::Value>(earlier_json) else { return false };
+    let mut b = serde_json::to_value(opts).expect("JSON of plain values");
+    for v in [&mut a, &mut b] {
+        if let Some(o) = v.as_object_mut() {
+            o.remove("outputs");
+        }
+    }
+    a == b
+}
+
+/// Whether the base points an output loses (any row non-finite) depend on the factors: for
+/// each factor, the mean unit coordinate of the dropped base points' A rows against ½, as a
+/// z-score (sd √(1/12 / k) for k dropped points). `Some` names the factors with |z| ≥ 4.
+fn failure_dependence(design: &crate::sensitivity::SobolDesign, y: &[f64], factors: &[String]) -> Option<String> {
+    let step = design.layout().step();
+    let dropped: Vec<u64> = (0..y.len() / step).filter(|&j| y[j * step..(j + 1) * step].iter().any(|v| !v.is_finite())).map(|j| j as u64).collect();
+    let k = dropped.len() as f64;
+    if dropped.is_empty() || dropped.len() * step == y.len() {
+        return None;
+    }
+    let d = factors.len();
+    let mut mean = vec![0.0; d];
+    for &j in &dropped {
+        let (a, _) = design.base_point(j);
+        for i in 0..d {
+            mean[i] += a[i] / k;
+        }
+    }
+    let sd = (1.0 / 12.0 / k).sqrt();
+    let hits: Vec<String> = (0..d)
+        .filter_map(|i| {
+            let z = (mean[i] - 0.5) / sd;
+            (z.abs() >= 4.0).then(|| format!("{}: mean unit coordinate {:.2} vs 0.5, z = {z:.1}", factors[i], mean[i]))
+        })
+        .collect();
+    (!hits.is_empty()).then(|| hits.join("; "))
+}
+
+/// A dataset written before `[sensitivity] replicates` existed has one scrambled sequence; its
+/// spec (without the key) now parses to the default replicates, a different design. When the
+/// manifest's plan sha256 is that of the spec with `replicates = 1`, take that design and
+/// return true.
+fn legacy_single_scramble(spec: &mut crate::study::Spec, manifest_plan_sha256: &str) -> bool {
+    use crate::study::spec::SaMethod;
+    if manifest_plan_sha256.is_empty() || spec.plan_sha256(false) == manifest_plan_sha256 {
+        return false;
+    }
+    let Some(sa) = spec.sensitivity.as_mut() else { return false };
+    let SaMethod::Sobol { replicates, .. } = &mut sa.method else { return false };
+    let before = *replicates;
+    *replicates = 1;
+    if spec.plan_sha256(false) == manifest_plan_sha256 {
+        return true;
+    }
+    if let Some(SaMethod::Sobol { replicates, .. }) = spec.sensitivity.as_mut().map(|s| &mut s.method) {
+        *replicates = before;
+    }
+    false
 }
 
 /// Every row's `sa_sample`, `sa_matrix` and `sa_factor` must be the design's: a dataset that

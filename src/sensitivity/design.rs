@@ -61,7 +61,8 @@ pub struct RowMeta {
     pub sample: u64,
     /// The matrix (or design kind) of the row.
     pub matrix: Matrix,
-    /// The factor that differs from the row's reference: the AB/BA column, the factor a
+    /// The factor that differs from the row's reference: the AB/BA column (the group, in a grouped
+    /// Sobol' design), the factor a
     /// Morris step moved, the factor a local row perturbs; `None` for A, B, the first point
     /// of a trajectory and the local base point.
     pub factor: Option<usize>,
@@ -84,20 +85,34 @@ fn out_of_range(id: u64, len: u64) -> SensitivityError {
 // Saltelli / Sobol'
 // ---------------------------------------------------------------------------------------------
 
-/// Block layout of a Saltelli design: D factors, with or without the BA rows.
+/// Block layout of a Saltelli design: D factors, with or without the BA rows, and R
+/// independently scrambled replicates.
 ///
 /// Base point `j` owns rows `j·step .. (j+1)·step`, in the order
 /// `A_j, AB_j,1 … AB_j,D, [BA_j,1 … BA_j,D], B_j` (SALib's `sobol.sample`), with
-/// `step = 2D + 2` (second order) or `D + 2`.
+/// `step = 2D + 2` (second order) or `D + 2`. Base point `j` belongs to replicate `j mod R`
+/// (see [`SobolDesign`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct SaltelliLayout {
     /// Number of factors D.
     pub d: usize,
     /// Whether the BA rows (second-order indices) are present.
     pub second_order: bool,
+    /// Independently scrambled replicates R (1: one scrambled sequence).
+    pub replicates: usize,
 }
 
 impl SaltelliLayout {
+    /// The layout of `d` factors with one scrambled sequence (R = 1).
+    pub fn single(d: usize, second_order: bool) -> Self {
+        SaltelliLayout { d, second_order, replicates: 1 }
+    }
+
+    /// The replicate of base point `j`: `j mod R`.
+    pub fn replicate(&self, j: usize) -> usize {
+        j % self.replicates.max(1)
+    }
+
     /// Rows per base point.
     pub fn step(&self) -> usize {
         if self.second_order {
@@ -143,24 +158,59 @@ impl SaltelliLayout {
     }
 }
 
-/// A Saltelli design on a scrambled Sobol' sequence of dimension 2D (A = first D columns,
-/// B = last D columns of point j), as SALib 1.5+'s `SALib.sample.sobol.sample`.
+/// A Saltelli design on scrambled Sobol' sequences of dimension 2D (A = first D columns,
+/// B = last D columns of a point), as SALib 1.5+'s `SALib.sample.sobol.sample`.
 ///
-/// Prefix-stable: the sequence does not depend on `n`, so the design with `2n` base points
-/// starts with the `n` design, row for row (same `run_id`, same coordinates); growing `n`
-/// keeps every earlier run.
+/// **Replicates (randomized QMC).** The N base points are split over R independently
+/// scrambled sequences (R a power of two dividing N): base point `j` is point `j div R` of
+/// replicate `r = j mod R`. Replicate 0 is scrambled with `seed` itself (so R = 1 is the
+/// single-sequence design), replicate r ≥ 1 with a seed mixed from (`seed`, r). Each
+/// replicate's N/R points are the first N/R points of its own sequence, a (t, m, 2D)-net,
+/// and the replicates are independent, which is what the interval of [`super::sobol_indices`]
+/// is made of.
+///
+/// Prefix-stable: the sequences do not depend on `n`, so the design with `2n` base points
+/// starts with the `n` design, row for row (same `run_id`, same coordinates): the first `n`
+/// base points of the `2n` design are the first `n/R` points of every replicate. Growing `n`
+/// (same R) keeps every earlier run.
 #[derive(Debug, Clone)]
 pub struct SobolDesign {
     layout: SaltelliLayout,
+    /// Factors D (the layout's `d` is the number of groups G, D without groups).
+    dims: usize,
+    /// Group of each factor (`None`: every factor its own group).
+    groups: Option<Vec<usize>>,
     n: u64,
     seed: u64,
-    seq: SobolSequence,
+    seqs: Vec<SobolSequence>,
+}
+
+const TAG_REPLICATE: u64 = 0x5245_504C_4943_0001;
+
+/// The scrambling seed of replicate `r` of a design seeded `seed` (`seed` itself for r = 0).
+pub fn replicate_seed(seed: u64, r: u64) -> u64 {
+    if r == 0 {
+        seed
+    } else {
+        stream(seed, TAG_REPLICATE, r).next_u64()
+    }
 }
 
 impl SobolDesign {
     /// `n` base points (a power of two: every prefix N/2^k is then a (t, m, 2D)-net) for `d`
     /// factors.
     pub fn new(d: usize, n: u64, second_order: bool, seed: u64) -> Result<Self, SensitivityError> {
+        Self::with_replicates(d, n, second_order, seed, 1)
+    }
+
+    /// `n` base points over `replicates` independently scrambled sequences (R a power of
+    /// two, 1 ≤ R ≤ n).
+    pub fn with_replicates(d: usize, n: u64, second_order: bool, seed: u64, replicates: u64) -> Result<Self, SensitivityError> {
+        if !replicates.is_power_of_two() || replicates > n.max(1) {
+            return Err(SensitivityError::InvalidDesign {
+                reason: format!("Sobol' replicates = {replicates} must be a power of two no larger than n = {n}"),
+            });
+        }
         if d == 0 {
             return Err(SensitivityError::InvalidDesign { reason: "no factors".into() });
         }
@@ -169,19 +219,68 @@ impl SobolDesign {
                 reason: format!("Sobol' n = {n} must be a power of two"),
             });
         }
-        let seq = SobolSequence::new(2 * d, seed)?;
-        let layout = SaltelliLayout { d, second_order };
+        let seqs = (0..replicates).map(|r| SobolSequence::new(2 * d, replicate_seed(seed, r))).collect::<Result<Vec<_>, _>>()?;
+        let layout = SaltelliLayout { d, second_order, replicates: replicates as usize };
         if n.checked_mul(layout.step() as u64).is_none() {
             return Err(SensitivityError::InvalidDesign { reason: format!("n = {n} too large") });
         }
-        Ok(SobolDesign { layout, n, seed, seq })
+        Ok(SobolDesign { layout, dims: d, groups: None, n, seed, seqs })
+    }
+
+    /// The same design with factor groups (SALib's `groups`): `group[i]` is the group of factor
+    /// i, the groups numbered 0..G in order of first appearance. An AB_g (BA_g) row takes every
+    /// factor of group g from B (A) at once, so a base point has G + 2 (2G + 2) rows and the
+    /// indices are per group. The A and B points are those of the ungrouped design.
+    pub fn with_groups(self, group: Vec<usize>) -> Result<Self, SensitivityError> {
+        if group.len() != self.dims {
+            return Err(SensitivityError::InvalidDesign { reason: format!("{} group labels for {} factors", group.len(), self.dims) });
+        }
+        let g = group.iter().max().map_or(0, |m| m + 1);
+        let mut next = 0;
+        for &x in &group {
+            if x > next {
+                return Err(SensitivityError::InvalidDesign { reason: format!("groups must be numbered in order of first appearance, got {group:?}") });
+            }
+            if x == next {
+                next += 1;
+            }
+        }
+        let layout = SaltelliLayout { d: g, ..self.layout };
+        if self.n.checked_mul(layout.step() as u64).is_none() {
+            return Err(SensitivityError::InvalidDesign { reason: format!("n = {} too large", self.n) });
+        }
+        Ok(SobolDesign { layout, groups: Some(group), ..self })
+    }
+
+    /// The group of each factor, if the design has groups.
+    pub fn groups(&self) -> Option<&[usize]> {
+        self.groups.as_deref()
+    }
+
+    /// Whether factor `i` belongs to index (group, or factor) `k`.
+    fn in_index(&self, i: usize, k: usize) -> bool {
+        match &self.groups {
+            Some(g) => g[i] == k,
+            None => i == k,
+        }
+    }
+
+    /// Independently scrambled replicates R.
+    pub fn replicates(&self) -> u64 {
+        self.seqs.len() as u64
+    }
+
+    /// Unit point of base point `j` (2D coordinates: A then B) into `x`.
+    fn point(&self, j: u64, x: &mut [f64]) {
+        let r = self.seqs.len() as u64;
+        self.seqs[(j % r) as usize].point(j / r, x);
     }
 
     /// The same design with `n` base points (a larger power of two extends it).
     pub fn with_n(&self, n: u64) -> Result<Self, SensitivityError> {
-        if !n.is_power_of_two() {
+        if !n.is_power_of_two() || n < self.replicates() {
             return Err(SensitivityError::InvalidDesign {
-                reason: format!("Sobol' n = {n} must be a power of two"),
+                reason: format!("Sobol' n = {n} must be a power of two, at least replicates = {}", self.replicates()),
             });
         }
         Ok(SobolDesign { n, ..self.clone() })
@@ -192,9 +291,9 @@ impl SobolDesign {
         self.layout
     }
 
-    /// Number of factors D.
+    /// Number of factors D (the number of indices is `layout().d`, the groups).
     pub fn dims(&self) -> usize {
-        self.layout.d
+        self.dims
     }
 
     /// Number of base points N.
@@ -224,9 +323,9 @@ impl SobolDesign {
 
     /// Rows A_j and B_j of base point `j` (each D long).
     pub fn base_point(&self, j: u64) -> (Vec<f64>, Vec<f64>) {
-        let d = self.layout.d;
+        let d = self.dims;
         let mut x = vec![0.0; 2 * d];
-        self.seq.point(j, &mut x);
+        self.point(j, &mut x);
         let b = x.split_off(d);
         (x, b)
     }
@@ -244,7 +343,7 @@ impl SobolDesign {
     /// Row `id` into `unit[..D]` (no allocation); returns its provenance.
     pub fn row_into(&self, id: u64, unit: &mut [f64]) -> Result<RowMeta, SensitivityError> {
         let meta = self.meta(id)?;
-        let d = self.layout.d;
+        let d = self.dims;
         let mut x = [0.0f64; 128];
         let mut heap;
         let ab: &mut [f64] = if 2 * d <= x.len() {
@@ -253,19 +352,27 @@ impl SobolDesign {
             heap = vec![0.0; 2 * d];
             &mut heap
         };
-        self.seq.point(meta.sample, ab);
+        self.point(meta.sample, ab);
         let (a, b) = ab.split_at(d);
         let out = &mut unit[..d];
         match (meta.matrix, meta.factor) {
             (Matrix::A, _) => out.copy_from_slice(a),
             (Matrix::B, _) => out.copy_from_slice(b),
-            (Matrix::AB, Some(i)) => {
+            (Matrix::AB, Some(k)) => {
                 out.copy_from_slice(a);
-                out[i] = b[i];
+                for i in 0..d {
+                    if self.in_index(i, k) {
+                        out[i] = b[i];
+                    }
+                }
             }
-            (Matrix::BA, Some(i)) => {
+            (Matrix::BA, Some(k)) => {
                 out.copy_from_slice(b);
-                out[i] = a[i];
+                for i in 0..d {
+                    if self.in_index(i, k) {
+                        out[i] = a[i];
+                    }
+                }
             }
             _ => unreachable!(),
         }
@@ -274,7 +381,7 @@ impl SobolDesign {
 
     /// Row `id`.
     pub fn row(&self, id: u64) -> Result<Row, SensitivityError> {
-        let mut unit = vec![0.0; self.layout.d];
+        let mut unit = vec![0.0; self.dims];
         let meta = self.row_into(id, &mut unit)?;
         Ok(Row { meta, unit })
     }
@@ -643,6 +750,48 @@ mod tests {
             SobolDesign::new(5, 64, true, 12).unwrap().row(0).unwrap(),
             small.row(0).unwrap()
         );
+    }
+
+    #[test]
+    fn replicates_are_independent_scrambles_and_prefix_stable() {
+        use crate::sensitivity::{replicate_seed, SobolSequence};
+        let (d, r) = (3usize, 8u64);
+        let small = SobolDesign::with_replicates(d, 64, true, 5, r).unwrap();
+        let big = small.with_n(256).unwrap();
+        let fresh = SobolDesign::with_replicates(d, 256, true, 5, r).unwrap();
+        for id in 0..small.len() {
+            assert_eq!(small.row(id).unwrap(), big.row(id).unwrap());
+            assert_eq!(small.row(id).unwrap(), fresh.row(id).unwrap());
+        }
+        // Base point j is point j div R of the sequence scrambled with replicate_seed(seed, j mod R);
+        // replicate 0 is the single-scramble design.
+        let single = SobolDesign::new(d, 64, true, 5).unwrap();
+        for j in 0..256u64 {
+            let seq = SobolSequence::new(2 * d, replicate_seed(5, j % r)).unwrap();
+            let mut x = vec![0.0; 2 * d];
+            seq.point(j / r, &mut x);
+            let (a, b) = fresh.base_point(j);
+            assert_eq!([a, b].concat(), x, "base point {j}");
+            if j % r == 0 && j / r < 64 {
+                assert_eq!(fresh.base_point(j), single.base_point(j / r));
+            }
+        }
+        // Each replicate's first N/R points are a net: in every dimension, each of the N/R
+        // intervals [k R/N, (k+1) R/N) holds exactly one point.
+        for rep in 0..r {
+            for dim in 0..2 * d {
+                let mut hit = vec![0; 32];
+                for k in 0..32u64 {
+                    let (a, b) = fresh.base_point(k * r + rep);
+                    let u = [a, b].concat()[dim];
+                    hit[(u * 32.0) as usize] += 1;
+                }
+                assert!(hit.iter().all(|&h| h == 1), "replicate {rep}, dim {dim}: {hit:?}");
+            }
+        }
+        assert!(SobolDesign::with_replicates(d, 64, true, 5, 3).is_err());
+        assert!(SobolDesign::with_replicates(d, 4, true, 5, 8).is_err());
+        assert!(small.with_n(4).is_err());
     }
 
     #[test]

@@ -299,6 +299,10 @@ impl ModelKind {
     }
 }
 
+/// Default `[sensitivity] replicates` of a Sobol' design (see sweeps/README.md): 8 independent
+/// scrambles, whose Student-t interval covers at its nominal level (docs/MODEL.md, coverage).
+pub const DEFAULT_REPLICATES: u64 = 8;
+
 /// The sampling method of `[sensitivity]`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SaMethod {
@@ -310,6 +314,9 @@ pub enum SaMethod {
         second_order: bool,
         /// Seed of the scrambling.
         seed: u64,
+        /// Independently scrambled replicates R (a power of 2, at most n; default
+        /// [`DEFAULT_REPLICATES`]): the intervals come from their spread.
+        replicates: u64,
     },
     /// Morris' elementary-effects screening.
     Morris {
@@ -348,8 +355,43 @@ pub struct SensitivitySpec {
     /// The factors in file order (for `local`, in the order of `factors = [...]`, their
     /// distributions unused).
     pub factors: Vec<FactorSpec>,
+    /// Sobol' factor groups (`[sensitivity] groups = { name = ["a", "b"] }`): (name, factors),
+    /// in file order; empty without groups. A factor in no group is a group of its own.
+    pub groups: Vec<(String, Vec<String>)>,
     /// Line of the `[sensitivity]` header.
     pub line: usize,
+}
+
+impl SensitivitySpec {
+    /// The names of the indices (design columns of AB/BA): with groups, one per group in order
+    /// of its first factor (an ungrouped factor under its own name); else the factor names.
+    pub fn index_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = Vec::new();
+        for f in &self.factors {
+            let n = self.groups.iter().find(|(_, fs)| fs.contains(&f.key)).map(|(g, _)| g.clone()).unwrap_or_else(|| f.key.clone());
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+        names
+    }
+
+    /// With groups, the group index of each factor (numbered as [`Self::index_names`]).
+    pub fn group_of_factors(&self) -> Option<Vec<usize>> {
+        if self.groups.is_empty() {
+            return None;
+        }
+        let names = self.index_names();
+        Some(
+            self.factors
+                .iter()
+                .map(|f| {
+                    let n = self.groups.iter().find(|(_, fs)| fs.contains(&f.key)).map(|(g, _)| g.as_str()).unwrap_or(f.key.as_str());
+                    names.iter().position(|x| x == n).expect("named above")
+                })
+                .collect(),
+        )
+    }
 }
 
 impl Spec {
@@ -396,13 +438,20 @@ impl Spec {
             }
         }
         if let Some(sa) = &self.sensitivity {
+            // One scrambled sequence (replicates = 1) keeps the text of the specs written before
+            // replicates existed, so their datasets keep their identity.
+            let reps = |r: u64| if r == 1 { String::new() } else { format!(", replicates: {r}") };
             let method = match (&sa.method, without_n) {
-                (SaMethod::Sobol { second_order, seed, .. }, true) => format!("Sobol {{ second_order: {second_order}, seed: {seed} }}"),
+                (SaMethod::Sobol { second_order, seed, replicates, .. }, true) => format!("Sobol {{ second_order: {second_order}, seed: {seed}{} }}", reps(*replicates)),
+                (SaMethod::Sobol { n, second_order, seed, replicates }, false) => format!("Sobol {{ n: {n}, second_order: {second_order}, seed: {seed}{} }}", reps(*replicates)),
                 (m, _) => format!("{m:?}"),
             };
             let _ = writeln!(c, "sensitivity {method}");
             for f in &sa.factors {
                 let _ = writeln!(c, "  {} = {:?}", f.key, f.factor.dist());
+            }
+            if !sa.groups.is_empty() {
+                let _ = writeln!(c, "  groups {:?}", sa.groups);
             }
         }
         for o in &self.custom_oils {

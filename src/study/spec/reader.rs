@@ -1,7 +1,7 @@
 //! The TOML reader of a spec: spans to lines, strict key checking, and every value validated
 //! where it is written, so each error names file:line and the dotted key.
 
-use super::{Axis, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, Setting, Spec, SpecError};
+use super::{Axis, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, DEFAULT_REPLICATES, Setting, Spec, SpecError};
 use crate::sensitivity::{Dist, Factor, FactorValue, DEFAULT_LOCAL_STEP};
 use crate::model::params::{key_spec, suggest, KeyKind};
 use crate::model::{Oil, OilCatalog, ParamError, Params, Value, BUILTIN_OILS};
@@ -710,7 +710,7 @@ impl<'t> Parser<'t> {
         };
         let m = self.string("sensitivity.method", mv)?;
         let allowed: &[&str] = match m.as_str() {
-            "sobol" => &["method", "n", "second_order", "seed"],
+            "sobol" => &["method", "n", "second_order", "seed", "replicates", "groups"],
             "morris" => &["method", "r", "levels", "seed"],
             "local" => &["method", "factors", "step"],
             other => {
@@ -741,7 +741,22 @@ impl<'t> Parser<'t> {
                     Some((_, v)) => self.boolean("sensitivity.second_order", v)?,
                     None => true,
                 };
-                SaMethod::Sobol { n, second_order, seed }
+                let replicates = match get("replicates") {
+                    Some((_, v)) => {
+                        let r = self.uint("sensitivity.replicates", v, 1, 1 << 30)?;
+                        if !r.is_power_of_two() || r > n {
+                            return Err(self.err_at(v.span().start, "sensitivity.replicates".to_string(), format!("{r} is outside the allowed range: a power of 2 from 1 to n = {n} (each replicate gets n / replicates base points)")));
+                        }
+                        r
+                    }
+                    None => {
+                        if n < DEFAULT_REPLICATES {
+                            return Err(self.err_at(nv.span().start, "sensitivity.n".to_string(), format!("{n} is below the default replicates = {DEFAULT_REPLICATES} (independent scrambles, each with n / replicates base points): use n >= {DEFAULT_REPLICATES} or set replicates (a power of 2 up to n)")));
+                        }
+                        DEFAULT_REPLICATES
+                    }
+                };
+                SaMethod::Sobol { n, second_order, seed, replicates }
             }
             "morris" => {
                 let Some((_, rv)) = get("r") else {
@@ -803,7 +818,7 @@ impl<'t> Parser<'t> {
                     .iter()
                     .map(|n| FactorSpec { key: n.clone(), factor: Factor::new(n.clone(), Dist::Uniform { a: 0.0, b: 1.0 }).expect("a valid placeholder"), line })
                     .collect();
-                return Ok(SensitivitySpec { method: SaMethod::Local { factors: names, step }, factors, line });
+                return Ok(SensitivitySpec { method: SaMethod::Local { factors: names, step }, factors, groups: Vec::new(), line });
             }
         };
         let Some((ft, fat)) = factors else {
@@ -831,6 +846,11 @@ impl<'t> Parser<'t> {
                 KeyKind::Number
             };
             let factor = self.factor(&path, key, kind, v, oils)?;
+            if let SaMethod::Morris { levels, .. } = &method {
+                if let Some(why) = morris_refusal(&factor, *levels) {
+                    return Err(self.err_at(k.span().start, path, why));
+                }
+            }
             out.push(FactorSpec { key: key.to_string(), factor, line: self.line(k.span().start) });
         }
         if out.is_empty() {
@@ -840,7 +860,48 @@ impl<'t> Parser<'t> {
             let missing: Vec<&String> = inputs.iter().filter(|i| !out.iter().any(|f| &f.key == *i)).collect();
             return Err(self.err_at(fat, "factors".to_string(), format!("model = {:?} takes the factors {}: missing {}", model.as_str(), inputs.join(", "), missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "))));
         }
-        Ok(SensitivitySpec { method, factors: out, line: self.line(header) })
+        let groups = match get("groups") {
+            Some((_, gv)) => self.groups(gv, &out)?,
+            None => Vec::new(),
+        };
+        Ok(SensitivitySpec { method, factors: out, groups, line: self.line(header) })
+    }
+
+    /// `groups = { name = ["factor", ...], ... }` (Sobol'): every named factor exists and is in
+    /// one group only, a group has at least one factor, a group's name is not the name of a
+    /// factor outside it.
+    fn groups(&self, gv: &Spanned<DeValue<'_>>, factors: &[FactorSpec]) -> Result<Vec<(String, Vec<String>)>, SpecError> {
+        let DeValue::Table(t) = gv.get_ref() else {
+            return Err(self.err_at(gv.span().start, "sensitivity.groups".to_string(), format!("expected a table of groups, e.g. groups = {{ oil_props = [\"density\", \"viscosity\"] }}, found {}", type_name(gv.get_ref()))));
+        };
+        let names: Vec<&str> = factors.iter().map(|f| f.key.as_str()).collect();
+        let mut out: Vec<(String, Vec<String>)> = Vec::new();
+        for (k, v) in t.iter() {
+            let g: &str = k.get_ref();
+            let path = format!("sensitivity.groups.{}", path_part(g));
+            let DeValue::Array(items) = v.get_ref() else {
+                return Err(self.err_at(v.span().start, path, format!("expected a list of factor names, found {}", type_name(v.get_ref()))));
+            };
+            let mut members = Vec::new();
+            for item in items {
+                let f = self.string(&path, item)?;
+                if !names.contains(&f.as_str()) {
+                    return Err(self.err_at(item.span().start, path, format!("`{f}` is not a factor (factors: {})", names.join(", "))));
+                }
+                if let Some((other, _)) = out.iter().find(|(_, m)| m.contains(&f)).or(members.contains(&f).then_some(&(g.to_string(), Vec::new()))) {
+                    return Err(self.err_at(item.span().start, path, format!("`{f}` is already in group `{other}`: a factor belongs to one group")));
+                }
+                members.push(f);
+            }
+            if members.is_empty() {
+                return Err(self.err_at(v.span().start, path, "empty: a group needs at least one factor"));
+            }
+            if names.contains(&g) && !members.iter().any(|m| m == g) {
+                return Err(self.err_at(k.span().start, path, format!("`{g}` is the name of a factor outside this group: name the group differently")));
+            }
+            out.push((g.to_string(), members));
+        }
+        Ok(out)
     }
 
     /// One `[factors]` entry: `{ uniform = [a, b] }`, `{ loguniform = [a, b] }`,
@@ -1009,6 +1070,33 @@ impl<'t> Parser<'t> {
             }
         }
         Ok(o)
+    }
+}
+
+/// Why a factor cannot be part of a Morris design, if it cannot. Morris moves each factor by
+/// Δ = p/(2(p−1)) on the p-level grid {0, 1/(p−1), …, 1} of the unit interval and divides by
+/// Δ: a choice factor's values are not such a grid (3 oils on 4 levels are drawn 25 / 21 / 54 %
+/// and one pair is never stepped), and an untruncated normal has no value at levels 0 and 1
+/// (its ±∞ tails; clamped, they would sit at ±8.2 σ). Both are refused with what to do.
+fn morris_refusal(f: &Factor, levels: u32) -> Option<String> {
+    match f.dist() {
+        Dist::Choice { values, .. } => Some(format!(
+            "a `choice` factor ({} values) cannot be a Morris factor: Morris steps each factor by Δ = {levels}/(2·{}) on a {levels}-level grid of \
+             the unit interval, which does not map onto {} discrete values (some would be drawn more often, some pairs never stepped); \
+             fix it in [base], run one Morris study per value, or use method = \"sobol\"",
+            values.len(),
+            levels - 1,
+            values.len()
+        )),
+        Dist::Normal { mu, sigma, truncate: None } => Some(format!(
+            "an untruncated normal cannot be a Morris factor: the Morris grid reaches the ends of the unit interval, where the normal is ±∞ \
+             (clamped, levels 0 and 1 would be mu ∓ 8.2 sigma = {} and {}); add a truncation, e.g. truncate = [{}, {}] (mu ± 3 sigma)",
+            mu - 8.2 * sigma,
+            mu + 8.2 * sigma,
+            mu - 3.0 * sigma,
+            mu + 3.0 * sigma
+        )),
+        _ => None,
     }
 }
 

@@ -42,7 +42,9 @@
 
 pub mod design;
 pub mod dist;
+pub mod distribution;
 pub mod estimate;
+pub mod pce;
 mod rng;
 pub mod sobol_seq;
 

@@ -22,7 +22,8 @@ pub enum Command {
     Run(RunArgs),
     /// Report runs planned, done, failed and missing in a dataset, per shard.
     Status(StatusArgs),
-    /// Sensitivity indices of a Sobol', Morris or local dataset, into DIR/sensitivity/.
+    /// Sensitivity indices of a Sobol', Morris, local or PCE dataset, and the outputs'
+    /// distribution, into DIR/sensitivity/.
     Analyze(AnalyzeArgs),
 }
 
@@ -46,6 +47,11 @@ pub struct AnalyzeArgs {
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Also fit a sparse polynomial chaos expansion on all the dataset's points (Sobol' or PCE
+    /// datasets; always done for `method = "pce"`): indices with `method = "pce"`, the fit in
+    /// DIR/sensitivity/pce.parquet.
+    #[arg(long)]
+    pub pce: bool,
 }
 
 #[derive(Debug, Args)]

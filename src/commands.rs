@@ -497,7 +497,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
     if outputs.as_ref().is_some_and(|v| v.is_empty()) {
         return Err(Error::flag("--outputs", "no output named; give comma-separated column names"));
     }
-    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true };
+    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true, pce: args.pce };
     let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
         AnalyzeError::BadOutput(m) => Error::flag("--outputs", m),
         other => Error::from(other),

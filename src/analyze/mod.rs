@@ -23,9 +23,11 @@
 //! - **Bootstrap** seed: `Options::seed`, else the design's own seed (0 for local designs);
 //!   results are identical for a seed whatever the number of threads.
 
+pub mod distribution;
 pub mod estimate;
 pub mod exact;
 pub mod load;
+pub mod pce;
 pub mod table;
 
 pub use estimate::{ConvergenceRow, DesignRef, IndexRow, OutputIndices};
@@ -62,11 +64,14 @@ pub struct Options {
     pub outputs: Option<Vec<String>>,
     /// Whether to compute the convergence table (Sobol').
     pub convergence: bool,
+    /// Also fit a polynomial chaos expansion (`--pce`; always on for a `method = "pce"` dataset).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub pce: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { resamples: 1000, conf_level: 0.95, seed: None, outputs: None, convergence: true }
+        Options { resamples: 1000, conf_level: 0.95, seed: None, outputs: None, convergence: true, pce: false }
     }
 }
 
@@ -105,6 +110,14 @@ pub enum AnalyzeError {
         /// What is wrong.
         reason: String,
     },
+    /// `--pce` on a dataset whose points are not a sample of the factors.
+    #[error("{dir}: --pce: {reason}")]
+    PceNotApplicable {
+        /// The dataset.
+        dir: PathBuf,
+        /// Why.
+        reason: String,
+    },
     /// Outputs named explicitly could not be analysed (the others were written).
     #[error("{}", .0.iter().map(|(_, m)| m.as_str()).collect::<Vec<_>>().join("; "))]
     OutputsFailed(Vec<(String, String)>),
@@ -120,7 +133,7 @@ impl AnalyzeError {
     /// 2 for bad input, 3 for an incomplete dataset, 1 when the data leave nothing to estimate.
     pub fn exit_code(&self) -> i32 {
         match self {
-            AnalyzeError::NotSensitivity { .. } | AnalyzeError::BadOutput(_) | AnalyzeError::BadOption { .. } => 2,
+            AnalyzeError::NotSensitivity { .. } | AnalyzeError::BadOutput(_) | AnalyzeError::BadOption { .. } | AnalyzeError::PceNotApplicable { .. } => 2,
             AnalyzeError::Incomplete { .. } => 3,
             AnalyzeError::OutputsFailed(_) | AnalyzeError::Dataset(_) => 1,
             AnalyzeError::Spec(_) => 2,
@@ -137,7 +150,7 @@ pub struct Report {
     pub spec_name: String,
     /// `cylinder`, `ishigami` or `sobol_g`.
     pub model: String,
-    /// `sobol`, `morris` or `local`.
+    /// `sobol`, `morris`, `local` or `pce`.
     pub method: &'static str,
     /// Rows analysed.
     pub runs: u64,
@@ -157,6 +170,14 @@ pub struct Report {
     pub explicit_outputs: bool,
     /// Files written.
     pub files: Vec<PathBuf>,
+    /// The distribution of every output (and every `[criteria]` column) over the sample points.
+    pub distribution: Vec<distribution::DistRow>,
+    /// Sample points the distribution is over, and which rows they are.
+    pub distribution_sample: Option<(u64, &'static str)>,
+    /// Why there is no distribution (Morris, local), if so.
+    pub distribution_note: Option<String>,
+    /// The PCE fits, per output.
+    pub pce: Vec<(String, pce::PceOutput)>,
 }
 
 impl Report {
@@ -170,7 +191,9 @@ impl Report {
 
     /// The long-format rows of every analysed output.
     pub fn index_rows(&self) -> Vec<IndexRow> {
-        self.outputs.iter().flat_map(|(o, r)| estimate::index_rows(o, r, &self.factors)).collect()
+        let mut rows: Vec<IndexRow> = self.outputs.iter().flat_map(|(o, r)| estimate::index_rows(o, r, &self.factors)).collect();
+        rows.extend(self.pce.iter().flat_map(|(o, p)| pce::index_rows(o, p, &self.factors)));
+        rows
     }
 
     /// The report as JSON: the header, the indices in long format, failures and warnings.
@@ -193,6 +216,27 @@ impl Report {
             "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
             "warnings": self.warnings, "files": self.files,
         });
+        let mut doc = doc;
+        doc["distribution"] = serde_json::json!({
+            "sample_points": self.distribution_sample.map(|s| s.0),
+            "rows": self.distribution_sample.map(|s| s.1),
+            "note": self.distribution_note,
+            "statistics": self.distribution,
+        });
+        if !self.pce.is_empty() {
+            doc["pce"] = self
+                .pce
+                .iter()
+                .map(|(o, p)| {
+                    serde_json::json!({
+                        "output": o, "degree": p.fit.degree, "q_norm": p.fit.q_norm, "candidates": p.fit.candidates,
+                        "terms": p.fit.terms.len(), "loo_error": p.fit.loo_error, "degrees_tried": p.fit.tried,
+                        "n_used": p.fit.n_used, "n": p.fit.n, "germs": p.fit.germs, "mean": p.indices.mean, "variance": p.indices.variance,
+                        "indices": pce::index_rows(o, p, &self.factors),
+                    })
+                })
+                .collect();
+        }
         serde_json::to_string_pretty(&doc).expect("JSON of plain values") + "\n"
     }
 
@@ -212,7 +256,7 @@ impl Report {
             self.runs,
             self.failed_runs
         );
-        if self.method != "local" {
+        if self.method != "local" && self.method != "pce" {
             let _ = writeln!(
                 s,
                 "bootstrap: {} resamples, {}% intervals (± is the normal half-width, [lo, hi] the percentile bounds), seed {}",
@@ -282,6 +326,30 @@ impl Report {
                 }
             }
         }
+        if !self.pce.is_empty() {
+            let _ = writeln!(s);
+            let _ = writeln!(s, "polynomial chaos expansion (sparse, corrected leave-one-out error; indices without intervals):");
+            for (name, p) in &self.pce {
+                let f = &p.fit;
+                let _ = writeln!(
+                    s,
+                    "== {name} (pce): degree {}, {} of {} terms, LOO error {:.2e}, {} of {} points",
+                    f.degree,
+                    f.terms.len(),
+                    f.candidates,
+                    f.loo_error,
+                    f.n_used,
+                    f.n
+                );
+                let mut order: Vec<usize> = (0..self.factors.len()).collect();
+                order.sort_by(|&a, &b| p.indices.st[b].total_cmp(&p.indices.st[a]));
+                let _ = writeln!(s, "{:<w$}  {:>12}  {:>12}", "factor", "S1", "ST");
+                for i in order {
+                    let _ = writeln!(s, "{:<w$}  {:>12}  {:>12}", self.factors[i], num(p.indices.s1[i]), num(p.indices.st[i]));
+                }
+            }
+        }
+        distribution::write_text(&mut s, self);
         for (o, m) in &self.failed {
             let _ = writeln!(s, "\n== {o}: not analysed: {m}");
         }
@@ -372,6 +440,7 @@ fn choose_outputs(opts: &Options, schema: &[(String, arrow::datatypes::DataType)
 pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     use crate::study::sensitivity::SaDesign;
     use crate::study::spec::ModelKind;
+    use crate::study::Design as _;
     check_options(opts)?;
     let m = read_manifest(dir)?.ok_or_else(|| {
         DatasetError::format(dir, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
@@ -381,10 +450,18 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     let plan = crate::study::Plan::new(spec, true)?;
     let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
     let factors = sens.factor_names();
+    // The Saltelli, Morris and local estimators; a PCE dataset has only the expansion.
     let design = match sens.design() {
-        SaDesign::Sobol(d) => DesignRef::Sobol(d),
-        SaDesign::Morris(d) => DesignRef::Morris(d),
-        SaDesign::Local(d) => DesignRef::Local(d),
+        SaDesign::Sobol(d) => Some(DesignRef::Sobol(d)),
+        SaDesign::Morris(d) => Some(DesignRef::Morris(d)),
+        SaDesign::Local(d) => Some(DesignRef::Local(d)),
+        SaDesign::Pce(_) => None,
+    };
+    let want_pce = opts.pce || design.is_none();
+    let xi = if want_pce {
+        Some(pce::coordinates(sens).map_err(|reason| AnalyzeError::PceNotApplicable { dir: dir.to_path_buf(), reason })?)
+    } else {
+        None
     };
     let model = match &plan.spec().model {
         ModelKind::Cylinder => "cylinder",
@@ -392,7 +469,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         ModelKind::SobolG { .. } => "sobol_g",
     };
     let parts = load::part_files(dir)?;
-    let planned = design.len();
+    let planned = sens.total();
     let first = parts.first().ok_or_else(|| AnalyzeError::Incomplete {
         dir: dir.to_path_buf(),
         missing: planned,
@@ -401,30 +478,44 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     })?;
     let schema = load::schema_columns(first)?;
     let names = choose_outputs(opts, &schema, model)?;
-    let runs = load::read_runs(dir, &names)?;
+    // The distribution also covers every [criteria] column of the runs table.
+    let criteria = plan.spec().criteria.clone();
+    let mut dist_names = names.clone();
+    for c in &criteria {
+        let numeric = schema.iter().any(|(n, t)| n == &c.column && *t == arrow::datatypes::DataType::Float64);
+        if numeric && !dist_names.contains(&c.column) {
+            dist_names.push(c.column.clone());
+        }
+    }
+    let runs = load::read_runs(dir, &dist_names)?;
     load::check_complete(dir, &runs, planned)?;
-    check_provenance(dir, &runs, design, &factors)?;
+    check_provenance(dir, &runs, sens, &factors)?;
 
     let mut options = opts.clone();
-    options.seed = Some(opts.seed.unwrap_or(match design {
-        DesignRef::Sobol(d) => d.seed(),
-        DesignRef::Morris(d) => d.seed(),
-        DesignRef::Local(_) => 0,
+    options.pce = want_pce;
+    options.seed = Some(opts.seed.unwrap_or(match sens.design() {
+        SaDesign::Sobol(d) => d.seed(),
+        SaDesign::Morris(d) => d.seed(),
+        SaDesign::Local(_) => 0,
+        SaDesign::Pce(p) => p.seed(),
     }));
     let base = match (design, model) {
-        (DesignRef::Local(_), "cylinder") => plan.case(0).ok(),
+        (Some(DesignRef::Local(_)), "cylinder") => plan.case(0).ok(),
         _ => None,
     };
     let exact = |output: &str, factor: &str| base.as_ref().and_then(|c| exact::exact_elasticity(c, output, factor));
     let outputs: Vec<(String, Vec<f64>)> =
         names.iter().map(|n| (n.clone(), runs.output(n).expect("read above"))).collect();
-    let results = estimate::estimate_all(design, &factors, &outputs, &options, &exact);
+    let results = match design {
+        Some(design) => estimate::estimate_all(design, &factors, &outputs, &options, &exact),
+        None => Vec::new(),
+    };
 
     let mut report = Report {
         dataset: dir.to_path_buf(),
         spec_name: m.spec_name.clone(),
         model: model.to_string(),
-        method: design.method(),
+        method: design.map_or("pce", |d| d.method()),
         runs: runs.len() as u64,
         failed_runs: runs.ok.iter().filter(|ok| !**ok).count() as u64,
         factors: factors.clone(),
@@ -434,6 +525,10 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         warnings: Vec::new(),
         explicit_outputs: opts.outputs.is_some(),
         files: Vec::new(),
+        distribution: Vec::new(),
+        distribution_sample: None,
+        distribution_note: None,
+        pce: Vec::new(),
     };
     // Outputs with the same dropped share (typically: every output loses the base points of
     // the failed runs) share one warning line.
@@ -458,6 +553,26 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
             }
         }
     }
+    if let Some(xi) = &xi {
+        let germs = pce::germs(sens);
+        for (name, r) in names.iter().zip(pce::fit_all(xi, &germs, &outputs, &crate::sensitivity::pce::PceOptions::default())) {
+            match r {
+                Ok(p) => {
+                    report.warnings.extend(pce::warning(name, &p));
+                    report.pce.push((name.clone(), p));
+                }
+                Err(e) => {
+                    let msg = format!("pce: {e}");
+                    if !report.explicit_outputs {
+                        report.warnings.push(format!("output `{name}` skipped by the PCE: {e}"));
+                    }
+                    if !report.failed.iter().any(|(o, _)| o == name) {
+                        report.failed.push((name.clone(), msg));
+                    }
+                }
+            }
+        }
+    }
     for ((used, n, unit), outs) in dropped {
         let which = if outs.len() == 1 { format!("output `{}`", outs[0]) } else { format!("outputs {}", outs.join(", ")) };
         report.warnings.push(format!(
@@ -466,8 +581,44 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
             (n - used) as f64 / n as f64 * 100.0
         ));
     }
-    if report.outputs.is_empty() {
+    if report.outputs.is_empty() && report.pce.is_empty() {
         return Err(AnalyzeError::OutputsFailed(report.failed).into());
+    }
+
+    // The distribution over the sample points.
+    match distribution::sample_runs(sens) {
+        Ok(sample) => {
+            let what = if design.is_some() { "the A rows (one per base point)" } else { "every run" };
+            report.distribution_sample = Some((sample.len() as u64, what));
+            let mut short: Vec<((u64, u64), Vec<String>)> = Vec::new();
+            for name in &dist_names {
+                let y = runs.output(name).expect("read above");
+                let limits = distribution::limits_of(&criteria, name);
+                match distribution::output_rows(name, &y, &sample, &limits, opts.conf_level) {
+                    Ok(rows) => {
+                        let used = rows.first().map_or(0, |r| r.n_used);
+                        let n = sample.len() as u64;
+                        if (n - used) as f64 / n as f64 > WARN_DROPPED {
+                            match short.iter_mut().find(|(k, _)| *k == (used, n)) {
+                                Some((_, v)) => v.push(name.clone()),
+                                None => short.push(((used, n), vec![name.clone()])),
+                            }
+                        }
+                        report.distribution.extend(rows);
+                    }
+                    Err(e) => report.warnings.push(format!("distribution of `{name}` skipped: {e}")),
+                }
+            }
+            for ((used, n), outs) in short {
+                report.warnings.push(format!(
+                    "distribution of {}: {} of {n} sample points ({:.1} %) are failed or NaN runs and left out; the statistics are those of the rest, biased if the failures depend on the factors",
+                    outs.join(", "),
+                    n - used,
+                    (n - used) as f64 / n as f64 * 100.0
+                ));
+            }
+        }
+        Err(note) => report.distribution_note = Some(note),
     }
 
     let out = dir.join(SENSITIVITY_DIR);
@@ -484,17 +635,26 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         table::write_convergence(&path, &conv, &m.spec_toml, &m.spec_sha256, &opts_json)?;
         report.files.push(path);
     }
+    if report.distribution_sample.is_some() {
+        let path = out.join("distribution.parquet");
+        distribution::write_distribution(&path, &report.distribution, &m.spec_toml, &m.spec_sha256, &opts_json)?;
+        report.files.push(path);
+    }
+    if !report.pce.is_empty() {
+        let files = pce::write_fits(&out, &report.pce, &report.factors, &m.spec_toml, &m.spec_sha256, &opts_json)?;
+        report.files.extend(files);
+    }
     Ok(report)
 }
 
 /// Every row's `sa_sample`, `sa_matrix` and `sa_factor` must be the design's: a dataset that
 /// does not match the spec in its manifest is an error, not silently wrong indices.
-fn check_provenance(dir: &Path, runs: &load::Runs, design: DesignRef<'_>, factors: &[String]) -> Result<(), AnalyzeError> {
+fn check_provenance(dir: &Path, runs: &load::Runs, design: &crate::study::sensitivity::SensitivityDesign, factors: &[String]) -> Result<(), AnalyzeError> {
     let (Some(sample), Some(matrix), Some(factor)) = (&runs.sa_sample, &runs.sa_matrix, &runs.sa_factor) else {
         return Err(DatasetError::format(dir.join("runs"), "no sa_sample/sa_matrix/sa_factor columns: not written by a sensitivity run").into());
     };
     for (k, &id) in runs.run_id.iter().enumerate() {
-        let meta = design.meta(id).expect("run_id checked against the design length");
+        let meta = design.meta(id); // run_id checked against the design length
         let want_factor = meta.factor.map(|i| factors[i].as_str());
         if sample[k] != meta.sample || matrix[k] != meta.matrix.as_str() || factor[k].as_deref() != want_factor {
             return Err(DatasetError::format(

@@ -4,13 +4,15 @@
 //! - [`values`]: linspace, logspace and range;
 //! - [`design`]: the [`Design`] trait, a lazily decoded run list;
 //! - [`grid`]: the grid design of `[[grid]]` blocks;
-//! - [`sensitivity`]: the Sobol', Morris and local designs of a `[sensitivity]` table;
+//! - [`sensitivity`]: the Sobol', Morris, local and PCE designs of a `[sensitivity]` table
+//!   ([`pce`]: the PCE sample);
 //! - [`criteria`]: the `[criteria]` grammar (limits on output columns);
 //! - [`plan`]: a spec with its design, what the runner executes.
 
 pub mod criteria;
 pub mod design;
 pub mod grid;
+pub mod pce;
 pub mod plan;
 pub mod sensitivity;
 pub mod spec;

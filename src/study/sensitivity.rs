@@ -11,6 +11,7 @@
 
 use super::design::{Design, RowTag};
 use super::grid::{thousands, MAX_RUNS};
+use super::pce::PceSample;
 use super::spec::{FactorSpec, ModelKind, SaMethod, Spec, SpecError};
 use crate::model::{KeyValue, OilCatalog, ParamError, Params, Value};
 use crate::sensitivity::{FactorValue, LocalDesign, MorrisDesign, RowMeta, SobolDesign};
@@ -26,6 +27,8 @@ pub enum SaDesign {
     Morris(MorrisDesign),
     /// Central differences around `[base]`.
     Local(LocalDesign),
+    /// A scrambled Sobol' sample for a polynomial chaos expansion.
+    Pce(PceSample),
 }
 
 /// A sensitivity study's runs.
@@ -52,6 +55,7 @@ impl SensitivityDesign {
         let design = match &sa.method {
             SaMethod::Sobol { n, second_order, seed } => SaDesign::Sobol(SobolDesign::new(d, *n, *second_order, *seed).map_err(|e| at(e.to_string()))?),
             SaMethod::Morris { r, levels, seed } => SaDesign::Morris(MorrisDesign::new(d, *r, *levels, *seed).map_err(|e| at(e.to_string()))?),
+            SaMethod::Pce { n, seed } => SaDesign::Pce(PceSample::new(d, *n, *seed).map_err(|e| at(e.to_string()))?),
             SaMethod::Local { factors, step } => {
                 // The point is [base] over the model defaults, resolved.
                 let case = base.resolve(&spec.oils).map_err(|e| at(format!("the local point ([base] over the defaults) is not a valid case: {e}")))?;
@@ -106,6 +110,7 @@ impl SensitivityDesign {
             SaDesign::Sobol(s) => s.layout().step() as u64,
             SaDesign::Morris(m) => m.dims() as u64 + 1,
             SaDesign::Local(l) => l.len(),
+            SaDesign::Pce(_) => 1,
         }
     }
 
@@ -115,6 +120,7 @@ impl SensitivityDesign {
             SaDesign::Sobol(s) => s.meta(id),
             SaDesign::Morris(m) => m.meta(id),
             SaDesign::Local(l) => l.row(id).map(|r| r.meta),
+            SaDesign::Pce(p) => p.meta(id),
         }
         .expect("run id inside the design")
     }
@@ -123,11 +129,12 @@ impl SensitivityDesign {
     pub fn values(&self, id: u64) -> Vec<FactorValue> {
         match &self.design {
             SaDesign::Local(l) => l.row(id).expect("run id inside the design").values.into_iter().map(FactorValue::Number).collect(),
-            SaDesign::Sobol(_) | SaDesign::Morris(_) => {
+            SaDesign::Sobol(_) | SaDesign::Morris(_) | SaDesign::Pce(_) => {
                 let mut unit = vec![0.0; self.factors.len()];
                 match &self.design {
                     SaDesign::Sobol(s) => s.row_into(id, &mut unit),
                     SaDesign::Morris(m) => m.row_into(id, &mut unit),
+                    SaDesign::Pce(p) => p.row_into(id, &mut unit),
                     SaDesign::Local(_) => unreachable!(),
                 }
                 .expect("run id inside the design");
@@ -183,6 +190,7 @@ impl Design for SensitivityDesign {
             SaDesign::Sobol(_) => "sobol",
             SaDesign::Morris(_) => "morris",
             SaDesign::Local(_) => "local",
+            SaDesign::Pce(_) => "pce",
         }
     }
 
@@ -191,6 +199,7 @@ impl Design for SensitivityDesign {
             SaDesign::Sobol(s) => s.len(),
             SaDesign::Morris(m) => m.len(),
             SaDesign::Local(l) => l.len(),
+            SaDesign::Pce(p) => p.len(),
         }
     }
 
@@ -267,6 +276,7 @@ impl Design for SensitivityDesign {
                 m.seed()
             ),
             SaDesign::Local(l) => writeln!(out, "runs: {} (sensitivity: local, relative step {})", thousands(total), l.step()),
+            SaDesign::Pce(p) => writeln!(out, "runs: {} (sensitivity: pce, n = {} scrambled Sobol' points, seed {})", thousands(total), p.len(), p.seed()),
         };
         let _ = writeln!(out, "model: {}", self.model.as_str());
         if spec.base.is_empty() {

@@ -320,6 +320,13 @@ pub enum SaMethod {
         /// Seed of the trajectories.
         seed: u64,
     },
+    /// A scrambled Sobol' sample of the factors (any n) for a polynomial chaos expansion.
+    Pce {
+        /// Points.
+        n: u64,
+        /// Seed of the scrambling.
+        seed: u64,
+    },
     /// One-at-a-time central differences around `[base]`.
     Local {
         /// The factors, in order.

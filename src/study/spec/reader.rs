@@ -31,7 +31,7 @@ impl Lines {
 
 const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "allow_implausible", "base", "grid", "sensitivity", "factors", "resonance", "criteria", "oils", "solver", "output"];
 const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
-const METHODS: &[&str] = &["sobol", "morris", "local"];
+const METHODS: &[&str] = &["sobol", "morris", "local", "pce"];
 const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
 const OIL_KEYS: &[&str] = &["density", "viscosity_cst", "bulk_modulus"];
 const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "max_steps"];
@@ -703,6 +703,7 @@ impl<'t> Parser<'t> {
             "sobol" => &["method", "n", "second_order", "seed"],
             "morris" => &["method", "r", "levels", "seed"],
             "local" => &["method", "factors", "step"],
+            "pce" => &["method", "n", "seed"],
             other => {
                 let hint = suggest(other, METHODS.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
                 return Err(self.err_at(mv.span().start, "sensitivity.method".to_string(), format!("unknown method {other:?}{hint}; allowed: {}", METHODS.join(", "))));
@@ -749,6 +750,13 @@ impl<'t> Parser<'t> {
                     None => 4,
                 };
                 SaMethod::Morris { r, levels, seed }
+            }
+            "pce" => {
+                let Some((_, nv)) = get("n") else {
+                    return Err(self.err_at(header, "sensitivity.n".to_string(), "missing: the number of points of the PCE experimental design (e.g. n = 256)"));
+                };
+                let n = self.uint("sensitivity.n", nv, 8, 1 << 30)?;
+                SaMethod::Pce { n, seed }
             }
             _ => {
                 let Some((_, fv)) = get("factors") else {

@@ -1,0 +1,89 @@
+//! The experimental design of `[sensitivity] method = "pce"`: the first `n` points of a
+//! scrambled Sobol' sequence of dimension D (one coordinate per factor), any `n`, mapped
+//! through each factor's inverse CDF. Each run is one independent base point of the factor
+//! distribution: `sa_sample = run_id`, `sa_matrix = "A"`, `sa_factor` null. The points are a
+//! sample of the factor distributions (so `analyze` uses all of them for the output's
+//! distribution) and the regression points of the polynomial chaos expansion.
+//!
+//! Prefix-stable: the sequence does not depend on `n`.
+
+use crate::sensitivity::{Matrix, RowMeta, SensitivityError, SobolSequence};
+
+/// `n` scrambled Sobol' points in (0, 1)^D.
+#[derive(Debug, Clone)]
+pub struct PceSample {
+    n: u64,
+    seed: u64,
+    seq: SobolSequence,
+}
+
+impl PceSample {
+    /// `n ≥ 1` points for `d` factors.
+    pub fn new(d: usize, n: u64, seed: u64) -> Result<Self, SensitivityError> {
+        if d == 0 {
+            return Err(SensitivityError::InvalidDesign { reason: "no factors".into() });
+        }
+        if n == 0 {
+            return Err(SensitivityError::InvalidDesign { reason: "n = 0 points".into() });
+        }
+        Ok(PceSample { n, seed, seq: SobolSequence::new(d, seed)? })
+    }
+
+    /// Points (= runs).
+    pub fn len(&self) -> u64 {
+        self.n
+    }
+
+    /// Never empty.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The scrambling seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Factors D.
+    pub fn dims(&self) -> usize {
+        self.seq.dims()
+    }
+
+    /// The unit-cube point of run `id` into `out[..D]`.
+    pub fn row_into(&self, id: u64, out: &mut [f64]) -> Result<RowMeta, SensitivityError> {
+        let meta = self.meta(id)?;
+        self.seq.point(id, out);
+        Ok(meta)
+    }
+
+    /// The provenance of run `id`: base point `id` of matrix A.
+    pub fn meta(&self, id: u64) -> Result<RowMeta, SensitivityError> {
+        if id >= self.n {
+            return Err(SensitivityError::RowOutOfRange { id, len: self.n });
+        }
+        Ok(RowMeta { run_id: id, sample: id, matrix: Matrix::A, factor: None })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn points_are_the_sobol_prefix_and_stratified() {
+        let s = PceSample::new(2, 64, 5).unwrap();
+        let seq = SobolSequence::new(2, 5).unwrap();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        let mut cells = [0u32; 64];
+        for id in 0..64 {
+            s.row_into(id, &mut a).unwrap();
+            seq.point(id, &mut b);
+            assert_eq!(a, b);
+            // a (0, 6, 2)-net: one point in each of the 8 x 8 cells.
+            cells[(a[0] * 8.0) as usize * 8 + (a[1] * 8.0) as usize] += 1;
+            assert_eq!(s.meta(id).unwrap().sample, id);
+        }
+        assert!(cells.iter().all(|&c| c == 1), "{cells:?}");
+        assert!(s.row_into(64, &mut a).is_err());
+    }
+}

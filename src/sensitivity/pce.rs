@@ -23,9 +23,11 @@
 //! ```
 //!
 //! (r the residuals, h the leverages, k the active terms), and the (degree, active set) with the
-//! smallest ε_LOO wins. The degree loop stops after two degrees without improvement, at
-//! `max_degree`, or when the candidate matrix would exceed `max_cells`. The coefficients of the
-//! winner are the least-squares solution on its active set (faer's QR).
+//! smallest ε_LOO wins. The degree loop stops after two degrees without improvement, once
+//! ε_LOO ≤ `loo_target` (1e-10), at `max_degree` (20), or when even the q = 0.5 candidate
+//! matrix (points × candidates) would exceed `max_cells` (2·10⁷); a degree whose total-degree
+//! set is too large uses the hyperbolic set of q = 0.75 or 0.5 (fewer interactions). The
+//! coefficients of the winner are the least-squares solution on its active set (faer's QR).
 //!
 //! **Where it fails:** PCE is a smooth global surrogate. For non-smooth outputs (kinks, jumps,
 //! thresholds: e.g. an amplitude that switches between regimes) the expansion converges
@@ -118,7 +120,7 @@ pub struct PceTerm {
 pub struct PceFit {
     /// The chosen total degree.
     pub degree: usize,
-    /// The q-norm of the candidates.
+    /// The q-norm of the candidates at the chosen degree.
     pub q_norm: f64,
     /// Candidates at the chosen degree.
     pub candidates: usize,
@@ -401,23 +403,29 @@ pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOp
     };
     let constant = var_y == 0.0;
     let mut tried = Vec::new();
-    let mut best: Option<(f64, usize, Vec<Vec<u32>>, usize)> = None; // (loo, degree, active alphas, candidates)
+    let mut best: Option<(f64, usize, Vec<Vec<u32>>, usize, f64)> = None; // (loo, degree, active alphas, candidates, q)
     let mut worse = 0;
     for p in 1..=pmax {
         if constant {
             break;
         }
-        let alphas = multi_indices(d, p, opts.q_norm);
-        if alphas.len() * n > opts.max_cells && p > 1 {
+        // The largest q-norm (opts.q_norm, then 0.75, 0.5) whose candidates fit in max_cells:
+        // with many factors the higher degrees keep their univariate terms and lose interactions.
+        let Some((q, alphas)) = [opts.q_norm, 0.75, 0.5]
+            .into_iter()
+            .filter(|&q| q <= opts.q_norm)
+            .map(|q| (q, multi_indices(d, p, q)))
+            .find(|(_, a)| a.len() * n <= opts.max_cells || p == 1)
+        else {
             break;
-        }
+        };
         let psi = columns(&alphas);
         let (order, loo) = omp_path(&psi, n, &yk, var_y);
         let Some((kb, &e)) = loo.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else { break };
         tried.push((p, e));
         if best.as_ref().map_or(true, |b| e < b.0) {
             let active: Vec<Vec<u32>> = order[..=kb].iter().map(|&j| alphas[j].clone()).collect();
-            best = Some((e, p, active, alphas.len()));
+            best = Some((e, p, active, alphas.len(), q));
             worse = 0;
             if e <= opts.loo_target {
                 break;
@@ -429,9 +437,9 @@ pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOp
             }
         }
     }
-    let (loo_error, degree, active, candidates) = match best {
+    let (loo_error, degree, active, candidates, q_norm) = match best {
         Some(b) => b,
-        None => (0.0, 0, vec![vec![0; d]], 1),
+        None => (0.0, 0, vec![vec![0; d]], 1, opts.q_norm),
     };
     // Least squares on the active set (faer QR).
     use faer::linalg::solvers::SolveLstsq;
@@ -444,7 +452,7 @@ pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOp
     if terms.iter().any(|t| !t.coef.is_finite()) {
         return Err(SensitivityError::InvalidDesign { reason: format!("output `{output}`: the PCE least-squares solution is not finite") });
     }
-    Ok(PceFit { degree, q_norm: opts.q_norm, candidates, terms, loo_error, tried, n_used: n, n: y.len(), germs: germs.to_vec() })
+    Ok(PceFit { degree, q_norm, candidates, terms, loo_error, tried, n_used: n, n: y.len(), germs: germs.to_vec() })
 }
 
 #[cfg(test)]

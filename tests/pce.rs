@@ -51,3 +51,140 @@ fn ishigami_n256_within_0_002_of_the_analytic_indices() {
     }
     eprintln!("worst |error| over 5 seeds: {worst:.2e}");
 }
+
+mod common;
+
+use common::{run, text, write_spec};
+use serde_json::Value;
+
+fn analyze_json(dir: &std::path::Path, extra: &[&str]) -> Value {
+    let mut args = vec!["analyze", dir.to_str().unwrap(), "--json"];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "analyze: {}", text(&o));
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+fn rows<'a>(v: &'a Value, method: &str) -> Vec<&'a Value> {
+    v["pce"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .chain(v["outputs"].as_array().into_iter().flatten())
+        .flat_map(|o| o["indices"].as_array().unwrap().iter())
+        .filter(|r| r["method"] == method)
+        .collect()
+}
+
+fn find<'a>(rows: &[&'a Value], output: &str, index: &str, factor: &str) -> &'a Value {
+    rows.iter().find(|r| r["output"] == output && r["index"] == index && r["factor"] == factor && r["factor2"].is_null()).unwrap_or_else(|| panic!("{output} {index} {factor}"))
+}
+
+/// `method = "pce"`, n = 256, through plan → run → analyze: every S1 and ST within 0.002 of
+/// the analytic values, written to indices.parquet with method = "pce", and the fit reported.
+#[test]
+fn ishigami_pce_dataset_through_the_binary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        tmp.path(),
+        "ish.toml",
+        r#"
+name = "ish-pce"
+model = "ishigami"
+[sensitivity]
+method = "pce"
+n = 256
+seed = 5
+[factors]
+x1 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x2 = { uniform = [-3.141592653589793, 3.141592653589793] }
+x3 = { uniform = [-3.141592653589793, 3.141592653589793] }
+"#,
+    );
+    let plan = run(&["plan", spec.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&plan.stdout).contains("runs: 256 (sensitivity: pce, n = 256"), "{}", text(&plan));
+    let out = tmp.path().join("ish");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v = analyze_json(&out, &[]);
+    assert_eq!(v["method"], "pce");
+    let (s1, st) = ishigami_truth();
+    let r = rows(&v, "pce");
+    assert_eq!(r.len(), 3 + 3 + 3);
+    for (i, f) in ["x1", "x2", "x3"].iter().enumerate() {
+        let a = find(&r, "y", "S1", f)["value"].as_f64().unwrap();
+        let b = find(&r, "y", "ST", f)["value"].as_f64().unwrap();
+        assert!((a - s1[i]).abs() < 0.002 && (b - st[i]).abs() < 0.002, "{f}: S1 {a} ST {b}");
+    }
+    let fit = &v["pce"][0];
+    assert!(fit["degree"].as_u64().unwrap() >= 8 && fit["loo_error"].as_f64().unwrap() < 1e-3, "{fit}");
+    for f in ["indices.parquet", "pce.parquet", "pce_terms.parquet", "distribution.parquet"] {
+        assert!(out.join("sensitivity").join(f).exists(), "{f}");
+    }
+    let idx = common::rows_of_file(&out.join("sensitivity").join("indices.parquet"));
+    assert!(idx.iter().all(|row| row[1] == "pce"), "every row is a PCE index");
+    let terms = common::rows_of_file(&out.join("sensitivity").join("pce_terms.parquet"));
+    assert_eq!(terms.len() as u64, fit["terms"].as_u64().unwrap());
+}
+
+/// The cylinder's f_d_lin (a smooth output): `analyze --pce` on a Saltelli dataset gives indices
+/// inside the Saltelli estimates' bootstrap intervals.
+#[test]
+fn cylinder_f_d_lin_pce_agrees_with_saltelli() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        tmp.path(),
+        "cyl.toml",
+        r#"
+name = "cyl-pce-check"
+[base]
+direction = "hoist"
+t_end = 6.0
+[sensitivity]
+method = "sobol"
+n = 256
+second_order = false
+seed = 11
+[factors]
+H = { uniform = [0.5, 9.5] }
+bore = { uniform = [0.25, 0.35] }
+rod = { uniform = [0.14, 0.22] }
+bulk_modulus = { normal = [1.25e9, 5e7] }
+"#,
+    );
+    let out = tmp.path().join("cyl");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v = analyze_json(&out, &["--pce", "--outputs", "f_d_lin"]);
+    let sal = rows(&v, "sobol");
+    let pce = rows(&v, "pce");
+    assert_eq!(v["pce"][0]["germs"], serde_json::json!(["legendre", "legendre", "legendre", "hermite"]));
+    for f in ["H", "bore", "rod", "bulk_modulus"] {
+        for idx in ["S1", "ST"] {
+            let s = find(&sal, "f_d_lin", idx, f);
+            let p = find(&pce, "f_d_lin", idx, f)["value"].as_f64().unwrap();
+            let (lo, hi) = (s["conf_low"].as_f64().unwrap(), s["conf_high"].as_f64().unwrap());
+            eprintln!("{idx} {f}: pce {p:.5} saltelli {:.5} [{lo:.5}, {hi:.5}]", s["value"]);
+            assert!(lo <= p && p <= hi, "{idx} {f}: PCE {p} outside the Saltelli interval [{lo}, {hi}]");
+        }
+    }
+    assert!(v["pce"][0]["loo_error"].as_f64().unwrap() < 1e-2, "{}", v["pce"][0]);
+}
+
+/// Bad PCE specs: n missing, a Saltelli-only key, n out of range (exit 2, naming the key).
+#[test]
+fn pce_spec_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let head = "name = \"p\"\nmodel = \"ishigami\"\n[sensitivity]\nmethod = \"pce\"\n";
+    let factors = "[factors]\nx1 = { uniform = [0, 1] }\nx2 = { uniform = [0, 1] }\nx3 = { uniform = [0, 1] }\n";
+    for (body, want) in [
+        ("seed = 1\n", "sensitivity.n"),
+        ("n = 64\nsecond_order = true\n", "second_order"),
+        ("n = 4\n", "[8, 1073741824]"),
+    ] {
+        let spec = write_spec(tmp.path(), "p.toml", &format!("{head}{body}{factors}"));
+        let o = run(&["plan", spec.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
+        assert!(text(&o).contains(want), "{body}: {}", text(&o));
+    }
+}

@@ -24,8 +24,8 @@
 //!
 //! (r the residuals, h the leverages, k the active terms), and the (degree, active set) with the
 //! smallest ε_LOO wins. The degree loop stops after two degrees without improvement, once
-//! ε_LOO ≤ `loo_target` (1e-10), at `max_degree` (20), or when even the q = 0.5 candidate
-//! matrix (points × candidates) would exceed `max_cells` (2·10⁷); a degree whose total-degree
+//! ε_LOO ≤ `loo_target` (1e-8), at `max_degree` (20), or when even the q = 0.5 candidate
+//! matrix (points × candidates) would exceed `max_cells` (4·10⁶, 32 MB); a degree whose total-degree
 //! set is too large uses the hyperbolic set of q = 0.75 or 0.5 (fewer interactions). The
 //! coefficients of the winner are the least-squares solution on its active set (faer's QR).
 //!
@@ -102,7 +102,7 @@ pub struct PceOptions {
 
 impl Default for PceOptions {
     fn default() -> Self {
-        PceOptions { max_degree: 20, q_norm: 1.0, max_cells: 20_000_000, loo_target: 1e-10 }
+        PceOptions { max_degree: 20, q_norm: 1.0, max_cells: 4_000_000, loo_target: 1e-8 }
     }
 }
 

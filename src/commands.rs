@@ -628,7 +628,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
         return Err(Error::flag("--outputs", "no output named; give comma-separated column names"));
     }
     let memory_budget = Some(memory_budget(args.memory_budget.as_deref())?);
-    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true, memory_budget };
+    let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true, memory_budget, pce: args.pce };
     let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
         AnalyzeError::BadOutput(m) => Error::flag("--outputs", m),
         AnalyzeError::BadOption { name, reason } if name.starts_with("--") => Error::flag(name, reason),

@@ -43,7 +43,9 @@
 pub mod coverage;
 pub mod design;
 pub mod dist;
+pub mod distribution;
 pub mod estimate;
+pub mod pce;
 mod rng;
 pub mod sobol_seq;
 

@@ -24,6 +24,23 @@ pub enum Command {
     Status(StatusArgs),
     /// Sensitivity indices of a Sobol', Morris or local dataset, into DIR/sensitivity/.
     Analyze(AnalyzeArgs),
+    /// The design envelope of a grid dataset: per design the worst of each criterion over the
+    /// operating conditions, which designs are feasible and the nearest misses, into
+    /// DIR/envelope/envelope.parquet.
+    Envelope(EnvelopeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct EnvelopeArgs {
+    /// The dataset directory (the --out of `run` on a grid spec).
+    pub dir: PathBuf,
+    /// Design keys, comma-separated, over the spec's `[envelope] design` (each a varying key of
+    /// the plan; the other varying keys are the operating conditions).
+    #[arg(long, value_delimiter = ',', value_name = "KEY,KEY")]
+    pub design: Option<Vec<String>>,
+    /// Print JSON instead of the text answer.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

@@ -1,6 +1,6 @@
 //! The subcommands, as library functions: `main.rs` parses arguments and calls these.
 
-use crate::cli::{AnalyzeArgs, BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
+use crate::cli::{AnalyzeArgs, BenchArgs, EnvelopeArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
 use hydrosweep::bench;
 use hydrosweep::dataset::parquet::{self as sink, TimeSeries};
 use hydrosweep::dataset::{columns, Cell, Record};
@@ -506,4 +506,14 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
         eprintln!("warning: {w}");
     }
     Ok(report)
+}
+
+/// `hydrosweep envelope`: the design envelope of a grid dataset.
+pub fn envelope(args: &EnvelopeArgs) -> Result<hydrosweep::envelope::Envelope, Error> {
+    if !args.dir.is_dir() {
+        return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
+    }
+    let design = args.design.as_ref().map(|v| v.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect::<Vec<_>>());
+    let opts = hydrosweep::envelope::Options { design };
+    Ok(hydrosweep::envelope::envelope(&args.dir, &opts)?)
 }

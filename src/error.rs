@@ -8,6 +8,7 @@ pub use crate::dataset::DatasetError;
 pub use crate::model::{EigenError, ParamError};
 pub use crate::ode::{IntegrateError, SolverOptionError};
 pub use crate::analyze::AnalyzeError;
+pub use crate::envelope::EnvelopeError;
 pub use crate::study::SpecError;
 
 /// Any error of a command. [`Error::exit_code`] is 2 for bad input, 1 for failures of the
@@ -69,6 +70,10 @@ pub enum Error {
     #[error(transparent)]
     Analyze(#[from] AnalyzeError),
 
+    /// `envelope`: a dataset whose envelope cannot be computed as asked.
+    #[error(transparent)]
+    Envelope(#[from] EnvelopeError),
+
     /// `status`: the dataset still misses runs.
     #[error("{missing} planned runs are missing")]
     Incomplete {
@@ -87,6 +92,7 @@ impl Error {
             Error::Incomplete { .. } => 3,
             Error::Interrupted { .. } => 130,
             Error::Analyze(e) => e.exit_code(),
+            Error::Envelope(e) => e.exit_code(),
         }
     }
 

@@ -13,7 +13,7 @@
 //! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`] (one run or a batch
 //! in SIMD lanes: events and metrics) → [`dataset`] (columns, layout, Parquet) and [`study`]
 //! (spec, designs, plan) → [`runner`] (rayon, chunks, resume, shards), [`analyze`] (sensitivity
-//! indices of a dataset) and [`bench`]. The
+//! indices of a dataset), [`envelope`] (the feasible designs of a grid dataset) and [`bench`]. The
 //! binary's `cli` and `commands` sit on top.
 //!
 //! ```
@@ -31,6 +31,7 @@
 pub mod analyze;
 pub mod bench;
 pub mod dataset;
+pub mod envelope;
 pub mod error;
 pub mod model;
 pub mod ode;

@@ -30,6 +30,7 @@ fn main() -> ExitCode {
             print!("{}", if args.json { report.json() } else { report.text() });
             report.check().map_err(Into::into)
         }),
+        Command::Envelope(args) => commands::envelope(args).map(|env| print!("{}", if args.json { env.json() } else { env.text() })),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -248,6 +248,18 @@ pub struct Spec {
     pub criteria: Vec<crate::study::criteria::Criterion>,
     /// `allow_implausible = true`: values outside a key's plausible range are intended.
     pub allow_implausible: bool,
+    /// `[envelope] design = [...]`: the design keys of a grid study (every other varying key is
+    /// an operating condition). Left out of the plan, like the criteria.
+    pub envelope: Option<EnvelopeSpec>,
+}
+
+/// `[envelope]`: which varying keys are the design (see `crate::envelope`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeSpec {
+    /// The design keys, in spec order; each a varying key of the plan.
+    pub design: Vec<&'static str>,
+    /// Line of `design`.
+    pub line: usize,
 }
 
 /// What a spec simulates (`model = ...` at the top; default `"cylinder"`).
@@ -483,6 +495,40 @@ impl Spec {
             }
         }
         Ok(())
+    }
+
+    /// The keys that take more than one value over the plan, in first-appearance order: the
+    /// keys of the `[[grid]]` axes whose values (with the `[base]` or default value in blocks
+    /// that do not sweep them) are not all equal, or the factors of a sensitivity design.
+    pub fn varying_keys(&self) -> Vec<&'static str> {
+        if let Some(sa) = &self.sensitivity {
+            return sa.factors.iter().filter_map(|f| crate::model::params::key_spec(&f.key).ok().map(|k| k.key)).collect();
+        }
+        let mut keys: Vec<&'static str> = Vec::new();
+        for g in &self.grids {
+            for a in &g.axes {
+                if !keys.contains(&a.key) {
+                    keys.push(a.key);
+                }
+            }
+        }
+        keys.retain(|&k| {
+            let mut seen: Vec<Value> = Vec::new();
+            for g in &self.grids {
+                let vals: Vec<Value> = match g.axes.iter().find(|a| a.key == k) {
+                    Some(a) => a.values.clone(),
+                    // A block that does not sweep the key runs its [base] or default value.
+                    None => vec![self.base_setting(k).map(|s| s.value.clone()).unwrap_or_else(|| Value::Str("(default)".into()))],
+                };
+                for v in vals {
+                    if !seen.contains(&v) {
+                        seen.push(v);
+                    }
+                }
+            }
+            seen.len() > 1
+        });
+        keys
     }
 
     /// The `[base]` setting of `key`, if any.

@@ -1,7 +1,7 @@
 //! The TOML reader of a spec: spans to lines, strict key checking, and every value validated
 //! where it is written, so each error names file:line and the dotted key.
 
-use super::{Axis, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, Setting, Spec, SpecError};
+use super::{Axis, EnvelopeSpec, FactorSpec, Generator, Grid, ModelKind, OutputSettings, SaMethod, SensitivitySpec, Setting, Spec, SpecError};
 use crate::sensitivity::{Dist, Factor, FactorValue, DEFAULT_LOCAL_STEP};
 use crate::model::params::{key_spec, suggest, KeyKind};
 use crate::model::{Oil, OilCatalog, ParamError, Params, Value, BUILTIN_OILS};
@@ -29,7 +29,7 @@ impl Lines {
     }
 }
 
-const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "allow_implausible", "base", "grid", "sensitivity", "factors", "resonance", "criteria", "oils", "solver", "output"];
+const TOP_KEYS: &[&str] = &["name", "description", "model", "skip_invalid", "allow_implausible", "base", "grid", "sensitivity", "factors", "resonance", "criteria", "envelope", "oils", "solver", "output"];
 const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
 const METHODS: &[&str] = &["sobol", "morris", "local"];
 const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
@@ -177,6 +177,7 @@ impl<'t> Parser<'t> {
         let mut factors = None;
         let mut resonance = Vec::new();
         let mut criteria_table = None;
+        let mut envelope_table = None;
         for (k, v) in root.iter() {
             let key: &str = k.get_ref();
             match key {
@@ -194,6 +195,7 @@ impl<'t> Parser<'t> {
                 "factors" => factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
                 "resonance" => resonance = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
                 "criteria" => criteria_table = Some(self.table(key, v, "write [criteria] with column = { min = ..., max = ... }")?),
+                "envelope" => envelope_table = Some((self.table(key, v, "write [envelope] with design = [\"bore\", \"rod\"]")?, v.span().start)),
                 other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
             }
         }
@@ -339,7 +341,7 @@ impl<'t> Parser<'t> {
         };
 
         let sha256 = Sha256::digest(self.text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
-        Ok(Spec {
+        let mut spec = Spec {
             file: self.file.to_path_buf(),
             name,
             description,
@@ -358,7 +360,57 @@ impl<'t> Parser<'t> {
             resonance,
             criteria,
             allow_implausible,
-        })
+            envelope: None,
+        };
+        if let Some((t, at)) = envelope_table {
+            spec.envelope = Some(self.envelope(t, at, &spec)?);
+        }
+        Ok(spec)
+    }
+
+    /// `[envelope] design = ["bore", "rod"]`: parameter keys, each varying over the grid.
+    fn envelope(&self, t: &DeTable<'_>, header: usize, spec: &Spec) -> Result<EnvelopeSpec, SpecError> {
+        let mut design = None;
+        for (k, v) in t.iter() {
+            let key: &str = k.get_ref();
+            if key != "design" {
+                return Err(self.err_at(k.span().start, format!("envelope.{}", path_part(key)), unknown_key_message(key, &["design"])));
+            }
+            design = Some(v);
+        }
+        let Some(v) = design else {
+            return Err(self.err_at(header, "envelope.design".to_string(), "missing: give the design keys, e.g. design = [\"bore\", \"rod\"]"));
+        };
+        let path = "envelope.design".to_string();
+        if spec.sensitivity.is_some() {
+            return Err(self.err_at(v.span().start, path, "[envelope] is for [[grid]] studies (a design per combination of the design keys' grid values), not a [sensitivity] table"));
+        }
+        let varying = spec.varying_keys();
+        let DeValue::Array(items) = v.get_ref() else {
+            return Err(self.err_at(v.span().start, path, format!("expected a list of key names such as [\"bore\", \"rod\"], found {}", type_name(v.get_ref()))));
+        };
+        if items.is_empty() {
+            return Err(self.err_at(v.span().start, path, format!("empty list: name at least one varying key; allowed: {}", varying.join(", "))));
+        }
+        let mut keys: Vec<&'static str> = Vec::new();
+        for item in items.iter() {
+            let name = self.string(&path, item)?;
+            let at = item.span().start;
+            let ks = key_spec(&name).map_err(|e| self.err_at(at, path.clone(), unknown_param(e)))?;
+            if !varying.contains(&ks.key) {
+                let hint = suggest(&name, varying.iter().copied()).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default();
+                return Err(self.err_at(
+                    at,
+                    path.clone(),
+                    format!("`{name}` does not vary in this plan{hint}; a design key must be a key of a [[grid]] block with more than one value; allowed: {}", varying.join(", ")),
+                ));
+            }
+            if keys.contains(&ks.key) {
+                return Err(self.err_at(at, path.clone(), format!("`{name}` is named twice")));
+            }
+            keys.push(ks.key);
+        }
+        Ok(EnvelopeSpec { design: keys, line: self.line(v.span().start) })
     }
 
     /// `[criteria]`: `column = { min = x, max = y }` per output column (see [`crate::study::criteria`]).

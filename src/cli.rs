@@ -38,6 +38,10 @@ pub struct EnvelopeArgs {
     /// the plan; the other varying keys are the operating conditions).
     #[arg(long, value_delimiter = ',', value_name = "KEY,KEY")]
     pub design: Option<Vec<String>>,
+    /// Take [criteria] and [envelope] from this spec instead of the dataset's (it must plan the
+    /// same runs: change the criteria without running again).
+    #[arg(long, value_name = "SPEC.toml")]
+    pub spec: Option<PathBuf>,
     /// Print JSON instead of the text answer.
     #[arg(long)]
     pub json: bool,

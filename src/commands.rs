@@ -514,6 +514,6 @@ pub fn envelope(args: &EnvelopeArgs) -> Result<hydrosweep::envelope::Envelope, E
         return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
     }
     let design = args.design.as_ref().map(|v| v.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect::<Vec<_>>());
-    let opts = hydrosweep::envelope::Options { design };
+    let opts = hydrosweep::envelope::Options { design, spec: args.spec.clone() };
     Ok(hydrosweep::envelope::envelope(&args.dir, &opts)?)
 }

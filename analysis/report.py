@@ -1,7 +1,13 @@
 #!/usr/bin/env python3
 """One self-contained HTML report for any hydrosweep dataset.
 
-    python analysis/report.py DATASET_DIR --out report.html
+    python analysis/report.py DATASET_DIR --out report.html [--x rod --y bore --facet p_back]
+
+When DATASET_DIR/envelope/envelope.parquet exists (written by `hydrosweep envelope DIR`), the page
+opens with the verdict: the feasible designs, the nearest misses with the criterion that fails and
+by how much, and a feasibility map over two design keys (`--x`, `--y`, `--facet`; by default the
+envelope's design keys in order: y the first, x the second, facets the third) coloured by the
+margin of the binding criterion, diverging and centred on 0 (blue passes, red fails).
 
 The page has no external resources (plots are embedded as base64 PNG, the CSS is inline) so it can
 be mailed or archived as one file. It holds: a summary; the study's provenance (spec text, its
@@ -309,6 +315,198 @@ def worst_section(study: Study) -> tuple[str, list[str], list[str]]:
     return "".join(out), cards, findings
 
 
+# --- the verdict (DIR/envelope/envelope.parquet) --------------------------------------------
+
+def load_envelope(study: Study) -> tuple[pl.DataFrame, dict, bool] | None:
+    """The envelope table, its hydrosweep.envelope metadata, and whether it is stale (written for
+    another version of the spec than the runs'); None when there is none."""
+    p = study.path / "envelope" / "envelope.parquet"
+    if not p.is_file():
+        return None
+    import pyarrow.parquet as pq
+    t = pq.read_table(p)
+    meta = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()}
+    env = pl.from_arrow(t)
+    info = json.loads(meta.get("hydrosweep.envelope", "{}"))
+    units = dict(study.units)
+    for f in t.schema:
+        if f.metadata and b"unit" in f.metadata:
+            units.setdefault(f.name, f.metadata[b"unit"].decode())
+    info["units"] = units
+    # The dataset's spec is the manifest's (a `run --resume` with edited criteria updates it; the
+    # part files keep the spec that wrote them).
+    try:
+        current = json.loads((study.path / "hydrosweep.json").read_text()).get("spec_sha256")
+    except (OSError, ValueError):
+        current = study.meta.get("hydrosweep.spec_sha256")
+    stale = meta.get("hydrosweep.spec_sha256") != current
+    return env, info, stale
+
+
+def verdict_axes(keys: list[str], x: str | None, y: str | None, facet: str | None) -> tuple[str, str | None, str | None, list[str]]:
+    """(x, y, facet, aggregated) over the design keys; a name that is not one is a usage error."""
+    for name, flag in ((x, "--x"), (y, "--y"), (facet, "--facet")):
+        if name is not None and name not in keys:
+            raise plot.UsageError(f"{flag} {name}: not a design key of the envelope; its design keys: {', '.join(keys)}")
+    rest = [k for k in keys if k not in (x, y, facet)]
+    if y is None and rest:
+        y = rest.pop(0)
+    if x is None and rest:
+        x = rest.pop(0)
+    if facet is None and rest:
+        facet = rest.pop(0)
+    if x is None:  # one design key: it is the x axis
+        x, y = y, None
+    if len({x, y, facet} - {None}) != len([k for k in (x, y, facet) if k is not None]):
+        raise plot.UsageError("--x, --y and --facet must name different design keys")
+    return x, y, facet, rest
+
+
+def feasibility_figure(env: pl.DataFrame, x: str, y: str | None, facet: str | None, agg: list[str], units: dict):
+    """Cells over x × y (one panel per facet value): colour = binding_margin (the worst over the
+    aggregated keys), a diverging map centred on 0; feasible cells marked with a dot."""
+    from matplotlib.colors import TwoSlopeNorm
+    keys = [k for k in (x, y, facet) if k is not None]
+    cells = env.group_by(keys).agg(pl.col("binding_margin").fill_nan(-np.inf).min().alias("m"),
+                                   pl.col("feasible").all().alias("ok"))
+    cells = cells.with_columns(pl.when(pl.col("m").is_infinite()).then(None).otherwise(pl.col("m")).alias("m"))
+    m = cells["m"].drop_nulls().to_numpy()
+    lo, hi = (float(m.min()), float(m.max())) if len(m) else (-1.0, 1.0)
+    # Below −1 (fails by the whole threshold or more) the colour saturates: near misses stay visible.
+    extend = "min" if lo < -1.0 else "neither"
+    lo, hi = min(max(lo, -1.0), -1e-12), max(hi, 1e-12)
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+    panels = sorted(cells[facet].unique().to_list()) if facet else [None]
+    fig, axes = plt.subplots(1, len(panels), figsize=(min(4.6 * len(panels), 16) + 1.4, 4.4), squeeze=False, layout="constrained")
+    _, fx = plot.display_unit(x, units.get(x, "-"))
+    _, fy = plot.display_unit(y, units.get(y, "-")) if y else ("", 1.0)
+    xs = sorted(cells[x].unique().to_list())
+    ys = sorted(cells[y].unique().to_list()) if y else [0.0]
+    mesh = None
+    for ax, pv in zip(axes[0], panels):
+        sub = cells if pv is None else cells.filter(pl.col(facet) == pv)
+        grid = np.full((len(ys), len(xs)), np.nan)
+        ok = np.zeros_like(grid, dtype=bool)
+        for r in sub.iter_rows(named=True):
+            i = ys.index(r[y]) if y else 0
+            j = xs.index(r[x])
+            grid[i, j] = np.nan if r["m"] is None else r["m"]
+            ok[i, j] = r["ok"]
+        ax.set_facecolor("0.85")
+        mesh = ax.pcolormesh(plot.edges(np.array(xs, dtype=float) * fx), plot.edges(np.array(ys, dtype=float) * fy),
+                             np.ma.masked_invalid(grid), cmap="RdBu", norm=norm, shading="flat")
+        ii, jj = np.nonzero(ok)
+        if len(ii):
+            ax.scatter(np.array(xs, dtype=float)[jj] * fx, np.array(ys, dtype=float)[ii] * fy, marker="o", s=22,
+                       facecolors="white", edgecolors="black", linewidths=0.8, zorder=3, label="feasible")
+            ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+        ax.set_xlabel(label(x, units))
+        ax.set_ylabel(label(y, units) if y else "")
+        if not y:
+            ax.set_yticks([])
+        if pv is not None:
+            ax.set_title(f"{facet} = {fmt(pv, facet, units)}", fontsize=10)
+    cb = fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.9, extend=extend)
+    cb.set_label("margin of the binding criterion (relative; 0 = on the limit)")
+    fig.suptitle("Feasibility" + (f" (worst over {', '.join(agg)})" if agg else ""), fontsize=11)
+    return fig
+
+
+def verdict_section(study: Study, x: str | None = None, y: str | None = None, facet: str | None = None) -> tuple[str, str | None, str | None]:
+    """The verdict from the envelope: (html, card, finding); ("", None, None) without an envelope."""
+    loaded = load_envelope(study)
+    if loaded is None:
+        if x or y or facet:
+            raise plot.UsageError(f"--x/--y/--facet draw the feasibility map of {study.path / 'envelope' / 'envelope.parquet'}, "
+                                  f"which does not exist: run `hydrosweep envelope {study.path}` first")
+        return "", None, None
+    env, info, stale = loaded
+    units = info["units"]
+    keys = info.get("design_keys", [])
+    criteria = info.get("criteria", [])
+    out = []
+    if stale:
+        out.append('<p><span class="tag warn">stale</span> envelope.parquet was computed for another version of the spec than '
+                   f'the runs: run <code>hydrosweep envelope {esc(study.path)}</code> again.</p>')
+
+    def design(r):
+        return ", ".join(f"{k} = {esc(fmt(r[k], k, units))}" for k in keys)
+
+    def where(r, c):
+        rid = r.get(f"worst_{c}_run_id")
+        ops = [f"{k} = {esc(fmt(r.get(f'worst_{c}_{k}'), k, units))}" for k in info.get("operating_keys", [])]
+        return f"run {rid}" + (f": {', '.join(ops)}" if ops else "")
+
+    if not criteria:
+        out.append('<p class="note">The spec has no <code>[criteria]</code>: the envelope holds the worst of the standard outputs '
+                   'per design, and no design can be called feasible. Add criteria (sweeps/README.md) and run '
+                   '<code>hydrosweep envelope</code> again for a verdict.</p>')
+        cols = [t["column"] for t in info.get("targets", [])]
+        rows = [[design(r)] + [esc(fmt(r[f"worst_{c}"], c, units)) for c in cols] + [f"{100 * r['cavitating_share']:.0f} %"]
+                for r in env.head(30).iter_rows(named=True)]
+        out.append(table(["design"] + [f"worst {c}" for c in cols] + ["cavitating"], rows, set(range(1, len(cols) + 2))))
+        return "".join(out), None, None
+    feas = env.filter(pl.col("feasible"))
+    out.append(f'<p>Criteria (inclusive: a value on a limit passes): {", ".join(f"<code>{esc(c)}</code>" for c in criteria)}. '
+               f'Design keys: {", ".join(f"<code>{esc(k)}</code>" for k in keys)}; every other varying input is an operating '
+               f'condition ({", ".join(f"<code>{esc(k)}</code>" for k in info.get("operating_keys", [])) or "none"}), '
+               f'{int(env["n_conditions"].max()):,} per design.</p>')
+    out.append(f"<h3>Feasible designs: {feas.height} of {env.height}</h3>")
+    if feas.height:
+        rows = []
+        for r in feas.sort("binding_margin", descending=True).iter_rows(named=True):
+            b = r["binding"]
+            rows.append([design(r), f"<code>{esc(b)}</code>", esc(fmt(r[f"worst_{b}"], b, units)),
+                         esc(fmt(r[f"margin_{b}"], b, units)), where(r, b)])
+        out.append(table(["design", "least margin in", "worst value", "margin", "where"], rows, {2, 3}))
+    else:
+        out.append('<p><span class="tag bad">none</span> No design meets every criterion at every operating condition; '
+                   'the nearest misses follow.</p>')
+    miss = env.filter(~pl.col("feasible")).with_columns(pl.col("binding_margin").fill_nan(-np.inf).alias("_k"))
+    miss = miss.sort([pl.col("n_failed") > 0, pl.col("_k")], descending=[False, True]).head(10)
+    if miss.height:
+        rows = []
+        for r in miss.iter_rows(named=True):
+            why = [f"{r['n_failed']} of {r['n_conditions']} runs failed"] if r["n_failed"] else []
+            for t in info.get("targets", []):
+                c = t["column"]
+                if not r.get(f"pass_{c}", True):
+                    why.append(f"<code>{esc(c)}</code> = {esc(fmt(r[f'worst_{c}'], c, units))} at {where(r, c)}, "
+                               f"short by {esc(fmt(-r[f'margin_{c}'], c, units))}")
+            rows.append([design(r), "; ".join(why)])
+        out.append(f"<h3>Nearest misses ({miss.height} of {env.height - feas.height})</h3>")
+        out.append(table(["design", "fails"], rows))
+    if len(keys) >= 1:
+        xa, ya, fa, agg = verdict_axes(keys, x, y, facet)
+        fig = feasibility_figure(env, xa, ya, fa, agg, units)
+        cap = (f"Margin of the binding criterion per design over {esc(xa)}" + (f" × {esc(ya)}" if ya else "")
+               + (f", one panel per {esc(fa)}" if fa else "") + (f"; the worst over {', '.join(agg)}" if agg else "")
+               + ". Diverging colour centred on 0: blue passes, red fails, white is on the limit (below −1, a failure by the "
+               "whole threshold or more, the red saturates); dots mark feasible designs. The margin is relative to the "
+               "threshold (margin / |threshold|; the plain margin for a threshold of 0).")
+        out.append(figure(fig, cap, "feasibility map"))
+    # Pressures below vacuum: which designs, and what keeps pressures physical.
+    ok = study.ok()
+    if {"p_lower_min", "p_upper_min"} <= set(ok.columns) and keys and all(k in ok.columns for k in keys):
+        vac = (ok.with_columns(pl.min_horizontal("p_lower_min", "p_upper_min").alias("_p"))
+               .group_by(keys).agg(pl.col("_p").min().alias("p"), (pl.col("_p") < -plot.P_ATM).sum().alias("n"))
+               .filter(pl.col("n") > 0).sort("p"))
+        if vac.height:
+            units_p = dict(units, p="Pa")
+            listed = "; ".join(f"{design(r)} (down to {esc(fmt(r['p'], 'p', units_p))} in {r['n']} runs)" for r in vac.head(8).iter_rows(named=True))
+            out.append(f'<p><span class="tag bad">below vacuum</span> {vac.height} of {env.height} designs compute a chamber '
+                       f'pressure below −1 atm gauge: {listed}{" …" if vac.height > 8 else ""}. The paper model has no cavitation '
+                       'physics; the extension terms keep pressures physical: undissolved air in the oil (<code>air_fraction</code>, '
+                       'docs/MODEL.md, "Model extensions"), e.g. <code>air_fraction = 0.005</code> in <code>[base]</code>.</p>')
+    card_html = card("feasible designs", f"{feas.height} of {env.height}",
+                     ", ".join(design(r) for r in feas.head(2).iter_rows(named=True)) or "none meets every criterion",
+                     "good" if feas.height else "bad")
+    finding = (f"<b>{feas.height}</b> of {env.height} designs meet every criterion at every operating condition"
+               + (f": {'; '.join(design(r) for r in feas.head(5).iter_rows(named=True))}" if feas.height else "")
+               + '; see <a href="#verdict">Verdict</a>.')
+    return "".join(out), card_html, finding
+
+
 def cavitation_section(study: Study) -> tuple[str, str | None, str | None]:
     ok = study.ok()
     if "cavitation" not in ok.columns or ok.is_empty():
@@ -511,8 +709,9 @@ def failed_section(study: Study) -> str:
 
 # --- the page ---------------------------------------------------------------------------------
 
-def build(path: Path) -> str:
+def build(path: Path, x: str | None = None, y: str | None = None, facet: str | None = None) -> str:
     study = load_study(path)
+    verdict, v_card, v_find = verdict_section(study, x, y, facet)
     runs = study.runs
     n_ok = study.ok().height
     n_failed = runs.height - n_ok
@@ -525,14 +724,15 @@ def build(path: Path) -> str:
     cards = [card("runs", f"{runs.height:,}", f"{n_ok:,} ok, {n_failed:,} failed", "bad" if n_failed else "good"),
              card("varying inputs", str(len(study.design_keys)),
                   esc(", ".join(study.design_keys[:6]) + (" …" if len(study.design_keys) > 6 else "")))]
+    cards = ([v_card] if v_card else []) + cards
     cards += wcards[:2] + ([cav_card] if cav_card else []) + wcards[2:] + ([sa_card] if sa_card else [])
-    finds = findings[:1] + ([cav_find] if cav_find else []) + findings[1:] + ([sa_find] if sa_find else [])
+    finds = ([v_find] if v_find else []) + findings[:1] + ([cav_find] if cav_find else []) + findings[1:] + ([sa_find] if sa_find else [])
     if n_failed:
         finds.append(f'<b>{n_failed:,}</b> run(s) failed; see <a href="#failed">Failed runs</a>.')
     m = study.meta
     now = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     desc = study.spec.get("description", "")
-    nav = [("summary", "Summary"), ("worst", "Worst designs"), ("cavitation", "Cavitation"), ("maps", "Design maps")]
+    nav = [("summary", "Summary")] + ([("verdict", "Verdict")] if verdict else []) + [("worst", "Worst designs"), ("cavitation", "Cavitation"), ("maps", "Design maps")]
     if sa:
         nav.append(("sa", "Sensitivity"))
     if ts:
@@ -549,6 +749,7 @@ spec sha256 <span class="mono">{esc(m.get('hydrosweep.spec_sha256', '?')[:16])}�
 <main class="wrap">
 <section id="summary"><div class="cards">{''.join(cards)}</div>
 <ul class="findings">{''.join(f'<li>{f}</li>' for f in finds)}</ul></section>
+{f'<h2 id="verdict">Verdict</h2>{verdict}' if verdict else ''}
 <h2 id="worst">Worst designs</h2>{worst}
 <h2 id="cavitation">Cavitation</h2>{cav}
 {CAV_NOTE if "cavitation" in runs.columns else ""}
@@ -571,8 +772,11 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dataset", type=Path, help="dataset directory written by `hydrosweep run`")
     ap.add_argument("--out", type=Path, default=Path("report.html"), help="HTML file to write (default report.html)")
+    ap.add_argument("--x", help="design key on the x axis of the feasibility map (default: the envelope's second design key)")
+    ap.add_argument("--y", help="design key on the y axis of the feasibility map (default: the first)")
+    ap.add_argument("--facet", help="design key with one panel per value (default: the third, if any)")
     a = ap.parse_args(argv)
-    page = build(a.dataset)
+    page = build(a.dataset, a.x, a.y, a.facet)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.out.with_name(a.out.name + ".tmp")
     tmp.write_text(page, encoding="utf-8")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -135,3 +136,82 @@ def test_envelope_at_the_edge_of_a_criterion_is_inclusive(datasets, tmp_path):
         e, _ = envelope(ds, "--spec", str(spec))
         assert bool(e.loc[0, "feasible"]) is expect, (limit, w)
         assert e.loc[0, "margin_x_amplitude"] == limit - w
+
+
+# --- the worked example's report, rendered by a real browser ---------------------------------
+
+from pathlib import Path  # noqa: E402
+import re  # noqa: E402
+
+from conftest import REPO  # noqa: E402
+from test_plot import browsers, chromium, images_of  # noqa: E402,F401
+
+import report  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def worked_example(tmp_path_factory):
+    """sweeps/hoist_envelope.toml (the README's worked example), run and enveloped as the README says."""
+    ds = _make_dataset(tmp_path_factory, "hoist_envelope", (REPO / "sweeps" / "hoist_envelope.toml").read_text())
+    proc = subprocess.run([str(hydrosweep_bin()), "envelope", str(ds.path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "feasible designs: 2 of 165" in proc.stdout, proc.stdout
+    return ds
+
+
+def test_feasibility_map_is_centred_on_zero(worked_example):
+    st = plot_study(worked_example)
+    env, info, stale = report.load_envelope(st)
+    assert not stale
+    fig = report.feasibility_figure(env, "rod", "bore", "p_back", [], info["units"])
+    from matplotlib.collections import QuadMesh
+    meshes = [c for ax in fig.axes if ax.get_label() != "<colorbar>" for c in ax.collections if isinstance(c, QuadMesh)]
+    assert len(meshes) == 3  # one panel per p_back
+    for m in meshes:
+        assert m.norm(0.0) == pytest.approx(0.5)  # a margin of 0 is the centre of the diverging map (white)
+        assert m.norm(m.norm.vmin) == 0 and m.norm(m.norm.vmax) == 1
+        assert m.norm.vmin < 0 < m.norm.vmax
+        assert m.get_cmap().name == "RdBu"
+    # The feasible designs are the blue cells: their margins map above the centre, every other below or on it.
+    top = env.filter(report.pl.col("feasible"))["binding_margin"].to_numpy()
+    assert (meshes[0].norm(top) > 0.5).all()
+
+
+def plot_study(ds):
+    import plot
+    return plot.load_study(ds.path)
+
+
+def test_report_of_the_worked_example_in_a_real_browser(chromium, worked_example, tmp_path):  # noqa: F811
+    out = tmp_path / "report.html"
+    report.main([str(worked_example.path), "--out", str(out), "--x", "rod", "--y", "bore", "--facet", "p_back"])
+    page = out.read_text()
+    (code, dom, err), = browsers(chromium, [["--dump-dom", out.resolve().as_uri()]])
+    assert code == 0, err[-2000:]
+    logs = [ln for ln in err.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
+    assert not logs, logs
+    # The verdict comes first, with the two feasible designs (mm and MPa as everywhere on the page).
+    h2 = re.findall(r"<h2[^>]*>(.*?)</h2>", dom)
+    assert h2[0] == "Verdict", h2
+    verdict = dom.split('<h2 id="verdict">Verdict</h2>')[1].split("<h2")[0]
+    assert "Feasible designs: 2 of 165" in verdict
+    for d in ("bore = 340 mm, rod = 140 mm, p_back = 3 MPa", "bore = 350 mm, rod = 140 mm, p_back = 3 MPa"):
+        assert d in verdict, d
+    assert "Nearest misses" in verdict and "short by" in verdict
+    assert "centred on 0" in verdict and "feasibility map" in verdict
+    assert "below vacuum" in verdict and "air_fraction" in verdict
+    assert len(images_of(verdict)) == 1
+    # No empty section: every h2 is followed by text or a figure before the next one.
+    for chunk in re.split(r"<h2\b", dom)[1:]:
+        title = re.search(r">(.*?)</h2>", chunk).group(1)
+        body = chunk.split("</h2>", 1)[1]
+        text_left = re.sub(r"<[^>]+>", " ", body).strip()
+        assert len(text_left) > 20 or "<img" in body, f"empty section {title!r}"
+    assert len(images_of(dom)) == len(re.findall(r"<img\b", page)) >= 2
+
+
+def test_report_refuses_a_map_key_that_is_not_a_design_key(worked_example, tmp_path):
+    proc = subprocess.run([sys.executable, str(REPO / "analysis" / "report.py"), str(worked_example.path), "--out",
+                           str(tmp_path / "r.html"), "--x", "H"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "not a design key" in proc.stderr and "bore, rod, p_back" in proc.stderr, proc.stderr
+    assert not (tmp_path / "r.html").exists()

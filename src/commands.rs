@@ -272,6 +272,27 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
 pub fn plan(args: &PlanArgs) -> Result<String, Error> {
     let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
     let mut text = plan.describe();
+    {
+        use hydrosweep::study::criteria::spec_num;
+        let spec = plan.spec();
+        if !spec.resonance.is_empty() {
+            let bands: Vec<String> = spec.resonance.iter().map(|(a, b)| format!("[{}, {}]", spec_num(*a), spec_num(*b))).collect();
+            let _ = writeln!(text, "resonance: bands = [{}] Hz", bands.join(", "));
+        }
+        for c in &spec.criteria {
+            let _ = writeln!(text, "criterion: {}", c.to_spec());
+        }
+        if let Some(e) = &spec.envelope {
+            let design: Vec<&str> = e.design.to_vec();
+            let operating: Vec<&str> = spec.varying_keys().into_iter().filter(|k| !design.contains(k)).collect();
+            let _ = writeln!(
+                text,
+                "envelope: design = [{}]; operating conditions: {}",
+                design.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(", "),
+                if operating.is_empty() { "none".to_string() } else { operating.join(", ") }
+            );
+        }
+    }
     let threads = match args.threads {
         Some(0) => return Err(Error::flag("--threads", "0 is outside the allowed range [1, inf)")),
         Some(n) => n,
@@ -283,19 +304,40 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
     let n_cal = if plan.spec().model == ModelKind::Cylinder { ids.len().min(64) } else { 0 };
     if n_cal > 0 {
         let mut ws = Workspace::default();
+        // With time series the calibration samples them and writes them to a scratch Parquet file
+        // as `run` does: on long records that, not the integration, is most of the cost.
+        let ts_dt = plan.output().timeseries.then(|| plan.output().sample_dt);
+        if ts_dt.is_some() {
+            timeseries_chunk(&plan)?;
+        }
+        let scratch = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
         let start = std::time::Instant::now();
         let mut failed = 0;
+        let mut ts = TimeSeries::default();
         for i in 0..n_cal {
             let id = ids[i * ids.len() / n_cal];
             let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
-            failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == hydrosweep::Status::Failed) as usize;
+            let out = match ts_dt {
+                Some(dt) => {
+                    let mut sink = |t: f64, y: &[f64; 4]| ts.push(id, t, y);
+                    simulate_with(&cyl, plan.solver(), &mut ws, Some(Sampler { dt, sink: &mut sink }))
+                }
+                None => simulate_with(&cyl, plan.solver(), &mut ws, None),
+            };
+            failed += (out.status == hydrosweep::Status::Failed) as usize;
+        }
+        if ts_dt.is_some() {
+            let path = scratch.path().join("calibration.parquet");
+            let meta = sink::file_metadata(None, None, TimeSeries::units_json());
+            sink::write_parquet_atomic(&path, TimeSeries::schema(), &[ts.batch()], meta)?;
         }
         let per_run = start.elapsed().as_secs_f64() / n_cal as f64;
         let total = per_run * ids.len() as f64 / threads as f64;
         let _ = writeln!(
             text,
-            "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}), {} on {threads} thread{}",
+            "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}{}), {} on {threads} thread{}",
             per_run * 1e3,
+            if ts_dt.is_some() { ", time series sampled and written" } else { "" },
             if failed > 0 { format!(", {failed} of them failed") } else { String::new() },
             human_seconds(total),
             if threads == 1 { "" } else { "s" }

@@ -44,6 +44,37 @@ pub fn case_key(case: &crate::model::Cylinder) -> String {
     format!("{:?}", case.inputs)
 }
 
+/// Which keys make `old` (a run of the dataset) differ from its nearest case of `plan` (the
+/// fewest differing keys among up to 100,000 runs), as `; the key that differs: t_end (15 in the
+/// dataset, 20 in this spec)`; empty when nothing is found.
+fn differing_keys(old: &crate::model::Cylinder, plan: &Plan) -> String {
+    use crate::model::{KeyValue, KEYS};
+    let ov: Vec<KeyValue<'_>> = old.inputs.values().collect();
+    let mut best: Option<(Vec<usize>, crate::model::Cylinder)> = None;
+    for id in plan.run_ids().take(100_000) {
+        let Ok(c) = plan.case(id) else { continue };
+        let diff: Vec<usize> = c.inputs.values().zip(&ov).enumerate().filter(|(_, (a, b))| a != *b).map(|(i, _)| i).collect();
+        if best.as_ref().is_none_or(|(d, _)| diff.len() < d.len()) {
+            let stop = diff.len() <= 1;
+            best = Some((diff, c));
+            if stop {
+                break;
+            }
+        }
+    }
+    let Some((diff, new)) = best else { return String::new() };
+    if diff.is_empty() {
+        return String::new();
+    }
+    let show = |v: KeyValue<'_>| match v {
+        KeyValue::Num(x) => format!("{x}"),
+        KeyValue::Str(s) => format!("{s:?}"),
+    };
+    let nv: Vec<KeyValue<'_>> = new.inputs.values().collect();
+    let parts: Vec<String> = diff.iter().take(4).map(|&i| format!("{} ({} in the dataset, {} in this spec)", KEYS[i].key, show(ov[i]), show(nv[i]))).collect();
+    format!("; {} that differ{}: {}", if diff.len() == 1 { "the key" } else { "the keys" }, if diff.len() == 1 { "s" } else { "" }, parts.join(", "))
+}
+
 /// A new plan that contains every run of the dataset's plan.
 #[derive(Debug)]
 pub struct Extension {
@@ -150,8 +181,9 @@ pub fn check(out: &Path, plan: &Plan, plan_sha256: &str) -> Result<Extends, Erro
     }
     if !missing.is_empty() {
         let example = old.point(missing[0]).iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ");
+        let differs = old.case(missing[0]).map(|c| differing_keys(&c, plan)).unwrap_or_default();
         return Ok(Extends::No(format!(
-            "{} of its {} runs are not in this spec's plan (run {}: {example})",
+            "{} of its {} runs are not in this spec's plan (run {}: {example}){differs}",
             missing.len(),
             old.len(),
             missing[0]

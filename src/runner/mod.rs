@@ -114,6 +114,8 @@ pub struct Summary {
     pub out: PathBuf,
     /// Whether the plan was split into shards.
     pub sharded: bool,
+    /// Whether the dataset has time series (`DIR/timeseries/`).
+    pub timeseries: bool,
 }
 
 impl Summary {
@@ -139,10 +141,12 @@ impl std::fmt::Display for Summary {
         writeln!(f, "wall time: {:.2} s, throughput: {:.0} runs/s", self.seconds, self.throughput())?;
         write!(
             f,
-            "dataset: {} ({} part {} written)",
+            "dataset: {}{} ({} part {} written{})",
             self.out.join("runs").display(),
+            if self.timeseries { format!(" and {}", self.out.join("timeseries").display()) } else { String::new() },
             self.chunks_written,
-            plural(self.chunks_written as u64, "file", "files")
+            plural(self.chunks_written as u64, "file", "files"),
+            if self.timeseries { " in each" } else { "" }
         )
     }
 }
@@ -548,6 +552,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         seconds: start.elapsed().as_secs_f64(),
         out: opts.out.clone(),
         sharded: opts.shard.count > 1,
+        timeseries: job.sample_dt.is_some(),
     })
 }
 

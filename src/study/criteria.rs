@@ -136,6 +136,16 @@ pub fn fmt_num(x: f64) -> String {
     s
 }
 
+/// A number as short TOML text for people: plain between 1e-3 and 1e6 (`9.8`, `0.003`,
+/// `50010`), else with an exponent (`1e9`, `2e-8`, `-1.5e6`).
+pub fn spec_num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-3..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,6 +204,19 @@ mod tests {
         assert!(e.message.contains("finite"), "{e}");
         let e = parse("status = { max = 1 }").unwrap_err();
         assert!(e.message.contains("not a numeric output column"), "{e}");
+    }
+
+    #[test]
+    fn spec_numbers_for_people() {
+        assert_eq!(spec_num(9.8), "9.8");
+        assert_eq!(spec_num(0.003), "0.003");
+        assert_eq!(spec_num(1e9), "1e9");
+        assert_eq!(spec_num(-1e5), "-100000");
+        assert_eq!(spec_num(2e-8), "2e-8");
+        assert_eq!(spec_num(-1.5e6), "-1.5e6");
+        for x in [9.8, 1e9, 2e-8, 0.1 + 0.2, -123456789.5] {
+            assert_eq!(spec_num(x).parse::<f64>().unwrap(), x, "round trip");
+        }
     }
 
     #[test]

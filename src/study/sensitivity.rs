@@ -282,7 +282,7 @@ impl Design for SensitivityDesign {
                     let _ = writeln!(out, "  factor {:width$}  at {}", f.key, l.base()[i]);
                 }
                 _ => {
-                    let _ = writeln!(out, "  factor {:width$}  {:?}", f.key, f.factor.dist());
+                    let _ = writeln!(out, "  factor {:width$}  {}", f.key, dist_spec(f.factor.dist()));
                 }
             }
         }
@@ -295,5 +295,33 @@ impl Design for SensitivityDesign {
 
     fn as_any(&self) -> &dyn std::any::Any {
         self
+    }
+}
+
+/// A distribution as spec text, e.g. `{ uniform = [0.2, 9.8] }`, `{ normal = [1.5e9, 1e8], truncate = [1e9, 2e9] }`.
+pub fn dist_spec(d: &crate::sensitivity::Dist) -> String {
+    use crate::sensitivity::Dist;
+    use crate::study::criteria::spec_num as n;
+    let list = |xs: &[f64]| xs.iter().map(|&x| n(x)).collect::<Vec<_>>().join(", ");
+    match d {
+        Dist::Uniform { a, b } => format!("{{ uniform = [{}] }}", list(&[*a, *b])),
+        Dist::LogUniform { a, b } => format!("{{ loguniform = [{}] }}", list(&[*a, *b])),
+        Dist::Normal { mu, sigma, truncate: None } => format!("{{ normal = [{}] }}", list(&[*mu, *sigma])),
+        Dist::Normal { mu, sigma, truncate: Some((lo, hi)) } => format!("{{ normal = [{}], truncate = [{}] }}", list(&[*mu, *sigma]), list(&[*lo, *hi])),
+        Dist::Triangular { a, mode, b } => format!("{{ triangular = [{}] }}", list(&[*a, *mode, *b])),
+        Dist::Choice { values, weights } => {
+            let v = values
+                .iter()
+                .map(|v| match v {
+                    crate::sensitivity::FactorValue::Number(x) => n(*x),
+                    crate::sensitivity::FactorValue::Text(s) => format!("{s:?}"),
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            match weights {
+                None => format!("{{ choice = [{v}] }}"),
+                Some(w) => format!("{{ choice = [{v}], weights = [{}] }}", list(w)),
+            }
+        }
     }
 }

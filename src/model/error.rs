@@ -90,7 +90,7 @@ pub enum ParamError {
     /// The nominal stop position falls outside the stroke.
     #[error(
         "parameter `H` = {h}: the nominal stop position x_nominal = H + s*speed*(t_move - t_ramp) = {x_nominal} \
-         is outside the allowed range [0, stroke = {stroke}]; change `H`, `speed`, `t_move` or `direction`"
+         is outside the allowed range [0, stroke = {stroke}]; change `H`, `speed`, `t_move` or `direction`{hint}"
     )]
     StopOutsideStroke {
         /// x_nom, m.
@@ -99,6 +99,8 @@ pub enum ParamError {
         h: f64,
         /// S, m.
         stroke: f64,
+        /// A guess at a unit slip of `speed` (m/min or mm/s typed for m/s), or empty.
+        hint: String,
     },
 
     /// An oil name that is neither built in nor defined.

@@ -378,7 +378,7 @@ key_table! {
     stroke "stroke": f64 => f64 = 10.0, given, "10", "m", POS, "cylinder stroke", plausible(0.05, 50.0);
     bore "bore": f64 => f64 = 0.3, given, "0.3", "m", POS, "cylinder bore diameter", plausible(0.01, 5.0);
     rod "rod": f64 => f64 = 0.2, given, "0.2", "m", POS, "piston rod diameter", plausible(0.01, 5.0);
-    speed "speed": f64 => f64 = 2.0 / 60.0, given, "2/60", "m/s", POS, "hoisting/lowering speed", plausible(1e-4, 2.0);
+    speed "speed": f64 => f64 = 2.0 / 60.0, given, "2/60", "m/s", POS, "hoisting/lowering speed", plausible(1e-4, 1.0);
     h "H": Option<f64> => f64 = None, required, "required", "m", Range::ANY, "start position: piston distance from the lower bottom";
     direction "direction": Option<Direction> => Direction = None, required, "required", "-", Range::ANY, "hoist (s=+1) or lower (s=-1)";
     oil "oil": String => String = "ISO VG32".to_string(), oil_name, "ISO VG32", "-", Range::ANY, "a named oil (built in or user-defined)";
@@ -435,9 +435,22 @@ key_table! {
     p_tank "p_tank": f64 => f64 = 0.0, given, "0", "Pa", Range::ANY, "tank pressure (gauge) of the vent line", plausible(-101_325.0, 1e7);
 }
 
+/// The smallest plausible magnitude of a nonzero gauge pressure whose range spans 0, Pa.
+pub const SMALL_PRESSURE: f64 = 1e3;
+
 /// Check `value` of key `spec` against its plausible range (a no-op for keys without one).
 pub fn check_plausible(spec: &KeySpec, value: f64) -> Result<(), ParamError> {
     let Some((lo, hi)) = spec.plausible else { return Ok(()) };
+    // A gauge pressure whose plausible range spans 0 (p_back, p_tank): 0 is plausible, but a
+    // value of a few pascals is no real pressure; it is bar or MPa typed for Pa.
+    if spec.unit == "Pa" && lo < 0.0 && hi > 0.0 && value != 0.0 && value.abs() < SMALL_PRESSURE {
+        let (lo, hi) = if value > 0.0 { (SMALL_PRESSURE, hi) } else { (lo, -SMALL_PRESSURE) };
+        let hint = format!(
+            ": did you mean bar? (give pascals: {value} bar = {:e} Pa; 0 and |p| >= {SMALL_PRESSURE} Pa are plausible)",
+            value * 1e5
+        );
+        return Err(ParamError::Implausible { key: spec.key.to_string(), value, unit: spec.unit.to_string(), lo, hi, hint });
+    }
     if (lo..=hi).contains(&value) {
         return Ok(());
     }
@@ -449,9 +462,15 @@ pub fn check_plausible(spec: &KeySpec, value: f64) -> Result<(), ParamError> {
         "m" if within(value * 1e-2) => ": did you mean centimetres? (give metres)".to_string(),
         "Pa" if within(value * 1e5) => ": did you mean bar? (give pascals: 1 bar = 1e5 Pa)".to_string(),
         "Pa" if within(value * 1e6) => ": did you mean MPa? (give pascals: 1 MPa = 1e6 Pa)".to_string(),
+        "Pa" if within(value * 1e9) => format!(": did you mean GPa? (give pascals: {value} GPa = {:e} Pa)", value * 1e9),
         "kg" if value < lo && within(value * 1e3) => ": did you mean tonnes? (give kilograms: 50 t = 50000 kg)".to_string(),
+        "m/s" if within(value / 60.0) && within(value * 1e-3) => format!(
+            ": did you mean m/min or mm/s? (give m/s: {value} m/min = {:.4} m/s, {value} mm/s = {} m/s)",
+            value / 60.0,
+            value * 1e-3
+        ),
         "m/s" if within(value * 1e-3) => ": did you mean mm/s? (give m/s)".to_string(),
-        "m/s" if within(value / 60.0) => ": did you mean m/min? (give m/s: 2 m/min = 0.0333 m/s)".to_string(),
+        "m/s" if within(value / 60.0) => format!(": did you mean m/min? (give m/s: {value} m/min = {:.4} m/s)", value / 60.0),
         _ => String::new(),
     };
     Err(ParamError::Implausible { key: spec.key.to_string(), value, unit: spec.unit.to_string(), lo, hi, hint })
@@ -544,7 +563,12 @@ impl Params {
             return Err(range("rod", p.rod, &format!("(0, bore = {})", p.bore), "the rod must be thinner than the bore"));
         }
         if !(0.0..=p.stroke).contains(&p.h) {
-            return Err(range("H", p.h, &format!("[0, stroke = {}]", p.stroke), "the start position must lie in the stroke"));
+            let why = if p.h > p.stroke && (0.0..=p.stroke).contains(&(p.h * 1e-3)) {
+                format!("the start position must lie in the stroke; did you mean millimetres? (give metres: {} mm = {} m)", p.h, p.h * 1e-3)
+            } else {
+                "the start position must lie in the stroke".to_string()
+            };
+            return Err(range("H", p.h, &format!("[0, stroke = {}]", p.stroke), &why));
         }
         if p.t_ramp < 0.0 || p.t_ramp > p.t_move / 2.0 {
             return Err(range("t_ramp", p.t_ramp, &format!("[0, t_move/2 = {}]", p.t_move / 2.0), "the two valve ramps must not overlap"));
@@ -557,7 +581,12 @@ impl Params {
         }
         let x_nominal = p.h + p.direction.sign() * p.speed * (p.t_move - p.t_ramp);
         if !(0.0..=p.stroke).contains(&x_nominal) {
-            return Err(ParamError::StopOutsideStroke { x_nominal, h: p.h, stroke: p.stroke });
+            // A stop far outside the stroke is most often a speed in m/min or mm/s.
+            let hint = match KEYS.iter().find(|k| k.key == "speed").map(|k| check_plausible(k, p.speed)) {
+                Some(Err(ParamError::Implausible { hint, .. })) if !hint.is_empty() => format!(" (`speed` = {} m/s{hint})", p.speed),
+                _ => String::new(),
+            };
+            return Err(ParamError::StopOutsideStroke { x_nominal, h: p.h, stroke: p.stroke, hint });
         }
         Ok(Cylinder::derive(p))
     }

@@ -86,6 +86,10 @@ use reader::Parser;
 
 pub use crate::study::values::MAX_AXIS_VALUES;
 
+/// The plausible natural frequencies of a hoist's gate and structure, Hz: a `[resonance]` band
+/// outside it is refused (unless `allow_implausible`), with a mHz hint.
+pub const BAND_PLAUSIBLE_HZ: (f64, f64) = (0.01, 1000.0);
+
 /// A bad sweep spec: where (file, line), which key, and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub struct SpecError {
@@ -467,6 +471,26 @@ impl Spec {
                         check(a.key, *x, a.line, format!("grid[{}].{}", g.index, a.key))?;
                     }
                 }
+            }
+        }
+        // Resonance bands: a hoist's gate and structure have natural frequencies of a fraction of
+        // a hertz to some hundreds; thousands are mHz typed for Hz (or a typo).
+        for &(lo, hi) in &self.resonance {
+            if !(lo >= BAND_PLAUSIBLE_HZ.0 && hi <= BAND_PLAUSIBLE_HZ.1) {
+                let line = self.text.lines().position(|l| l.trim_start().starts_with("bands")).map(|i| i + 1).unwrap_or(1);
+                let hint = if hi > BAND_PLAUSIBLE_HZ.1 && hi * 1e-3 <= BAND_PLAUSIBLE_HZ.1 && lo * 1e-3 >= BAND_PLAUSIBLE_HZ.0 {
+                    format!(": did you mean mHz? (give Hz: [{lo}, {hi}] mHz = [{}, {}] Hz)", lo * 1e-3, hi * 1e-3)
+                } else {
+                    String::new()
+                };
+                return Err(self.error(
+                    line,
+                    Some("resonance.bands".into()),
+                    format!(
+                        "[{lo}, {hi}] Hz is outside the plausible range [{}, {}] Hz{hint}; if it is intended, set `allow_implausible = true` at the top of the spec (or pass --allow-implausible)",
+                        BAND_PLAUSIBLE_HZ.0, BAND_PLAUSIBLE_HZ.1
+                    ),
+                ));
             }
         }
         for (o, &line) in self.custom_oils.iter().zip(&self.oil_lines) {

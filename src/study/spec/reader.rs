@@ -547,6 +547,7 @@ impl<'t> Parser<'t> {
             }
             grids.push(Grid { index, line: self.line(item.span().start), axes });
         }
+        unify_rounding(&mut grids);
         Ok(grids)
     }
 
@@ -1061,6 +1062,46 @@ impl<'t> Parser<'t> {
 }
 
 /// `key_spec`'s error, with the list of parameter keys.
+/// Grid values of one key that differ only by rounding (two overlapping linspaces give 0.4 and
+/// 0.39999999999999997) are one value: every value of such a group (relative difference at most
+/// [`ROUNDING`] to the group's first value) becomes the one with the shortest decimal text (0.4;
+/// the first met on a tie). Values that are equal, or farther apart, are left exactly as written.
+fn unify_rounding(grids: &mut [Grid]) {
+    let close = |a: f64, b: f64| a == b || (a - b).abs() <= ROUNDING * a.abs().max(b.abs());
+    let mut groups: std::collections::HashMap<&'static str, Vec<(f64, f64)>> = std::collections::HashMap::new(); // (first, representative)
+    for g in grids.iter() {
+        for a in &g.axes {
+            let known = groups.entry(a.key).or_default();
+            for v in &a.values {
+                let Value::Num(x) = v else { continue };
+                match known.iter_mut().find(|(first, _)| close(*first, *x)) {
+                    Some((_, rep)) => {
+                        if format!("{x}").len() < format!("{rep}").len() {
+                            *rep = *x;
+                        }
+                    }
+                    None => known.push((*x, *x)),
+                }
+            }
+        }
+    }
+    for g in grids.iter_mut() {
+        for a in g.axes.iter_mut() {
+            let known = &groups[a.key];
+            for v in a.values.iter_mut() {
+                if let Value::Num(x) = v {
+                    if let Some((_, rep)) = known.iter().find(|(first, _)| close(*first, *x)) {
+                        *x = *rep;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The relative difference below which two grid values of a key are one value (a few ulps).
+pub const ROUNDING: f64 = 1e-12;
+
 fn unknown_param(e: ParamError) -> String {
     let keys: Vec<&str> = crate::model::KEYS.iter().map(|k| k.key).collect();
     format!("{e}; parameter keys: {}", keys.join(", "))

@@ -50,6 +50,11 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     }
     let settings = solver_settings(&args.solver)?;
     let bands = args.band.iter().map(|b| parse_band(b)).collect::<Result<Vec<_>, _>>()?;
+    let (lo, hi) = hydrosweep::study::spec::BAND_PLAUSIBLE_HZ;
+    if let Some((a, b)) = bands.iter().find(|(a, b)| !args.allow_implausible && !(*a >= lo && *b <= hi)) {
+        let hint = if *b > hi && b * 1e-3 <= hi && a * 1e-3 >= lo { format!(": did you mean mHz? (give Hz: --band {}:{})", a * 1e-3, b * 1e-3) } else { String::new() };
+        return Err(Error::flag("--band", format!("{a}:{b} Hz is outside the plausible range [{lo}, {hi}] Hz{hint}; if it is intended, pass --allow-implausible")));
+    }
     if !matches!(args.units.as_str(), "si" | "eng") {
         return Err(Error::flag("--units", format!("{:?}: allowed values are si (m, Pa) and eng (mm, MPa)", args.units)));
     }

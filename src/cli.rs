@@ -25,6 +25,27 @@ pub enum Command {
     /// Sensitivity indices of a Sobol', Morris, local or PCE dataset, and the outputs'
     /// distribution, into DIR/sensitivity/.
     Analyze(AnalyzeArgs),
+    /// The design envelope of a grid dataset: per design the worst of each criterion over the
+    /// operating conditions, which designs are feasible and the nearest misses, into
+    /// DIR/envelope/envelope.parquet.
+    Envelope(EnvelopeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct EnvelopeArgs {
+    /// The dataset directory (the --out of `run` on a grid spec).
+    pub dir: PathBuf,
+    /// Design keys, comma-separated, over the spec's `[envelope] design` (each a varying key of
+    /// the plan; the other varying keys are the operating conditions).
+    #[arg(long, value_delimiter = ',', value_name = "KEY,KEY")]
+    pub design: Option<Vec<String>>,
+    /// Take [criteria] and [envelope] from this spec instead of the dataset's (it must plan the
+    /// same runs: change the criteria without running again).
+    #[arg(long, value_name = "SPEC.toml")]
+    pub spec: Option<PathBuf>,
+    /// Print JSON instead of the text answer.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

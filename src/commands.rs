@@ -1,6 +1,6 @@
 //! The subcommands, as library functions: `main.rs` parses arguments and calls these.
 
-use crate::cli::{AnalyzeArgs, BenchArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
+use crate::cli::{AnalyzeArgs, BenchArgs, EnvelopeArgs, CaseArgs, PlanArgs, RunArgs, SolverArgs, StatusArgs};
 use hydrosweep::bench;
 use hydrosweep::dataset::parquet::{self as sink, TimeSeries};
 use hydrosweep::dataset::{columns, Cell, Record};
@@ -50,6 +50,11 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     }
     let settings = solver_settings(&args.solver)?;
     let bands = args.band.iter().map(|b| parse_band(b)).collect::<Result<Vec<_>, _>>()?;
+    let (lo, hi) = hydrosweep::study::spec::BAND_PLAUSIBLE_HZ;
+    if let Some((a, b)) = bands.iter().find(|(a, b)| !args.allow_implausible && !(*a >= lo && *b <= hi)) {
+        let hint = if *b > hi && b * 1e-3 <= hi && a * 1e-3 >= lo { format!(": did you mean mHz? (give Hz: --band {}:{})", a * 1e-3, b * 1e-3) } else { String::new() };
+        return Err(Error::flag("--band", format!("{a}:{b} Hz is outside the plausible range [{lo}, {hi}] Hz{hint}; if it is intended, pass --allow-implausible")));
+    }
     if !matches!(args.units.as_str(), "si" | "eng") {
         return Err(Error::flag("--units", format!("{:?}: allowed values are si (m, Pa) and eng (mm, MPa)", args.units)));
     }
@@ -284,6 +289,27 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
     let budget = memory_budget(args.memory_budget.as_deref())?;
     let plan = Plan::from_file_allowing(&args.spec, args.yes, args.allow_implausible)?;
     let mut text = plan.describe();
+    {
+        use hydrosweep::study::criteria::spec_num;
+        let spec = plan.spec();
+        if !spec.resonance.is_empty() {
+            let bands: Vec<String> = spec.resonance.iter().map(|(a, b)| format!("[{}, {}]", spec_num(*a), spec_num(*b))).collect();
+            let _ = writeln!(text, "resonance: bands = [{}] Hz", bands.join(", "));
+        }
+        for c in &spec.criteria {
+            let _ = writeln!(text, "criterion: {}", c.to_spec());
+        }
+        if let Some(e) = &spec.envelope {
+            let design: Vec<&str> = e.design.to_vec();
+            let operating: Vec<&str> = spec.varying_keys().into_iter().filter(|k| !design.contains(k)).collect();
+            let _ = writeln!(
+                text,
+                "envelope: design = [{}]; operating conditions: {}",
+                design.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(", "),
+                if operating.is_empty() { "none".to_string() } else { operating.join(", ") }
+            );
+        }
+    }
     // Calibration: up to 64 runs spread evenly over the plan, on one thread. The run ids are
     // picked by rank, never listed: memory does not grow with the plan.
     let len = plan.len();
@@ -291,19 +317,40 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
     let n_cal = if plan.spec().model == ModelKind::Cylinder { len.min(64) } else { 0 };
     if n_cal > 0 {
         let mut ws = Workspace::default();
+        // With time series the calibration samples them and writes them to a scratch Parquet file
+        // as `run` does: on long records that, not the integration, is most of the cost.
+        let ts_dt = plan.output().timeseries.then(|| plan.output().sample_dt);
+        if ts_dt.is_some() {
+            timeseries_chunk(&plan)?;
+        }
+        let scratch = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
         let start = std::time::Instant::now();
         let mut failed = 0;
+        let mut ts = TimeSeries::default();
         for i in 0..n_cal {
             let id = plan.nth_run((i as u128 * len as u128 / n_cal as u128) as u64);
             let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
-            failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == hydrosweep::Status::Failed) as usize;
+            let out = match ts_dt {
+                Some(dt) => {
+                    let mut sink = |t: f64, y: &[f64; 4]| ts.push(id, t, y);
+                    simulate_with(&cyl, plan.solver(), &mut ws, Some(Sampler { dt, sink: &mut sink }))
+                }
+                None => simulate_with(&cyl, plan.solver(), &mut ws, None),
+            };
+            failed += (out.status == hydrosweep::Status::Failed) as usize;
+        }
+        if ts_dt.is_some() {
+            let path = scratch.path().join("calibration.parquet");
+            let meta = sink::file_metadata(None, None, TimeSeries::units_json());
+            sink::write_parquet_atomic(&path, TimeSeries::schema(), &[ts.batch()], meta)?;
         }
         let per_run = start.elapsed().as_secs_f64() / n_cal as f64;
         let total = per_run * len as f64 / threads as f64;
         let _ = writeln!(
             text,
-            "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}), {} on {threads} thread{}",
+            "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}{}), {} on {threads} thread{}",
             per_run * 1e3,
+            if ts_dt.is_some() { ", time series sampled and written" } else { "" },
             if failed > 0 { format!(", {failed} of them failed") } else { String::new() },
             human_seconds(total),
             if threads == 1 { "" } else { "s" }
@@ -638,4 +685,14 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
         eprintln!("warning: {w}");
     }
     Ok(report)
+}
+
+/// `hydrosweep envelope`: the design envelope of a grid dataset.
+pub fn envelope(args: &EnvelopeArgs) -> Result<hydrosweep::envelope::Envelope, Error> {
+    if !args.dir.is_dir() {
+        return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", args.dir.display())));
+    }
+    let design = args.design.as_ref().map(|v| v.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect::<Vec<_>>());
+    let opts = hydrosweep::envelope::Options { design, spec: args.spec.clone() };
+    Ok(hydrosweep::envelope::envelope(&args.dir, &opts)?)
 }

@@ -123,6 +123,8 @@ pub struct Summary {
     /// Parts found damaged, foreign, of the wrong size or outside the plan, moved to
     /// `DIR/.damaged/` (and recomputed when in this shard's plan): one line each, naming it and why.
     pub moved_aside: Vec<String>,
+    /// Whether the dataset has time series (`DIR/timeseries/`).
+    pub timeseries: bool,
 }
 
 impl Summary {
@@ -148,10 +150,12 @@ impl std::fmt::Display for Summary {
         writeln!(f, "wall time: {:.2} s, throughput: {:.0} runs/s", self.seconds, self.throughput())?;
         write!(
             f,
-            "dataset: {} ({} part {} written)",
+            "dataset: {}{} ({} part {} written{})",
             self.out.join("runs").display(),
+            if self.timeseries { format!(" and {}", self.out.join("timeseries").display()) } else { String::new() },
             self.chunks_written,
-            plural(self.chunks_written as u64, "file", "files")
+            plural(self.chunks_written as u64, "file", "files"),
+            if self.timeseries { " in each" } else { "" }
         )?;
         if !self.moved_aside.is_empty() {
             write!(f, "\nmoved aside to {} (not trusted; recomputed when planned here): {}", self.out.join(index::DAMAGED).display(), self.moved_aside.len())?;
@@ -694,6 +698,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         out: opts.out.clone(),
         sharded: opts.shard.count > 1,
         moved_aside,
+        timeseries: job.sample_dt.is_some(),
     })
 }
 

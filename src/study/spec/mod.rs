@@ -86,6 +86,10 @@ use reader::Parser;
 
 pub use crate::study::values::MAX_AXIS_VALUES;
 
+/// The plausible natural frequencies of a hoist's gate and structure, Hz: a `[resonance]` band
+/// outside it is refused (unless `allow_implausible`), with a mHz hint.
+pub const BAND_PLAUSIBLE_HZ: (f64, f64) = (0.01, 1000.0);
+
 /// A bad sweep spec: where (file, line), which key, and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub struct SpecError {
@@ -248,6 +252,18 @@ pub struct Spec {
     pub criteria: Vec<crate::study::criteria::Criterion>,
     /// `allow_implausible = true`: values outside a key's plausible range are intended.
     pub allow_implausible: bool,
+    /// `[envelope] design = [...]`: the design keys of a grid study (every other varying key is
+    /// an operating condition). Left out of the plan, like the criteria.
+    pub envelope: Option<EnvelopeSpec>,
+}
+
+/// `[envelope]`: which varying keys are the design (see `crate::envelope`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeSpec {
+    /// The design keys, in spec order; each a varying key of the plan.
+    pub design: Vec<&'static str>,
+    /// Line of `design`.
+    pub line: usize,
 }
 
 /// What a spec simulates (`model = ...` at the top; default `"cylinder"`).
@@ -513,6 +529,26 @@ impl Spec {
                 }
             }
         }
+        // Resonance bands: a hoist's gate and structure have natural frequencies of a fraction of
+        // a hertz to some hundreds; thousands are mHz typed for Hz (or a typo).
+        for &(lo, hi) in &self.resonance {
+            if !(lo >= BAND_PLAUSIBLE_HZ.0 && hi <= BAND_PLAUSIBLE_HZ.1) {
+                let line = self.text.lines().position(|l| l.trim_start().starts_with("bands")).map(|i| i + 1).unwrap_or(1);
+                let hint = if hi > BAND_PLAUSIBLE_HZ.1 && hi * 1e-3 <= BAND_PLAUSIBLE_HZ.1 && lo * 1e-3 >= BAND_PLAUSIBLE_HZ.0 {
+                    format!(": did you mean mHz? (give Hz: [{lo}, {hi}] mHz = [{}, {}] Hz)", lo * 1e-3, hi * 1e-3)
+                } else {
+                    String::new()
+                };
+                return Err(self.error(
+                    line,
+                    Some("resonance.bands".into()),
+                    format!(
+                        "[{lo}, {hi}] Hz is outside the plausible range [{}, {}] Hz{hint}; if it is intended, set `allow_implausible = true` at the top of the spec (or pass --allow-implausible)",
+                        BAND_PLAUSIBLE_HZ.0, BAND_PLAUSIBLE_HZ.1
+                    ),
+                ));
+            }
+        }
         for (o, &line) in self.custom_oils.iter().zip(&self.oil_lines) {
             for (k, x) in [("bulk_modulus", o.bulk_modulus), ("density", o.density), ("viscosity_cst", o.viscosity_cst)] {
                 check(k, x, line, format!("oils.{:?}.{k}", o.name))?;
@@ -539,6 +575,40 @@ impl Spec {
             }
         }
         Ok(())
+    }
+
+    /// The keys that take more than one value over the plan, in first-appearance order: the
+    /// keys of the `[[grid]]` axes whose values (with the `[base]` or default value in blocks
+    /// that do not sweep them) are not all equal, or the factors of a sensitivity design.
+    pub fn varying_keys(&self) -> Vec<&'static str> {
+        if let Some(sa) = &self.sensitivity {
+            return sa.factors.iter().filter_map(|f| crate::model::params::key_spec(&f.key).ok().map(|k| k.key)).collect();
+        }
+        let mut keys: Vec<&'static str> = Vec::new();
+        for g in &self.grids {
+            for a in &g.axes {
+                if !keys.contains(&a.key) {
+                    keys.push(a.key);
+                }
+            }
+        }
+        keys.retain(|&k| {
+            let mut seen: Vec<Value> = Vec::new();
+            for g in &self.grids {
+                let vals: Vec<Value> = match g.axes.iter().find(|a| a.key == k) {
+                    Some(a) => a.values.clone(),
+                    // A block that does not sweep the key runs its [base] or default value.
+                    None => vec![self.base_setting(k).map(|s| s.value.clone()).unwrap_or_else(|| Value::Str("(default)".into()))],
+                };
+                for v in vals {
+                    if !seen.contains(&v) {
+                        seen.push(v);
+                    }
+                }
+            }
+            seen.len() > 1
+        });
+        keys
     }
 
     /// The `[base]` setting of `key`, if any.

@@ -321,7 +321,7 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
         // as `run` does: on long records that, not the integration, is most of the cost.
         let ts_dt = plan.output().timeseries.then(|| plan.output().sample_dt);
         if ts_dt.is_some() {
-            timeseries_chunk(&plan)?;
+            timeseries_chunk(&plan, budget)?;
         }
         let scratch = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
         let start = std::time::Instant::now();

@@ -574,7 +574,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         runs: runs.len() as u64,
         failed_runs: runs.ok.iter().filter(|ok| !**ok).count() as u64,
         factors: factors.clone(),
-        grouped: matches!(design, DesignRef::Sobol(d) if d.groups().is_some()),
+        grouped: matches!(design, Some(DesignRef::Sobol(d)) if d.groups().is_some()),
         options,
         outputs: Vec::new(),
         failed: Vec::new(),

@@ -210,6 +210,7 @@ fn sensitivity_difference(source: &Manifest, plan: &Plan) -> Option<String> {
         SaMethod::Sobol { .. } => "sobol",
         SaMethod::Morris { .. } => "morris",
         SaMethod::Local { .. } => "local",
+        SaMethod::Pce { .. } => "pce",
     };
     let mut diffs: Vec<String> = Vec::new();
     match (&old_sa.method, &new_sa.method) {

@@ -390,7 +390,7 @@ fn discard(out: &std::path::Path) -> Result<(), Error> {
 /// `out/.damaged/`; every present part of this shard's chunks is checked against its record
 /// (sha256, size, rows, run_id range, plan), and a chunk whose runs or time-series part fails is
 /// moved aside whole, so it is recomputed. One line per moved file.
-fn repair(out: &std::path::Path, manifest: &Manifest, ids: &[u64], chunk: usize, shard: Shard) -> Result<Vec<String>, Error> {
+fn repair(out: &std::path::Path, manifest: &Manifest, ids: &(dyn Fn(u64, u64) -> Vec<u64> + Sync), chunk: usize, shard: Shard) -> Result<Vec<String>, Error> {
     let n_chunks = manifest.chunks;
     let mut moved = Vec::new();
     let tables: &[&str] = if manifest.timeseries { &index::TABLES } else { &index::TABLES[..1] };
@@ -407,7 +407,7 @@ fn repair(out: &std::path::Path, manifest: &Manifest, ids: &[u64], chunk: usize,
         if !runs.exists() {
             continue; // to do anyway; an orphan time-series part is overwritten
         }
-        let these = &ids[k * chunk..((k + 1) * chunk).min(ids.len())];
+        let these = ids(k as u64 * chunk as u64, chunk as u64);
         let span = these.first().zip(these.last()).map(|(a, b)| (*a, *b));
         let expect = Expect { plan_sha256: &manifest.plan_sha256, extend_sha256: &manifest.extend_sha256, spec_sha256: &manifest.spec_sha256, rows: Some(these.len() as u64), ids: span };
         let mut why = index::check_part(out, "runs", k, &expect, true).err().map(|w| format!("runs/{name}: {w}"));
@@ -506,7 +506,7 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     // One writer per dataset (the shards of one split side by side): held until the end.
     let writer_lock = lock::acquire(&opts.out, opts.shard)?;
     let tmp_dir = prepare_dir(job, opts, &manifest, &writer_lock)?;
-    let moved_aside = repair(&opts.out, &manifest, &job.ids, chunk, opts.shard)?;
+    let moved_aside = repair(&opts.out, &manifest, job.ids, chunk, opts.shard)?;
     let stamp = Stamp { out: opts.out.clone(), spec_sha256: job.spec_sha256.clone(), plan_sha256: job.plan_sha256.clone(), extend_sha256: job.extend_sha256.clone() };
     let extension = match &job.extends {
         extend::Extends::Yes(e) if extend::in_progress(&opts.out) => Some(&**e),

@@ -24,6 +24,7 @@ pub use tracker::{Extremum, CREEP_SPEED};
 
 use crate::model::linear;
 use crate::model::{Cylinder, N_STATE};
+use crate::ode::taylor::{integrate_taylor, TaylorStep};
 use crate::ode::{self, Dop853, Dopri5, IntegrateError, Method, Stats};
 use output::{failed, nan_linear};
 use rayon::prelude::*;

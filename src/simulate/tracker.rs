@@ -9,6 +9,7 @@
 
 use crate::model::{Cylinder, Terms, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::events::{find_root, hermite_range};
+use crate::ode::taylor::TaylorStep;
 use crate::ode::{Method, StepView};
 
 /// With seal friction on, an x extremum is kept only if |v| rose above `CREEP_SPEED · v_Coul`
@@ -114,6 +115,58 @@ impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
     #[inline(always)]
     fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
         StepView::dense_root(self, comps, g, g0, g1)
+    }
+}
+
+impl LaneStep for TaylorStep<'_, Cylinder, N_STATE> {
+    #[inline(always)]
+    fn t0(&self) -> f64 {
+        self.data.t0
+    }
+    #[inline(always)]
+    fn t1(&self) -> f64 {
+        self.data.t1
+    }
+    #[inline(always)]
+    fn h(&self) -> f64 {
+        self.data.h
+    }
+    #[inline(always)]
+    fn y0(&self, i: usize) -> f64 {
+        self.data.y0[i]
+    }
+    #[inline(always)]
+    fn y1(&self, i: usize) -> f64 {
+        self.data.y1[i]
+    }
+    #[inline(always)]
+    fn f0(&self, i: usize) -> f64 {
+        self.data.f0[i]
+    }
+    #[inline(always)]
+    fn f1(&self, i: usize) -> f64 {
+        self.data.f1[i]
+    }
+    #[inline(always)]
+    fn piece(&self) -> ValvePiece {
+        *self.piece
+    }
+    #[inline(always)]
+    fn cylinder(&self) -> &Cylinder {
+        self.system()
+    }
+    #[inline(always)]
+    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
+        TaylorStep::dense(self, t)
+    }
+    #[inline(always)]
+    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+        TaylorStep::dense_root(self, comps, g, g0, g1)
+    }
+    /// The root of dv/dt of v's series: one polynomial, not three.
+    #[inline(always)]
+    fn acceleration_root(&mut self, a0: f64, a1: f64) -> f64 {
+        TaylorStep::slope_root(self, V, a0, a1)
     }
 }
 

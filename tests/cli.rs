@@ -91,7 +91,7 @@ fn plan_describes_the_spec_and_estimates_the_time() {
         "grid[1] (line 16): 9 points = 1 x 3 x 3, run_id 9..=17",
         "H          3 values: 10, 5, 2",
         "output: timeseries = true, sample_dt = 0.001 s",
-        "(calibrated on 18 runs)",
+        "(calibrated on 18 runs, time series sampled and written)",
         "on 2 threads",
         // 15 s at 1 ms: samples at 0, 1 ms, ..., 15 s.
         "time series: about 15001 samples per run",

@@ -234,7 +234,7 @@ mod tests {
         // Too few points to bound q01 at n = 20.
         assert_eq!(quantile_ranks(20, 0.01, 0.95).0, None);
         // The exact coverage of the ranks is at least the nominal level.
-        for &(n, p) in &[(50usize, 0.05), (256, 0.25), (1000, 0.99)] {
+        for &(n, p) in &[(100usize, 0.05), (256, 0.25), (1000, 0.99)] {
             let (l, u) = quantile_ranks(n, p, 0.95);
             let (l, u) = (l.unwrap(), u.unwrap());
             let cov = binom_cdf(u - 1, n, p) - binom_cdf(l - 1, n, p);

@@ -1135,34 +1135,62 @@ impl<'t> Parser<'t> {
 }
 
 /// Grid values of one key that differ only by rounding (two overlapping linspaces give 0.4 and
-/// 0.39999999999999997) are one value: every value of such a group (relative difference at most
-/// [`ROUNDING`] to the group's first value) becomes the one with the shortest decimal text (0.4;
-/// the first met on a tie). Values that are equal, or farther apart, are left exactly as written.
+/// 0.39999999999999997) are one value: every value of such a group (sorted, each within a
+/// relative [`ROUNDING`] of the group's smallest value) becomes the one with the shortest decimal
+/// text (0.4; the first met in the spec on a tie). Values that are equal, or farther apart, are
+/// left exactly as written. O(n log n) in the number of values (a grid axis may hold millions).
 fn unify_rounding(grids: &mut [Grid]) {
+    use std::collections::HashMap;
     let close = |a: f64, b: f64| a == b || (a - b).abs() <= ROUNDING * a.abs().max(b.abs());
-    let mut groups: std::collections::HashMap<&'static str, Vec<(f64, f64)>> = std::collections::HashMap::new(); // (first, representative)
+    // Every numeric value of each key, with the rank of its first appearance.
+    let mut values: HashMap<&'static str, Vec<(f64, usize)>> = HashMap::new();
+    let mut rank = 0usize;
     for g in grids.iter() {
         for a in &g.axes {
-            let known = groups.entry(a.key).or_default();
-            for v in &a.values {
-                let Value::Num(x) = v else { continue };
-                match known.iter_mut().find(|(first, _)| close(*first, *x)) {
-                    Some((_, rep)) => {
-                        if format!("{x}").len() < format!("{rep}").len() {
-                            *rep = *x;
-                        }
-                    }
-                    None => known.push((*x, *x)),
+            let v = values.entry(a.key).or_default();
+            for x in &a.values {
+                if let Value::Num(x) = x {
+                    v.push((*x, rank));
+                    rank += 1;
                 }
             }
         }
     }
+    let mut replace: HashMap<&'static str, HashMap<u64, f64>> = HashMap::new();
+    for (key, mut v) in values {
+        v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        v.dedup_by(|later, first| later.0.to_bits() == first.0.to_bits()); // keeps the first rank
+        let mut map: HashMap<u64, f64> = HashMap::new();
+        let mut start = 0;
+        while start < v.len() {
+            let mut end = start + 1;
+            while end < v.len() && close(v[start].0, v[end].0) {
+                end += 1;
+            }
+            if end - start > 1 {
+                let group = &v[start..end];
+                let rep = group.iter().min_by_key(|(x, r)| (format!("{x}").len(), *r)).expect("a group has members").0;
+                for (x, _) in group {
+                    if x.to_bits() != rep.to_bits() {
+                        map.insert(x.to_bits(), rep);
+                    }
+                }
+            }
+            start = end;
+        }
+        if !map.is_empty() {
+            replace.insert(key, map);
+        }
+    }
+    if replace.is_empty() {
+        return;
+    }
     for g in grids.iter_mut() {
         for a in g.axes.iter_mut() {
-            let known = &groups[a.key];
+            let Some(map) = replace.get(a.key) else { continue };
             for v in a.values.iter_mut() {
                 if let Value::Num(x) = v {
-                    if let Some((_, rep)) = known.iter().find(|(first, _)| close(*first, *x)) {
+                    if let Some(rep) = map.get(&x.to_bits()) {
                         *x = *rep;
                     }
                 }

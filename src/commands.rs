@@ -317,40 +317,50 @@ pub fn plan(args: &PlanArgs) -> Result<String, Error> {
     let n_cal = if plan.spec().model == ModelKind::Cylinder { len.min(64) } else { 0 };
     if n_cal > 0 {
         let mut ws = Workspace::default();
-        // With time series the calibration samples them and writes them to a scratch Parquet file
-        // as `run` does: on long records that, not the integration, is most of the cost.
+        // With time series the cost of sampling them and writing them (as `run` does: on long
+        // records that, not the integration, is most of the cost) is measured on the first runs
+        // of the calibration that fit one part under the memory budget, and added per run.
         let ts_dt = plan.output().timeseries.then(|| plan.output().sample_dt);
-        if ts_dt.is_some() {
-            timeseries_chunk(&plan, budget)?;
-        }
-        let scratch = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
-        let start = std::time::Instant::now();
+        let ts_runs = match ts_dt {
+            Some(_) => (timeseries_chunk(&plan, budget)? as u64).min(n_cal),
+            None => 0,
+        };
+        let ids: Vec<u64> = (0..n_cal).map(|i| plan.nth_run((i as u128 * len as u128 / n_cal as u128) as u64)).collect();
         let mut failed = 0;
-        let mut ts = TimeSeries::default();
-        for i in 0..n_cal {
-            let id = plan.nth_run((i as u128 * len as u128 / n_cal as u128) as u64);
+        let start = std::time::Instant::now();
+        let mut plain_first = 0.0; // seconds of the first ts_runs runs without time series
+        for (i, &id) in ids.iter().enumerate() {
             let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
-            let out = match ts_dt {
-                Some(dt) => {
-                    let mut sink = |t: f64, y: &[f64; 4]| ts.push(id, t, y);
-                    simulate_with(&cyl, plan.solver(), &mut ws, Some(Sampler { dt, sink: &mut sink }))
-                }
-                None => simulate_with(&cyl, plan.solver(), &mut ws, None),
-            };
-            failed += (out.status == hydrosweep::Status::Failed) as usize;
+            failed += (simulate_with(&cyl, plan.solver(), &mut ws, None).status == hydrosweep::Status::Failed) as usize;
+            if i as u64 + 1 == ts_runs {
+                plain_first = start.elapsed().as_secs_f64();
+            }
         }
-        if ts_dt.is_some() {
+        let mut per_run = start.elapsed().as_secs_f64() / n_cal as f64;
+        if let (Some(dt), true) = (ts_dt, ts_runs > 0) {
+            let scratch = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+            let mut ts = TimeSeries::default();
+            let start = std::time::Instant::now();
+            for &id in &ids[..ts_runs as usize] {
+                let cyl = plan.case(id).map_err(|e| Error::Spec(plan.explain(id, &e)))?;
+                let mut sink = |t: f64, y: &[f64; 4]| ts.push(id, t, y);
+                simulate_with(&cyl, plan.solver(), &mut ws, Some(Sampler { dt, sink: &mut sink }));
+            }
             let path = scratch.path().join("calibration.parquet");
             let meta = sink::file_metadata(None, None, TimeSeries::units_json());
             sink::write_parquet_atomic(&path, TimeSeries::schema(), &[ts.batch()], meta)?;
+            per_run += ((start.elapsed().as_secs_f64() - plain_first) / ts_runs as f64).max(0.0);
         }
-        let per_run = start.elapsed().as_secs_f64() / n_cal as f64;
         let total = per_run * len as f64 / threads as f64;
         let _ = writeln!(
             text,
             "estimate: {:.3} ms per run (calibrated on {n_cal} runs{}{}), {} on {threads} thread{}",
             per_run * 1e3,
-            if ts_dt.is_some() { ", time series sampled and written" } else { "" },
+            match ts_runs {
+                0 => String::new(),
+                k if k == n_cal => ", time series sampled and written".to_string(),
+                k => format!(", time series sampled and written for {k} of them"),
+            },
             if failed > 0 { format!(", {failed} of them failed") } else { String::new() },
             human_seconds(total),
             if threads == 1 { "" } else { "s" }

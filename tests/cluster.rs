@@ -7,7 +7,6 @@ mod common;
 use common::*;
 use std::path::Path;
 use std::process::Command;
-use std::time::{Duration, Instant};
 
 /// 240 runs in 12 chunks of 20: chunk K belongs to shard K mod 4.
 const SPEC: &str = r#"
@@ -201,6 +200,7 @@ fn ambiguous_scheduler_environments_exit_2_and_write_nothing() {
 }
 
 #[test]
+#[cfg_attr(not(feature = "fault-injection"), ignore = "needs the fault-injection hook: cargo test --features fault-injection (as scripts/test-all runs)")]
 fn kubernetes_retried_pod_finishes_its_shard() {
     let d = tempfile::tempdir().unwrap();
     let spec = write_spec(d.path(), "s.toml", LONG_SPEC);
@@ -209,18 +209,17 @@ fn kubernetes_retried_pod_finishes_its_shard() {
     let out = d.path().join("data");
     // The container args of sweeps/cluster/k8s-indexed-job.yaml, with 4 completions.
     let args = ["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume", "--shard", "auto", "--shards", "4", "--threads", "1", "--quiet"];
-    let pod = |index: &str| sched(&args, &[("JOB_COMPLETION_INDEX", index)]).spawn().unwrap();
-    let mut pods: Vec<_> = (0..4).map(|i| pod(&i.to_string())).collect();
-    // Kill pod 2 once it has written its first part, while it still runs.
-    let start = Instant::now();
-    while !chunks(&out).iter().any(|k| k % 4 == 2) {
-        assert!(pods[2].try_wait().unwrap().is_none(), "pod 2 ended before it was killed");
-        assert!(start.elapsed() < Duration::from_secs(120), "pod 2 wrote nothing");
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    assert!(pods[2].try_wait().unwrap().is_none(), "pod 2 finished before it was killed: make LONG_SPEC longer");
-    pods[2].kill().unwrap(); // SIGKILL, as the kubelet does after the grace period
-    pods[2].wait().unwrap();
+    let pod = |index: &str, env: &[(&str, &str)]| {
+        let mut e = vec![("JOB_COMPLETION_INDEX", index)];
+        e.extend_from_slice(env);
+        sched(&args, &e).spawn().unwrap()
+    };
+    // Pod 2 dies (SIGABRT, as abruptly as the kubelet's SIGKILL) right after its second part,
+    // chunk 6 (shard 2 owns chunks 2, 6, 10, ...): a kill at a known point, not a race with a
+    // timer (the hook exists only in builds with the `fault-injection` feature, as the suite's).
+    let mut pods: Vec<_> = (0..4).map(|i| if i == 2 { pod("2", &[("HYDROSWEEP_FAULT", "after_part:6")]) } else { pod(&i.to_string(), &[]) }).collect();
+    let killed = pods[2].wait().unwrap();
+    assert!(!killed.success() && killed.code().is_none(), "pod 2 was to die by a signal: {killed:?}");
     for (i, p) in pods.iter_mut().enumerate() {
         if i != 2 {
             assert!(p.wait().unwrap().success(), "pod {i}");
@@ -229,7 +228,8 @@ fn kubernetes_retried_pod_finishes_its_shard() {
     let (code, report) = status(&out);
     assert_eq!(code, Some(3), "{report}");
     let lost = missing_of(&report, "2/4");
-    assert!(lost > 0 && lost < 2400, "the kill did not land mid-shard: {report}");
+    // Its two parts (200 runs) are kept; the other 22 of its 24 chunks are missing.
+    assert_eq!(lost, 2200, "{report}");
     for i in ["0/4", "1/4", "3/4"] {
         assert_eq!(missing_of(&report, i), 0, "{report}");
     }

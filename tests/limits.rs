@@ -375,7 +375,9 @@ fn the_progress_count_of_an_extension_ends_at_its_total() {
 #[test]
 fn sigterm_during_analyze_exits_130_and_writes_nothing() {
     let d = tempfile::tempdir().unwrap();
-    let spec = write_spec(d.path(), "i.toml", ISHIGAMI);
+    // One scramble (replicates = 1): the intervals are the bootstrap's, so --resamples 20000
+    // keeps analyze busy for seconds (with replicates the intervals cost nothing).
+    let spec = write_spec(d.path(), "i.toml", &ISHIGAMI.replace("seed = 7\n", "seed = 7\nreplicates = 1\n"));
     let ds = d.path().join("ds");
     assert!(run(&["run", s(&spec), "--out", s(&ds), "--quiet"]).status.success());
     for ms in [0u64, 30, 200] {

@@ -654,7 +654,7 @@ fn a_million_point_plan_builds() {
 fn readme_examples_are_valid() {
     let readme = std::fs::read_to_string(repo("sweeps/README.md")).unwrap();
     let blocks: Vec<&str> = readme.split("```toml\n").skip(1).map(|b| b.split("```").next().unwrap()).collect();
-    assert_eq!(blocks.len(), 4);
+    assert_eq!(blocks.len(), 6);
     // The sensitivity example is a valid Sobol' study (D = 6, second order: 14 runs per base point).
     let sa = blocks.iter().position(|b| b.contains("[sensitivity]")).expect("the sensitivity example");
     let p = plan(blocks[sa]);
@@ -674,4 +674,13 @@ fn readme_examples_are_valid() {
     assert_eq!(got, vec![(1.0, Hoist), (1.0, Lower), (2.0, Hoist), (2.0, Lower), (5.0, Lower)]);
     // The custom-oil example is a valid [oils] table.
     plan(&format!("name = \"oil\"\n[[grid]]\nH = [5]\ndirection = [\"hoist\"]\noil = [\"HLP 46\"]\n{}", blocks[2]));
+    // The [criteria] and [envelope] examples are valid together on a grid of their design keys.
+    let (crit, env) = (blocks[3], blocks[4]);
+    assert!(crit.starts_with("[criteria]") && env.starts_with("[envelope]"), "{crit}{env}");
+    let p = plan(&format!(
+        "name = \"env\"\n[resonance]\nbands = [[3.0, 4.5]]\n[[grid]]\nH = [2, 5]\ndirection = [\"hoist\"]\nbore = [0.3, 0.32]\nrod = [0.16, 0.2]\np_back = [0.0, 1e6]\n{crit}{env}"
+    ));
+    let cols: Vec<&str> = p.spec().criteria.iter().map(|c| c.column.as_str()).collect();
+    assert_eq!(cols, ["resonance_margin", "x_amplitude", "p_upper_min", "f_d_lin"]);
+    assert_eq!(p.spec().envelope.as_ref().map(|e| e.design.clone()), Some(vec!["bore", "rod", "p_back"]));
 }

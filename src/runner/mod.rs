@@ -539,14 +539,16 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let (tx, rx) = mpsc::sync_channel::<ChunkOut>(1);
     let out_dir = opts.out.clone();
     let private = tmp_dir.path().to_path_buf();
-    // Fault injection for the crash-window test (tests/sweep.rs): with
-    // HYDROSWEEP_FAULT=after_timeseries_rename:K the process aborts right after chunk K's
-    // time-series part is in place and before its runs part is written.
-    // Only in builds made for tests (cargo feature `fault-injection`, off by default).
+    // Fault injection for the crash tests: with HYDROSWEEP_FAULT=after_timeseries_rename:K the
+    // process aborts right after chunk K's time-series part is in place and before its runs
+    // part is written (the crash window, tests/sweep.rs); with HYDROSWEEP_FAULT=after_part:K it
+    // aborts right after chunk K's runs part is in place (a pod killed mid-shard at a known
+    // point, tests/cluster.rs). Only in builds made for tests (cargo feature `fault-injection`,
+    // off by default).
     #[cfg(feature = "fault-injection")]
-    let fault_after_ts_rename: Option<usize> = std::env::var("HYDROSWEEP_FAULT")
-        .ok()
-        .and_then(|v| v.strip_prefix("after_timeseries_rename:").and_then(|k| k.parse().ok()));
+    let fault = |kind: &str| -> Option<usize> { std::env::var("HYDROSWEEP_FAULT").ok().and_then(|v| v.strip_prefix(kind).and_then(|k| k.parse().ok())) };
+    #[cfg(feature = "fault-injection")]
+    let (fault_after_ts_rename, fault_after_part) = (fault("after_timeseries_rename:"), fault("after_part:"));
     let (progress_w, saved_w) = (progress.clone(), saved_runs.clone());
     let writer = std::thread::spawn(move || -> Result<usize, Error> {
         let mut written = 0;
@@ -586,6 +588,10 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
             }
             let meta = sink::file_metadata(Some(&spec_toml), Some(&spec_sha), sink::units_json_of(&batch.schema()));
             index::write_part(&stamp, "runs", c.index, &private.join(format!("runs-{name}")), &batch, meta)?;
+            #[cfg(feature = "fault-injection")]
+            if fault_after_part == Some(c.index) {
+                std::process::abort();
+            }
             written += 1;
             let saved = saved_w.fetch_add(rows, Ordering::Relaxed) + rows;
             progress_w.saved(saved);

@@ -44,8 +44,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hsdata import DatasetError, file_metadata, has_table, part_files, units as read_units  # noqa: E402
 
 P_ATM = 101325.0  # Pa; a gauge pressure below -P_ATM is below absolute vacuum
-PARAM_KEYS = ("mass", "stroke", "bore", "rod", "speed", "H", "direction", "oil", "k_delta", "k_l", "t_move",
+PAPER_KEYS = ("mass", "stroke", "bore", "rod", "speed", "H", "direction", "oil", "k_delta", "k_l", "t_move",
               "t_end", "t_ramp", "dead_length", "p_back", "bulk_modulus", "density", "viscosity_cst", "p_cav", "g")
+# The extension terms' keys (docs/MODEL.md, "Model extensions"; src/model/params.rs): inputs, every term off by default.
+EXTENSION_KEYS = ("air_fraction", "polytropic_index", "p_atm", "wall_compliance", "leak_internal", "leak_external_lower",
+                  "leak_external_upper", "friction_coulomb", "friction_pressure", "friction_breakaway_ratio",
+                  "friction_v_breakaway", "friction_viscous", "stop_stiffness", "stop_damping", "hold",
+                  "vent_conductance", "p_tank")
+PARAM_KEYS = PAPER_KEYS + EXTENSION_KEYS
 OIL_PROPERTIES = ("bulk_modulus", "density", "viscosity_cst")  # filled from the oil unless overridden
 DIAGNOSTICS = ("n_steps", "n_rejected", "n_rhs")
 NOT_OUTPUTS = ("run_id", "status", "message", *DIAGNOSTICS)
@@ -144,6 +150,18 @@ class Study:
         return [k for k in self.varying if not (k in OIL_PROPERTIES and int(per[k].max()) == 1)]
 
     @property
+    def bands(self) -> list[tuple[float, float]]:
+        """The spec's resonance bands in Hz (`[resonance] bands = [[lo, hi], ...]`), [] without."""
+        out = []
+        for b in ((self.spec.get("resonance") or {}).get("bands") or []):
+            try:
+                lo, hi = float(b[0]), float(b[1])
+            except (TypeError, ValueError, IndexError):
+                continue
+            out.append((min(lo, hi), max(lo, hi)))
+        return out
+
+    @property
     def has_timeseries(self) -> bool:
         return has_table(self.path, "timeseries")
 
@@ -239,6 +257,9 @@ def _clause_expr(study: Study, key: str, op: str, values: list, text: str) -> pl
     elif dtype.is_numeric():
         if not all(isinstance(v, float) for v in values):
             raise UsageError(f"--where {text!r}: `{key}` is numeric (stored in {study.units.get(key, '-')})")
+        if op in ("==", "=", "in"):
+            for v in values:
+                no_value_hint(study, key, v, text)
     else:
         values = [v if isinstance(v, str) else (f"{v:g}" if isinstance(v, float) else str(v)) for v in values]
         col = col.cast(pl.String)
@@ -266,6 +287,31 @@ def _clause_expr(study: Study, key: str, op: str, values: list, text: str) -> pl
         raise UsageError(f"--where {text!r}: `{op}` needs a numeric column")
     v = values[0]
     return {"<": col < v, "<=": col <= v, ">": col > v, ">=": col >= v}[op]
+
+
+def no_value_hint(study: Study, key: str, v: float, text: str) -> None:
+    """Exit 2 when `key == v` matches no run: name the stored unit (the axes show engineering units),
+    the nearest values, and the value in the stored unit when `v` was typed in the shown unit."""
+    known = np.array(sorted(set(study.runs[key].drop_nulls().cast(pl.Float64).to_list())))
+    if known.size == 0 or np.any(np.abs(known - v) <= 1e-9 * max(1.0, abs(v))):
+        return
+    unit = study.units.get(key, "-")
+    shown, f = display_unit(key, unit)
+    near = known[np.argsort(np.abs(known - v), kind="stable")[:3]]
+    near.sort()
+
+    def both(x):
+        s = f"{x:g}" + ("" if unit in ("-", "") else f" {unit}")
+        return s + (f" ({x * f:g} {shown})" if f != 1.0 else "")
+
+    msg = (f"--where {text!r}: no run has {key} = {v:g}; --where numbers are in the stored unit"
+           + (f" ({unit}; the axes show {shown})" if f != 1.0 else f" ({unit})" if unit not in ("-", "") else "")
+           + f"; the nearest values: {', '.join(both(x) for x in near)}")
+    if f != 1.0:
+        typed = known[np.abs(known * f - v) <= 1e-9 * max(1.0, abs(v))]
+        if typed.size:
+            msg += f"; did you mean `{key} == {typed[0]:g}` ({v:g} {shown} = {typed[0]:g} {unit})?"
+    raise UsageError(msg)
 
 
 def where_expr(study: Study, wheres: list[str] | None) -> pl.Expr | None:
@@ -397,14 +443,51 @@ def plain_ticks(cb) -> None:
     cb.ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}"[0] in "1235" else ""))
 
 
+# The cavitation hatch: one sparse, thin, half-transparent diagonal, so that the cell's colour stays
+# readable even when every cell cavitates (`--no-hatch` leaves it out; the legend still counts the cells).
+HATCH = "//"
+HATCH_COLOR = (0.15, 0.15, 0.15, 0.45)
+
+
 def hatch_cells(ax, rects, label=None):
     if rects:
-        ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor="white", hatch="///", linewidth=0.0, zorder=3))
-        ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor="black", hatch="\\\\\\", linewidth=0.0, zorder=3))
+        with plt.rc_context({"hatch.linewidth": 0.5, "hatch.color": HATCH_COLOR}):
+            ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor=HATCH_COLOR, hatch=HATCH, linewidth=0.0,
+                                              zorder=3, label="cavitation hatch"))
 
 
-CAV_HANDLE = (Patch(facecolor="0.6", edgecolor="white", hatch="///", linewidth=0.0),
-              Patch(facecolor="none", edgecolor="black", hatch="\\\\\\", linewidth=0.0))
+CAV_HANDLE = Patch(facecolor="0.75", edgecolor=HATCH_COLOR, hatch=HATCH, linewidth=0.0)
+
+
+def is_margin(col: str) -> bool:
+    """A signed distance to a limit (resonance_margin, the envelope's margin_*): 0 is the edge."""
+    return col == "resonance_margin" or col.startswith("margin_") or col == "binding_margin"
+
+
+def is_frequency(col: str, units: dict[str, str]) -> bool:
+    return units.get(col) == "Hz"
+
+
+def centred_norm(vmin: float, vmax: float):
+    """A diverging scale with 0 at its centre (white in RdBu): negative red, positive blue."""
+    from matplotlib.colors import TwoSlopeNorm
+    lo, hi = min(vmin, -1e-12), max(vmax, 1e-12)
+    return TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+
+
+def draw_bands_on_colorbar(cb, bands, f: float = 1.0) -> None:
+    """The resonance bands as shaded spans on a frequency colour bar."""
+    for lo, hi in bands:
+        cb.ax.axhspan(lo * f, hi * f, facecolor="none", edgecolor="black", hatch="..", linewidth=1.0, zorder=5,
+                      label="resonance band")
+
+
+def draw_bands_on_axis(ax, bands, axis: str, f: float = 1.0) -> None:
+    """The resonance bands as shaded spans on a frequency axis ('x' or 'y')."""
+    span = ax.axhspan if axis == "y" else ax.axvspan
+    for k, (lo, hi) in enumerate(bands):
+        span(lo * f, hi * f, facecolor="#f4a261", alpha=0.25, edgecolor="#b5651d", linewidth=0.8, zorder=0.5,
+             label="resonance band" if k == 0 else None)
 
 
 # --- map --------------------------------------------------------------------------------------
@@ -420,6 +503,14 @@ def varying_in_cells(study: Study, df: pl.DataFrame, keys: list[str]) -> list[st
         per_oil = df.group_by([*keys, "oil"]).agg(pl.col(k).n_unique() for k in OIL_PROPERTIES if k in df.columns)
         vary = [k for k in vary if not (k in OIL_PROPERTIES and int(per_oil[k].max()) == 1)]
     return vary
+
+
+def flag_label(color: str, agg: str | None) -> str:
+    """The colour-bar label of a true/false column: what the aggregate of a cell means."""
+    return {None: f"{color} (1 = yes)", "mean": f"share of the cell's runs with {color}",
+            "median": f"median of {color} over the cell's runs (1 = yes)",
+            "max": f"{color} in any run of the cell (1 = yes)",
+            "min": f"{color} in every run of the cell (1 = yes)"}[agg]
 
 
 def map_cells(df: pl.DataFrame, x: str, y: str, color: str, agg: str | None) -> pl.DataFrame:
@@ -441,9 +532,12 @@ def is_scattered(df: pl.DataFrame, x: str, y: str) -> bool:
 def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None = None,
                where: list[str] | None = None, agg: str | None = None, scale: str = "auto",
                cmap: str | None = None, title: str | None = None, fig=None, df: pl.DataFrame | None = None,
-               subtitle: bool = True, facet_rows: bool = False):
+               subtitle: bool = True, facet_rows: bool = False, hatch: bool = True):
     """The map figure; with `fig` (a Figure or SubFigure) it draws into it. `df` replaces the runs
-    table (a pre-selected subset); the varying-key check applies to it."""
+    table (a pre-selected subset); the varying-key check applies to it. A margin colour
+    (resonance_margin) is diverging and centred on 0; a frequency colour has the spec's resonance
+    bands drawn (contours on the panels, shaded on the colour bar); `hatch=False` leaves the
+    cavitation hatch out."""
     facet = list(facet or [])
     check_columns(study, [x, y, color, *facet], "column")
     for c, w in ((x, "--x"), (y, "--y"), (color, "--color")):
@@ -485,6 +579,14 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
     _, fc = display_unit(color, study.units.get(color, "-"))
     if fc != 1.0:
         norm = type(norm)(norm.vmin * fc, norm.vmax * fc)
+    margin = is_margin(color) and not share
+    if margin:
+        fin = allv[np.isfinite(allv)] * fc
+        norm = centred_norm(float(fin.min()) if fin.size else -1.0, float(fin.max()) if fin.size else 1.0)
+        used, extend = "linear", "neither"
+        cmap = "RdBu" if cmap in ("cividis", None) else cmap
+    bands = study.bands if is_frequency(color, study.units) else []
+    n_band_cells = 0
     w, h = min(5.2 * ncols, 18), min(4.2 * nrows, 16)
     if fig is None:
         fig = plt.figure(figsize=(w + 1.4, h + 1.2), layout="constrained")
@@ -511,6 +613,7 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
             v = c["v"].cast(pl.Float64).fill_null(np.nan).to_numpy() * fc
             cav = c["cav"].to_numpy() & (not share)
             n_cav += int(cav.sum())
+            cav = cav & hatch
             n_cells += len(c)
             n_nan += int((~np.isfinite(v)).sum())
             ax.set_facecolor("0.88")
@@ -533,6 +636,12 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
                     cg[iy[b], ix[a]] = cv
                 ex, ey = edges(ux), edges(uy)
                 mappable = ax.pcolormesh(ex, ey, np.ma.masked_invalid(g), cmap=cmap, norm=norm, shading="flat")
+                for lo, hi in bands:
+                    inside = (g >= lo * fc) & (g <= hi * fc)
+                    n_band_cells += int(inside.sum())
+                    if len(ux) >= 2 and len(uy) >= 2 and np.isfinite(g).sum() >= 4:
+                        ax.contour(ux, uy, np.ma.masked_invalid(g), levels=sorted({lo * fc, hi * fc}), colors="black",
+                                   linewidths=1.2, linestyles=["--", "-"][:len({lo, hi})], zorder=4)
                 hatch_cells(ax, [Rectangle((ex[a], ey[b]), ex[a + 1] - ex[a], ey[b + 1] - ey[b])
                                  for b, a in zip(*np.nonzero(cg))])
                 ax.set_xlim(ex[0], ex[-1])
@@ -546,15 +655,25 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
         cb = fig.colorbar(mappable, ax=axes, shrink=0.9, aspect=30, extend=extend)
         if used == "log":
             plain_ticks(cb)
+        if bands:
+            draw_bands_on_colorbar(cb, bands, fc)
         agg_word = f"{agg} of " if (vary and agg) else ""
         if share:
-            cb.set_label(f"share of runs with {color}" if (vary and agg) else f"{color} (1 = yes)")
+            cb.set_label(flag_label(color, agg if vary else None))
+        elif margin:
+            cb.set_label(agg_word + label(color, study.units) + " (0 = on the edge: red inside, blue outside)")
         else:
             cb.set_label(agg_word + label(color, study.units) + (" (log scale)" if used == "log" else ""))
     handles, labels = [], []
+    if bands:
+        handles.append(plt.Line2D([], [], color="black", lw=1.2))
+        labels.append("resonance band " + ", ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in bands)
+                      + f" (contours; {n_band_cells} cell(s) inside)")
     if n_cav:
-        handles.append(CAV_HANDLE if not scattered else plt.Line2D([], [], marker="s", ls="", mfc="none", mec="k"))
-        labels.append(f"cavitation (p < p_cav in {'any run of ' if vary and agg else ''}the cell): {n_cav} of {n_cells}")
+        handles.append(Patch(facecolor="none", edgecolor="none") if not hatch else CAV_HANDLE if not scattered
+                       else plt.Line2D([], [], marker="s", ls="", mfc="none", mec="k"))
+        labels.append(f"cavitation (p < p_cav in {'any run of ' if vary and agg else ''}the cell): {n_cav} of {n_cells}"
+                      + ("" if hatch else " (not hatched)"))
     if n_nan or n_failed:
         handles.append(Patch(facecolor="0.88", edgecolor="0.6"))
         labels.append(f"no ok run / NaN: {n_nan} cell(s)" + (f" ({n_failed} failed run(s) left out)" if n_failed else ""))
@@ -595,6 +714,10 @@ def scatter_figure(study: Study, x: str, y: str, color: str | None = None, facet
         _, fc = display_unit(color, study.units.get(color, "-"))
         cv = ok[color].cast(pl.Float64).to_numpy() * fc
         norm, _, _ = choose_norm(cv, "auto", study.units.get(color, "-"))
+        if is_margin(color):
+            fin = cv[np.isfinite(cv)]
+            norm = centred_norm(float(fin.min()) if fin.size else -1.0, float(fin.max()) if fin.size else 1.0)
+    scmap = "RdBu" if color and is_margin(color) else "viridis"
     mappable = None
     n_cav = 0
     for i, row in enumerate(grid):
@@ -613,7 +736,7 @@ def scatter_figure(study: Study, x: str, y: str, color: str | None = None, facet
                     m = (sub[color] == cval).to_numpy()
                     ax.scatter(xs[m], ys[m], s=size, color=palette(k % 10), label=str(cval), alpha=0.8, edgecolors="none")
             elif color:
-                mappable = ax.scatter(xs, ys, s=size, c=sub[color].cast(pl.Float64).to_numpy() * fc, cmap="viridis",
+                mappable = ax.scatter(xs, ys, s=size, c=sub[color].cast(pl.Float64).to_numpy() * fc, cmap=scmap,
                                       norm=norm, edgecolors="none")
             else:
                 ax.scatter(xs, ys, s=size, color="#1f77b4", alpha=0.8, edgecolors="none")
@@ -625,6 +748,12 @@ def scatter_figure(study: Study, x: str, y: str, color: str | None = None, facet
                                linewidths=0.7, hatch="//////", zorder=3)
             if y.startswith("p_") and study.units.get(y) == "Pa":
                 shade_pressure(ax, fy, ok)
+            if is_frequency(y, study.units):
+                draw_bands_on_axis(ax, study.bands, "y", fy)
+            if is_frequency(x, study.units):
+                draw_bands_on_axis(ax, study.bands, "x", fx)
+            if is_margin(y):
+                ax.axhline(0.0, color="black", lw=0.8, zorder=1)
             ax.set_xlabel(label(x, study.units))
             ax.set_ylabel(label(y, study.units))
             if logx:
@@ -639,6 +768,9 @@ def scatter_figure(study: Study, x: str, y: str, color: str | None = None, facet
     if n_cav:
         handles.append(plt.Line2D([], [], marker="o", ls="", mfc="none", mec="black"))
         labels.append(f"cavitation flagged: {n_cav} run(s)")
+    if study.bands and (is_frequency(x, study.units) or is_frequency(y, study.units)):
+        handles.append(Patch(facecolor="#f4a261", alpha=0.25, edgecolor="#b5651d"))
+        labels.append("resonance band " + ", ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in study.bands))
     if handles:
         fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 4), frameon=False, fontsize=9)
     if mappable is not None:
@@ -859,31 +991,33 @@ def main(argv: list[str] | None = None) -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 2)[2])
     sub = ap.add_subparsers(dest="cmd", required=True)
     t = sub.add_parser("timeseries", help="x(t), x - x_nominal after the stop and both pressures of some runs")
-    t.add_argument("dataset", type=Path)
+    t.add_argument("dataset", type=Path, help="dataset directory written with `[output] timeseries = true`")
     t.add_argument("--runs", required=True, help="run ids, e.g. 3,17 or 0-2")
     t.add_argument("--zoom", type=float, help="seconds after the stop in the zoom panels (default: about 10 periods)")
-    t.add_argument("--out", type=Path)
+    t.add_argument("--out", type=Path, help="PNG file to write (default out/figures/timeseries_IDS.png)")
     m = sub.add_parser("map", help="a colour map of one column over two inputs, faceted")
-    m.add_argument("dataset", type=Path)
-    m.add_argument("--x", required=True)
-    m.add_argument("--y", required=True)
-    m.add_argument("--color", required=True)
+    m.add_argument("dataset", type=Path, help="dataset directory written by `hydrosweep run`")
+    m.add_argument("--x", required=True, help="numeric input on the x axis, e.g. H")
+    m.add_argument("--y", required=True, help="numeric input on the y axis, e.g. bore")
+    m.add_argument("--color", required=True,
+                   help="output (or true/false flag) shown as colour, e.g. x_amplitude, f_d_lin, resonance_margin, cavitation")
     m.add_argument("--facet", help="comma-separated keys: rows = the first, columns = the others")
     m.add_argument("--where", action="append", help='filter, e.g. "rod == 0.2 and k_l >= 1" (repeatable)')
     m.add_argument("--agg", choices=AGGS, help="aggregate the runs of a cell over the unfaceted varying inputs")
     m.add_argument("--scale", choices=("auto", "linear", "log"), default="auto",
                    help="colour scale (auto: log for a frequency spanning > 3x, else linear over the 1st-99th percentile)")
-    m.add_argument("--out", type=Path)
+    m.add_argument("--no-hatch", action="store_true", help="leave the cavitation hatch out (the legend still counts the cells)")
+    m.add_argument("--out", type=Path, help="PNG file to write (default out/figures/map_COLOR_X_Y.png)")
     s = sub.add_parser("scatter", help="one marker per run")
-    s.add_argument("dataset", type=Path)
-    s.add_argument("--x", required=True)
-    s.add_argument("--y", required=True)
-    s.add_argument("--color")
-    s.add_argument("--facet")
-    s.add_argument("--where", action="append")
-    s.add_argument("--logx", action="store_true")
-    s.add_argument("--logy", action="store_true")
-    s.add_argument("--out", type=Path)
+    s.add_argument("dataset", type=Path, help="dataset directory written by `hydrosweep run`")
+    s.add_argument("--x", required=True, help="numeric column on the x axis, e.g. H")
+    s.add_argument("--y", required=True, help="numeric column on the y axis, e.g. x_amplitude")
+    s.add_argument("--color", help="column shown as colour (categorical: one colour per value)")
+    s.add_argument("--facet", help="comma-separated keys: rows = the first, columns = the others")
+    s.add_argument("--where", action="append", help='filter, e.g. "rod == 0.2 and k_l >= 1" (repeatable)')
+    s.add_argument("--logx", action="store_true", help="logarithmic x axis")
+    s.add_argument("--logy", action="store_true", help="logarithmic y axis")
+    s.add_argument("--out", type=Path, help="PNG file to write (default out/figures/scatter_Y_X.png)")
     a = ap.parse_args(argv)
 
     study = load_study(a.dataset)
@@ -893,7 +1027,7 @@ def main(argv: list[str] | None = None) -> None:
         fig = timeseries_figure(study, ids, zoom=a.zoom)
         out = a.out or default_dir / f"timeseries_{'_'.join(map(str, ids))}.png"
     elif a.cmd == "map":
-        fig = map_figure(study, a.x, a.y, a.color, _list(a.facet), a.where, a.agg, a.scale)
+        fig = map_figure(study, a.x, a.y, a.color, _list(a.facet), a.where, a.agg, a.scale, hatch=not a.no_hatch)
         out = a.out or default_dir / f"map_{a.color}_{a.x}_{a.y}.png"
     else:
         fig = scatter_figure(study, a.x, a.y, a.color, _list(a.facet), a.where, a.logx, a.logy)

@@ -46,11 +46,16 @@ from hsdata import DatasetError, file_metadata, has_table, part_files, units as 
 P_ATM = 101325.0  # Pa; a gauge pressure below -P_ATM is below absolute vacuum
 PAPER_KEYS = ("mass", "stroke", "bore", "rod", "speed", "H", "direction", "oil", "k_delta", "k_l", "t_move",
               "t_end", "t_ramp", "dead_length", "p_back", "bulk_modulus", "density", "viscosity_cst", "p_cav", "g")
-# The extension terms' keys (docs/MODEL.md, "Model extensions"; src/model/params.rs): inputs, every term off by default.
-EXTENSION_KEYS = ("air_fraction", "polytropic_index", "p_atm", "wall_compliance", "leak_internal", "leak_external_lower",
-                  "leak_external_upper", "friction_coulomb", "friction_pressure", "friction_breakaway_ratio",
-                  "friction_v_breakaway", "friction_viscous", "stop_stiffness", "stop_damping", "hold",
-                  "vent_conductance", "p_tank")
+# The extension terms' keys and their defaults (docs/MODEL.md, "Model extensions"; src/model/params.rs):
+# inputs, every term off by default.
+EXTENSION_DEFAULTS = {
+    "air_fraction": 0.0, "polytropic_index": 1.0, "p_atm": 101325.0, "wall_compliance": 0.0,
+    "leak_internal": 0.0, "leak_external_lower": 0.0, "leak_external_upper": 0.0,
+    "friction_coulomb": 0.0, "friction_pressure": 0.0, "friction_breakaway_ratio": 1.0,
+    "friction_v_breakaway": 0.005, "friction_viscous": 0.0, "stop_stiffness": 0.0, "stop_damping": 0.0,
+    "hold": "locked", "vent_conductance": 1e-8, "p_tank": 0.0,
+}
+EXTENSION_KEYS = tuple(EXTENSION_DEFAULTS)
 PARAM_KEYS = PAPER_KEYS + EXTENSION_KEYS
 OIL_PROPERTIES = ("bulk_modulus", "density", "viscosity_cst")  # filled from the oil unless overridden
 DIAGNOSTICS = ("n_steps", "n_rejected", "n_rhs")
@@ -986,7 +991,7 @@ def save(fig, out: Path, dpi: int = 110) -> Path:
     return out
 
 
-def main(argv: list[str] | None = None) -> None:
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 2)[2])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -1018,7 +1023,11 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("--logx", action="store_true", help="logarithmic x axis")
     s.add_argument("--logy", action="store_true", help="logarithmic y axis")
     s.add_argument("--out", type=Path, help="PNG file to write (default out/figures/scatter_Y_X.png)")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    a = parser().parse_args(argv)
 
     study = load_study(a.dataset)
     default_dir = Path("out/figures")

@@ -153,6 +153,48 @@ def design_of(study: Study, row: dict, limit: int | None = None) -> str:
     return ", ".join(parts) or "the base design"
 
 
+OPERATING = ("H", "direction")  # operating conditions by default (the hold position, the way of travel)
+
+
+def design_keys_of(study: Study) -> list[str]:
+    """The design keys: the envelope's (`hydrosweep envelope`, `[envelope] design`), else every
+    varying input other than the operating conditions H and direction."""
+    env = (study.spec.get("envelope") or {}).get("design")
+    p = study.path / "envelope" / "envelope.parquet"
+    if p.is_file():
+        import pyarrow.parquet as pq
+        meta = pq.read_schema(p).metadata or {}
+        env = json.loads(meta.get(b"hydrosweep.envelope", b"{}").decode()).get("design_keys") or env
+    if env and all(k in study.runs.columns for k in env):
+        return list(env)
+    return [k for k in study.design_keys if k not in OPERATING]
+
+
+def operating_keys_of(study: Study, keys: list[str]) -> list[str]:
+    return [k for k in study.design_keys if k not in keys]
+
+
+def design_of_keys(study: Study, row: dict, keys: list[str], limit: int | None = None) -> str:
+    parts = [f"{k} = {esc(fmt(row[k], k, study.units))}" for k in keys[:limit]]
+    if limit is not None and len(keys) > limit:
+        parts.append("…")
+    return ", ".join(parts) or "the base design"
+
+
+def least_margin_designs(study: Study, keys: list[str]) -> pl.DataFrame:
+    """Per design: the least resonance_margin over its ok runs, the run (and operating keys) where
+    it occurs (the first run_id on a tie), runs inside a band (margin < 0) and runs; least first."""
+    ok = study.ok().filter(pl.col("resonance_margin").is_not_nan() & pl.col("resonance_margin").is_not_null())
+    ops = operating_keys_of(study, keys)
+    by = keys or [pl.lit(0).alias("_all")]
+    g = (ok.sort("run_id").group_by(by, maintain_order=True)
+         .agg(pl.len().alias("n"), (pl.col("resonance_margin") < 0).sum().alias("inside"),
+              pl.col("resonance_margin").min().alias("least"),
+              pl.col("run_id").get(pl.col("resonance_margin").arg_min()).alias("run_id"),
+              *[pl.col(k).get(pl.col("resonance_margin").arg_min()).alias(k + "_at") for k in ops]))
+    return g.sort(["least", "run_id"])
+
+
 # --- sections ---------------------------------------------------------------------------------
 
 def provenance(study: Study) -> tuple[str, dict]:
@@ -211,7 +253,12 @@ def inputs_section(study: Study) -> str:
         else:
             shown = ", ".join(map(str, plot.values_of(df, k)))
         rows.append([f"<code>{esc(k)}</code>", esc(plot.display_unit(k, study.units.get(k, '-'))[0]), str(n), esc(shown)])
-    fixed = [f"<code>{esc(k)}</code> = {esc(fmt(df[k][0], k, study.units))}" for k in study.inputs if k not in study.varying]
+    at_default = [k for k in study.inputs if k not in study.varying and plot.EXTENSION_DEFAULTS.get(k, object()) == df[k][0]]
+    fixed = [f"<code>{esc(k)}</code> = {esc(fmt(df[k][0], k, study.units))}" for k in study.inputs
+             if k not in study.varying and k not in at_default]
+    if at_default:
+        fixed.append(f"the extension terms' keys at their defaults (every term off unless set): "
+                     f"{', '.join(f'<code>{esc(k)}</code>' for k in at_default)}")
     out = table(["input", "unit", "values", "range"], rows, {2}) if rows else '<p class="note">No input varies.</p>'
     if fixed:
         out += f'<p class="note">Fixed: {"; ".join(fixed)}.</p>'
@@ -301,12 +348,24 @@ def worst_section(study: Study) -> tuple[str, list[str], list[str]]:
                             "(absolute vacuum). The model has no cavitation physics, so those pressures are not physical: "
                             "these designs would cavitate.")
     if "resonance_margin" in ok.columns:
-        extra = [c for c in ("resonance_band",) if c in ok.columns]
-        s, rows = top(ok, "resonance_margin", False, extra=extra)
-        out.append("<h3>Least resonance margin</h3>" + table(["run", "design", "resonance_margin"] + extra + [""], rows, {0, 2}))
-        w = s.row(0, named=True)
-        cards.append(card("least resonance margin", esc(fmt(w["resonance_margin"], "resonance_margin", study.units)),
-                          f"run {w['run_id']}", "bad" if (w["resonance_margin"] or 0) <= 0 else "warn"))
+        keys = design_keys_of(study)
+        d = least_margin_designs(study, keys)
+        rows = []
+        for r in d.head(8).iter_rows(named=True):
+            where = f"run {r['run_id']}" + "".join(f", {k} = {esc(fmt(r[k + '_at'], k, study.units))}" for k in operating_keys_of(study, keys))
+            rows.append([design_of_keys(study, r, keys), esc(fmt(r["least"], "resonance_margin", study.units)), where,
+                         f"{r['inside']:,} of {r['n']:,}",
+                         '<span class="tag bad">in the band</span>' if r["least"] < 0 else ""])
+        bands = ", ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in study.bands) or "the spec's bands"
+        out.append("<h3>Least resonance margin (designs)</h3>"
+                   f'<p class="note">Per design ({", ".join(f"<code>{esc(k)}</code>" for k in keys) or "the base design"}): '
+                   f"the smallest <code>resonance_margin</code> over its runs (negative: f_d_lin inside {esc(bands)}), where it "
+                   f"occurs, and how many of its runs are inside a band. {d.height:,} designs; the 8 closest to or deepest in "
+                   "a band are listed.</p>"
+                   + table(["design", "least resonance_margin", "where", "runs in a band", ""], rows, {1, 3}))
+        w = d.row(0, named=True)
+        cards.append(card("least resonance margin", esc(fmt(w["least"], "resonance_margin", study.units)),
+                          design_of_keys(study, w, keys, 3), "bad" if (w["least"] or 0) < 0 else "warn"))
     if "resonant" in ok.columns and ok.schema["resonant"] == pl.Boolean:
         n = int(ok["resonant"].sum())
         findings.append(f"{n:,} of {ok.height:,} ok runs are flagged <code>resonant</code>.")
@@ -513,24 +572,46 @@ def cavitation_section(study: Study) -> tuple[str, str | None, str | None]:
         return '<p class="note">No <code>cavitation</code> column.</p>', None, None
     share = float(ok["cavitation"].mean())
     rows = [["all ok runs", f"{ok.height:,}", f"{int(ok['cavitation'].sum()):,}", f"{100 * share:.1f} %", bar(share)]]
-    flat = []
+    flat, binned = [], []
     for k in study.design_keys:
-        if ok.schema[k] in (pl.String,) or ok[k].n_unique() <= 6:
-            g = ok.group_by(k).agg(pl.len().alias("n"), pl.col("cavitation").sum().alias("c")).sort(k)
-            shares = (g["c"] / g["n"]).to_numpy()
-            if shares.max() - shares.min() <= 0.01:
-                flat.append(k)
-                continue
-            for r in g.iter_rows(named=True):
-                rows.append([f"{esc(k)} = {esc(fmt(r[k], k, study.units))}", f"{r['n']:,}", f"{r['c']:,}",
-                             f"{100 * r['c'] / r['n']:.1f} %", bar(r["c"] / r["n"])])
+        g, labels = cavitation_by(ok, k, study.units)
+        shares = (g["c"] / g["n"]).to_numpy()
+        if shares.max() - shares.min() <= 0.01:
+            flat.append(k)
+            continue
+        if labels is not None:
+            binned.append(k)
+        for r, lab in zip(g.iter_rows(named=True), labels or [f"{k} = {fmt(v, k, study.units)}" for v in g[k].to_list()]):
+            rows.append([esc(lab), f"{r['n']:,}", f"{r['c']:,}", f"{100 * r['c'] / r['n']:.1f} %", bar(r["c"] / r["n"])])
     note = (f'<p class="note">No effect on the share (within 1 point): {", ".join(f"<code>{esc(k)}</code>" for k in flat)}.</p>'
             if flat else "")
+    if binned:
+        note += (f'<p class="note">Binned ({CAV_BINS} equal-width bins, more than {CAV_BINS} values): '
+                 f'{", ".join(f"<code>{esc(k)}</code>" for k in binned)}.</p>')
     card_html = card("cavitating share", f"{100 * share:.1f} %", f"{int(ok['cavitation'].sum()):,} of {ok.height:,} ok runs "
                      f"go below p_cav", "bad" if share > 0 else "good")
     finding = (f"<b>{100 * share:.1f} %</b> of the ok runs take a chamber below p_cav (cavitation flagged)."
                if share > 0 else "No run takes a chamber below p_cav.")
     return table(["runs", "n", "cavitating", "share", ""], rows, {1, 2, 3}) + note, card_html, finding
+
+
+CAV_BINS = 6
+
+
+def cavitation_by(ok: pl.DataFrame, k: str, units: dict) -> tuple[pl.DataFrame, list[str] | None]:
+    """Runs `n` and cavitating runs `c` per value of input `k`: one row per value when it has at most
+    CAV_BINS values (or is not numeric), else per equal-width bin with its labels (in engineering units)."""
+    if not ok.schema[k].is_numeric() or ok[k].n_unique() <= CAV_BINS:
+        return ok.group_by(k).agg(pl.len().alias("n"), pl.col("cavitation").sum().alias("c")).sort(k), None
+    v = ok[k].cast(pl.Float64).to_numpy()
+    lo, hi = float(v.min()), float(v.max())
+    edges_ = np.linspace(lo, hi, CAV_BINS + 1)
+    idx = np.clip(np.searchsorted(edges_, v, side="right") - 1, 0, CAV_BINS - 1)  # the last bin is closed
+    g = (ok.with_columns(pl.Series("_bin", idx)).group_by("_bin")
+         .agg(pl.len().alias("n"), pl.col("cavitation").sum().alias("c")).sort("_bin"))
+    labels = [f"{k} in [{fmt(edges_[b], k, units)}, {fmt(edges_[b + 1], k, units)}{']' if b == CAV_BINS - 1 else ')'}"
+              for b in g["_bin"].to_list()]
+    return g, labels
 
 
 def bar(frac: float) -> str:
@@ -557,8 +638,31 @@ def map_axes(study: Study) -> tuple[str | None, str | None, list[str], list[str]
     return x, y, facets, agg
 
 
-def maps_section(study: Study) -> str:
-    x, y, facets, agg = map_axes(study)
+def chosen_map_axes(study: Study, x: str | None, y: str | None, facet: list[str]) -> tuple[str | None, str | None, list[str], list[str]]:
+    """The design maps' axes: --map-x/--map-y/--map-facet (any inputs), else with an envelope its
+    design keys (x the second, y the first, facets the rest; the operating conditions at their
+    worst), else map_axes."""
+    df = study.runs
+    if not (x or y or facet):
+        keys = design_keys_of(study) if (study.path / "envelope" / "envelope.parquet").is_file() else []
+        num = [k for k in keys if df.schema[k].is_numeric()]
+        if len(num) < 2:
+            return map_axes(study)
+        y, x = num[0], num[1]
+        facet = [k for k in keys if k not in (x, y)][:1]
+    for name, flag in ((x, "--map-x"), (y, "--map-y"), *((f, "--map-facet") for f in facet)):
+        if name is not None and name not in study.varying:
+            raise plot.UsageError(f"{flag} {name}: not a varying input of {study.path}; its varying inputs: "
+                                  + ", ".join(study.varying))
+    if x is None or y is None:
+        raise plot.UsageError("--map-x and --map-y go together (the two axes of the design maps)")
+    agg = plot.varying_in_cells(study, df, [x, y, *facet])
+    return x, y, list(facet), agg
+
+
+def maps_section(study: Study, x: str | None = None, y: str | None = None, facet: list[str] | None = None,
+                 hatch: bool = True) -> str:
+    x, y, facets, agg = chosen_map_axes(study, x, y, list(facet or []))
     if x is None:
         return '<p class="note">No numeric input varies: no map.</p>'
     out = []
@@ -573,6 +677,7 @@ def maps_section(study: Study) -> str:
                 "each map states how they are aggregated (the worst case of each quantity).")
     specs = [("x_amplitude", "max", "largest swing over the aggregated inputs"),
              ("f_d_lin", "min", "lowest natural frequency over the aggregated inputs"),
+             ("resonance_margin", "min", "least margin from the resonance band over the aggregated inputs"),
              ("cavitation", "mean", "share of cavitating runs per cell")]
     specs = [s for s in specs if s[0] in study.runs.columns]
     if plot.is_scattered(study.runs, x, y):  # sampled points: the flag is already marked on every map
@@ -582,14 +687,19 @@ def maps_section(study: Study) -> str:
     for col, how, what in specs:
         try:
             fig = plot.map_figure(study, x, y, col, facets, None, how if agg else None,
-                                  title=f"{col} over {x} × {y}")
+                                  title=f"{col} over {x} × {y}", hatch=hatch)
         except plot.UsageError as e:
             out.append(f'<p class="note">{esc(col)}: {esc(e)}</p>')
             continue
         cap = f"<code>{esc(col)}</code> over {esc(x)} × {esc(y)}" + (f", faceted by {', '.join(facets)}" if facets else "")
         cap += (f"; {how} over {', '.join(agg)}" + (f" ({what})." if what else ".")) if agg else " (one run per cell)."
         if "cavitation" in study.runs.columns and col != "cavitation":
-            cap += " Hatched: cavitation (a chamber below p_cav)."
+            cap += (" Lightly hatched: cavitation (a chamber below p_cav; <code>--no-hatch</code> leaves it out)." if hatch
+                    else " Cavitation not hatched (<code>--no-hatch</code>).")
+        if study.bands and col.startswith("f_"):
+            cap += " Black contours: the resonance band edges (" + ", ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in study.bands) + "), also marked on the colour bar."
+        if col == "resonance_margin":
+            cap += " Diverging colour centred on 0 (white: on a band edge; red: inside a band)."
         out.append(figure(fig, cap, f"map of {col}"))
     one_panel = not facets
     return (f'<p class="note">{note}</p>' if note else "") + (small_figures(out) if one_panel else "".join(out))
@@ -616,9 +726,82 @@ def timeseries_section(study: Study) -> str:
         "time series of the worst runs")
 
 
-def sensitivity_section(study: Study) -> tuple[str, str | None, str | None]:
+HEADLINE = ("x_amplitude", "f_d_lin", "p_upper_min", "p_lower_min")
+
+
+def criteria_columns(study: Study) -> list[str]:
+    return list((study.spec.get("criteria") or {}))
+
+
+def constant_outputs(study: Study, cols) -> list[str]:
+    """Outputs that take one value (or none) over the ok runs: they have no sensitivity to show."""
+    ok = study.ok()
+    out = []
+    for c in cols:
+        if c in ok.columns and ok.schema[c].is_numeric():
+            v = ok[c].cast(pl.Float64).fill_nan(None).drop_nulls()
+            if v.n_unique() <= 1:
+                out.append(c)
+    return out
+
+
+def sensitivity_outputs(study: Study, present: list[str], chosen: list[str] | None) -> tuple[list[str], list[str], list[str]]:
+    """(shown, constant left out, others not shown): `chosen` (--outputs) or the criterion columns
+    and the headline outputs, without the constant ones."""
+    if chosen:
+        bad = [c for c in chosen if c not in present]
+        if bad:
+            raise plot.UsageError(f"--outputs {bad[0]}: not an output of {study.path / 'sensitivity'}; its outputs: "
+                                  + ", ".join(present))
+        want = list(chosen)
+    else:
+        want = [c for c in criteria_columns(study) + list(HEADLINE) if c in present]
+        want = list(dict.fromkeys(want)) or list(present)
+    const = constant_outputs(study, present)
+    shown = [c for c in want if c not in const]
+    others = [c for c in present if c not in shown and c not in const]
+    return shown, [c for c in const if c in present], others
+
+
+def distribution_section(study: Study, outs: list[str]) -> str:
+    """The outputs' distribution and exceedance probabilities (DIR/sensitivity/distribution.parquet)."""
+    p = study.path / "sensitivity" / "distribution.parquet"
+    if not p.is_file():
+        return ""
+    d = pl.read_parquet(p).with_columns(pl.col("output").cast(pl.String), pl.col("statistic").cast(pl.String))
+    rows, ex = [], []
+    stats = [s for s in ("mean", "sd", "q05", "q50", "q95") if s in d["statistic"].unique().to_list()]
+    for o in outs:
+        sub = d.filter(pl.col("output") == o)
+        if sub.is_empty():
+            continue
+        val = {r["statistic"]: r for r in sub.iter_rows(named=True) if r["statistic"] != "p_exceed"}
+        rows.append([f"<code>{esc(o)}</code>"] + [esc(fmt(val[s]["value"], o, study.units)) if s in val else "–" for s in stats]
+                    + [f"{int(next(iter(val.values()))['n_used']):,}" if val else "–"])
+        for r in sub.filter(pl.col("statistic") == "p_exceed").iter_rows(named=True):
+            sym = ">" if r["side"] == "above" else "<"
+            ci = ("" if r["conf_low"] is None or not math.isfinite(r["conf_low"])
+                  else f"{100 * r['conf_low']:.2g}–{100 * r['conf_high']:.2g} %")
+            ex.append([f"<code>{esc(o)}</code>", f"P[{esc(o)} {sym} {esc(fmt(r['threshold'], o, study.units))}]",
+                       f"{100 * r['value']:.3g} %", ci, f"{int(r['n_used']):,}"])
+    if not rows and not ex:
+        return ""
+    out = (f'<h3>Distribution of the outputs</h3><p class="note">From <code>{esc(p.relative_to(study.path))}</code>: '
+           "the outputs over the sample of the factor distribution.</p>")
+    if rows:
+        out += table(["output"] + stats + ["n"], rows, set(range(1, len(stats) + 2)))
+    if ex:
+        out += ("<h3>Exceedance probabilities (the spec's criteria)</h3>"
+                + table(["output", "event", "probability", "interval", "n"], ex, {2, 3, 4}))
+    return out
+
+
+def sensitivity_section(study: Study, chosen: list[str] | None = None) -> tuple[str, str | None, str | None]:
     p = study.path / "sensitivity" / "indices.parquet"
     if not p.is_file():
+        if chosen:
+            raise plot.UsageError(f"--outputs chooses the outputs of the sensitivity report, and {p} does not exist: "
+                                  f"run `hydrosweep analyze {study.path}` first")
         return "", None, None
     idx = pl.read_parquet(p)
     idx = idx.with_columns(pl.col(c).cast(pl.String) for c in ("output", "method", "index", "factor", "factor2") if c in idx.columns)
@@ -629,12 +812,18 @@ def sensitivity_section(study: Study) -> tuple[str, str | None, str | None]:
     order = [("ST", "S1"), ("mu_star", "sigma"), ("elasticity", "derivative")]
     present = set(idx["index"].unique().to_list())
     main, second = next(((a, b) for a, b in order if a in present), (sorted(present)[0], None))
-    outs = [o for o in ["x_amplitude", "f_d_lin", "p_upper_min", "p_lower_min"] if o in idx["output"].unique().to_list()]
-    outs += sorted(o for o in idx["output"].unique().to_list() if o not in outs)
+    present = list(dict.fromkeys(idx["output"].to_list()))
+    outs, const, others = sensitivity_outputs(study, present, chosen)
+    left = ""
+    if const:
+        left += f" Left out, constant over the runs: {', '.join(f'<code>{esc(c)}</code>' for c in const)}."
+    if others:
+        left += (f" Not shown (choose with <code>--outputs</code>): {', '.join(f'<code>{esc(c)}</code>' for c in others)}.")
     html_out = [f'<h2 id="sa">Sensitivity ranking</h2><p class="note">From <code>{esc(p.relative_to(study.path))}</code>; '
                 f"method {esc(', '.join(sorted(set(idx['method'].to_list())))) if 'method' in idx.columns else '?'}; "
                 f"factors ranked by {esc(main)}{' (with ' + esc(second) + ')' if second else ''}. "
-                "Intervals are the stored confidence bounds.</p>"]
+                f"Intervals are the stored confidence bounds. Outputs: {', '.join(f'<code>{esc(c)}</code>' for c in outs) or 'none'}"
+                f"{' (--outputs)' if chosen else ' (the criterion columns and the headline outputs)'}.{left}</p>"]
     top_card = top_find = None
     chart_rows = []
     for o in outs:
@@ -670,6 +859,7 @@ def sensitivity_section(study: Study) -> tuple[str, str | None, str | None]:
         fig = sensitivity_chart(chart_rows, main, second)
         html_out.insert(1, figure(fig, f"{esc(main)}{' and ' + esc(second) if second else ''} per factor and output "
                                        "(error bars: the stored confidence interval of the first).", "sensitivity indices"))
+    html_out.append(distribution_section(study, outs))
     return "".join(html_out), top_card, top_find
 
 
@@ -709,7 +899,9 @@ def failed_section(study: Study) -> str:
 
 # --- the page ---------------------------------------------------------------------------------
 
-def build(path: Path, x: str | None = None, y: str | None = None, facet: str | None = None) -> str:
+def build(path: Path, x: str | None = None, y: str | None = None, facet: str | None = None,
+          outputs: list[str] | None = None, map_x: str | None = None, map_y: str | None = None,
+          map_facet: list[str] | None = None, hatch: bool = True) -> str:
     study = load_study(path)
     verdict, v_card, v_find = verdict_section(study, x, y, facet)
     runs = study.runs
@@ -718,8 +910,8 @@ def build(path: Path, x: str | None = None, y: str | None = None, facet: str | N
     prov, _ = provenance(study)
     worst, wcards, findings = worst_section(study)
     cav, cav_card, cav_find = cavitation_section(study)
-    sa, sa_card, sa_find = sensitivity_section(study)
-    maps = maps_section(study)
+    sa, sa_card, sa_find = sensitivity_section(study, outputs)
+    maps = maps_section(study, map_x, map_y, map_facet, hatch)
     ts = timeseries_section(study)
     cards = [card("runs", f"{runs.height:,}", f"{n_ok:,} ok, {n_failed:,} failed", "bad" if n_failed else "good"),
              card("varying inputs", str(len(study.design_keys)),
@@ -775,8 +967,15 @@ def main(argv=None) -> None:
     ap.add_argument("--x", help="design key on the x axis of the feasibility map (default: the envelope's second design key)")
     ap.add_argument("--y", help="design key on the y axis of the feasibility map (default: the first)")
     ap.add_argument("--facet", help="design key with one panel per value (default: the third, if any)")
+    ap.add_argument("--outputs", help="comma-separated outputs of the sensitivity report (default: the criterion columns "
+                                      "and x_amplitude, f_d_lin, p_upper_min, p_lower_min; constant outputs are left out)")
+    ap.add_argument("--map-x", help="input on the x axis of the design maps (any varying input; with --map-y)")
+    ap.add_argument("--map-y", help="input on the y axis of the design maps")
+    ap.add_argument("--map-facet", help="comma-separated inputs with one panel per value in the design maps")
+    ap.add_argument("--no-hatch", action="store_true", help="leave the cavitation hatch out of the design maps")
     a = ap.parse_args(argv)
-    page = build(a.dataset, a.x, a.y, a.facet)
+    page = build(a.dataset, a.x, a.y, a.facet, plot._list(a.outputs) or None, a.map_x, a.map_y,
+                 plot._list(a.map_facet), not a.no_hatch)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.out.with_name(a.out.name + ".tmp")
     tmp.write_text(page, encoding="utf-8")

@@ -782,7 +782,7 @@ def distribution_section(study: Study, outs: list[str]) -> str:
             sym = ">" if r["side"] == "above" else "<"
             ci = ("" if r["conf_low"] is None or not math.isfinite(r["conf_low"])
                   else f"{100 * r['conf_low']:.2g}–{100 * r['conf_high']:.2g} %")
-            ex.append([f"<code>{esc(o)}</code>", f"P[{esc(o)} {sym} {esc(fmt(r['threshold'], o, study.units))}]",
+            ex.append([f"<code>{esc(o)}</code>", f"P[{esc(o)} {esc(sym)} {esc(fmt(r['threshold'], o, study.units))}]",
                        f"{100 * r['value']:.3g} %", ci, f"{int(r['n_used']):,}"])
     if not rows and not ex:
         return ""

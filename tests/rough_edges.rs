@@ -108,3 +108,40 @@ fn run_summary_and_refused_resume() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(err(&o).contains("the key that differs: t_end (12 in the dataset, 15 in this spec)"), "{}", err(&o));
 }
+
+/// The per-run estimate of `plan` (ms) from its `estimate:` line.
+fn per_run_ms(out: &str) -> f64 {
+    let line = out.lines().find(|l| l.starts_with("estimate: ")).unwrap_or_else(|| panic!("no estimate line: {out}"));
+    line["estimate: ".len()..].split(' ').next().unwrap().parse().unwrap_or_else(|_| panic!("{line}"))
+}
+
+#[test]
+fn plan_estimate_counts_the_cost_of_writing_time_series() {
+    // sweeps/paper.toml samples 15,001 points per run and writes them; the same runs without time
+    // series cost a fraction of that. The estimate must see the difference (it said 11 min for 8 h 56 min).
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let paper = std::fs::read_to_string(root.join("sweeps/paper.toml")).unwrap();
+    assert!(paper.contains("timeseries = true"));
+    let tmp = tempfile::tempdir().unwrap();
+    let bare = write_spec(tmp.path(), "bare.toml", &paper.replace("timeseries = true", "timeseries = false"));
+    let o = run(&["plan", root.join("sweeps/paper.toml").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let with_ts = per_run_ms(&String::from_utf8_lossy(&o.stdout));
+    let o = run(&["plan", bare.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let without = per_run_ms(&out);
+    assert!(!out.contains("time series sampled and written"), "{out}");
+    assert!(with_ts > 3.0 * without, "estimate with time series {with_ts} ms vs {without} ms without");
+}
+
+#[test]
+fn readme_gives_the_first_build_time_as_a_range() {
+    // The first build took 18 min on a loaded 2-core machine where the README said 9: a range, which covers that.
+    let readme = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let at = readme.find("The first build takes ").expect("README states the first build time");
+    let words: Vec<&str> = readme[at + "The first build takes ".len()..].split_whitespace().take(4).collect();
+    assert_eq!((words[1], words[3]), ("to", "minutes"), "a range `A to B minutes`: {words:?}");
+    let (lo, hi): (u32, u32) = (words[0].parse().unwrap(), words[2].parse().unwrap());
+    assert!(lo < hi && lo <= 9 && hi >= 18, "{lo} to {hi} minutes");
+}

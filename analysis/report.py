@@ -12,10 +12,15 @@ margin of the binding criterion, diverging and centred on 0 (blue passes, red fa
 The page has no external resources (plots are embedded as base64 PNG, the CSS is inline) so it can
 be mailed or archived as one file. It holds: a summary; the study's provenance (spec text, its
 sha256 checked against the text, versions, part files); the inputs that vary; the range of every
-output; the worst designs (largest swing x_amplitude, lowest chamber pressure, least
-resonance_margin when that column exists); the cavitating share overall and per category; design
-maps on axes chosen from the varying inputs; the worst runs' time series when the dataset has them;
-and the sensitivity ranking when DATASET_DIR/sensitivity/indices.parquet exists.
+output; the worst designs (largest swing x_amplitude, lowest chamber pressure, and the designs with
+the least resonance_margin when that column exists); below-vacuum designs with the pointer to the
+air-in-oil extension term; the cavitating share overall and per varying input (binned beyond 6
+values); design maps (--map-x/--map-y/--map-facet, else the envelope's design keys, else chosen
+from the varying inputs; band contours on frequency maps, margins centred on 0, --no-hatch); the
+worst runs' time series when the dataset has them; and the sensitivity ranking when
+DATASET_DIR/sensitivity/indices.parquet exists (outputs: --outputs, else the criterion columns and
+the headline outputs, constant ones left out; with distribution.parquet, the distribution and the
+exceedance probabilities).
 
 Exit code 2 with a message when DATASET_DIR is not a dataset.
 """
@@ -344,9 +349,15 @@ def worst_section(study: Study) -> tuple[str, list[str], list[str]]:
                           f"{w['chamber']} chamber, run {w['run_id']}", "bad" if w["p_min"] < -plot.P_ATM else ""))
         n_vac = int((pm["p_min"] < -plot.P_ATM).sum())
         if n_vac:
+            keys = design_keys_of(study)
+            vac = (pm.filter(pl.col("p_min") < -plot.P_ATM).group_by(keys or [pl.lit(0).alias("_all")])
+                   .agg(pl.col("p_min").min().alias("p")).sort("p"))
+            listed = "; ".join(design_of_keys(study, r, keys) for r in vac.head(5).iter_rows(named=True))
             findings.append(f"<b>{n_vac:,}</b> of {ok.height:,} ok runs compute a chamber pressure below −1 atm gauge "
-                            "(absolute vacuum). The model has no cavitation physics, so those pressures are not physical: "
-                            "these designs would cavitate.")
+                            f"(absolute vacuum), in {vac.height:,} design(s): {listed}{' …' if vac.height > 5 else ''}. "
+                            "The model has no cavitation physics, so those pressures are not physical: these designs would "
+                            "cavitate. The extension terms keep pressures physical: undissolved air in the oil "
+                            "(<code>air_fraction</code>, docs/MODEL.md, \"Model extensions\").")
     if "resonance_margin" in ok.columns:
         keys = design_keys_of(study)
         d = least_margin_designs(study, keys)

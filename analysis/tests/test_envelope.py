@@ -455,3 +455,14 @@ def test_sensitivity_report_leaves_out_constant_outputs_and_shows_the_chosen_one
     assert re.findall(r"<h3>(\w+)</h3>", page.split('<h2 id="sa">')[1].split("<h2")[0]) == ["f_d_lin"]
     with pytest.raises(plot.UsageError, match="not an output"):
         report.build(sa_report.path, outputs=["no_such"])
+
+
+def test_summary_names_the_designs_below_vacuum_and_points_to_air_in_oil(worked_example):
+    page = report.build(worked_example.path)
+    finds = page.split('<ul class="findings">')[1].split("</ul>")[0]
+    item = next(li for li in re.findall(r"<li>(.*?)</li>", finds) if "below −1 atm" in li)
+    r = pd.read_parquet(worked_example.path / "runs")
+    pmin = np.minimum(r.p_lower_min, r.p_upper_min)
+    designs = r[pmin < -101325.0].groupby(["bore", "rod", "p_back"]).size()
+    assert f"<b>{int((pmin < -101325.0).sum()):,}</b> of 5,610" in item and f"in {len(designs):,} design(s)" in item, item
+    assert "air_fraction" in item and "Model extensions" in item

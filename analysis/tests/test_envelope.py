@@ -313,14 +313,13 @@ def test_margin_maps_are_centred_on_zero_and_frequency_maps_show_the_band(worked
     # f_d_lin: the band edges as contours on every panel, and the band shaded on the colour bar.
     fig = plot.map_figure(st, "rod", "bore", "f_d_lin", ["p_back"], None, "min")
     from matplotlib.contour import ContourSet
-    cs = [c for ax in panels(fig) for c in ax.collections if isinstance(c, ContourSet)]
-    cs += [c for ax in panels(fig) for c in getattr(ax, "containers", []) if isinstance(c, ContourSet)]
     levels = [tuple(c.levels) for c in fig.findobj(ContourSet)]
     assert len(levels) == 3 and all(lv == (3.0, 4.5) for lv in levels), levels
     cb = colorbar_axes(fig)[0]
     spans = [p for p in cb.patches if p.get_hatch() == ".."]
     assert len(spans) == 1
-    ys = spans[0].get_path().transformed(spans[0].get_patch_transform()).vertices[:, 1] if hasattr(spans[0], "get_patch_transform") else []
+    lo, hi = cb.transData.inverted().transform(spans[0].get_window_extent())[:, 1]
+    assert lo == pytest.approx(3.0, abs=1e-6) and hi == pytest.approx(4.5, abs=1e-6)
     assert "resonance band 3–4.5 Hz" in " ".join(t.get_text() for t in fig.legends[0].get_texts())
     plot.plt.close(fig)
     # A scatter of a frequency: the band as a shaded span of the frequency axis.

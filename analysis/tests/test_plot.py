@@ -201,8 +201,12 @@ def test_where_parser(design_dataset):
     assert n("H >= 5 and oil != 'ISO VG32'") == n("H >= 5") * 2 // 3
     with pytest.raises(plot.UsageError, match="no value"):
         n("oil == 'HLP 46'")
-    with pytest.raises(plot.UsageError, match="selects no run"):
+    # A value no run has: the stored unit and the nearest values (issue 21).
+    with pytest.raises(plot.UsageError, match=r"no run has bore = 0.31; --where numbers are in the stored unit \(m; the axes show mm\)"):
         n("bore == 0.31")
+    # Values that exist, in a combination that selects nothing.
+    with pytest.raises(plot.UsageError, match="selects no run"):
+        n("bore == 0.3 and bore == 0.35")
 
 
 # --- the paper-figure and design-map wrappers -------------------------------------------------

@@ -379,7 +379,8 @@ def values_of(df: pl.DataFrame, col: str) -> list:
         return vals
 
 
-def facet_panels(df: pl.DataFrame, facets: list[str], rows: bool = False) -> tuple[list[list[tuple[str, pl.DataFrame]]], int, int]:
+def facet_panels(df: pl.DataFrame, facets: list[str], rows: bool = False,
+                 units: dict[str, str] | None = None) -> tuple[list[list[tuple[str, pl.DataFrame]]], int, int]:
     """Rows x columns of (title, subset): rows = values of facets[0], columns = the rest (product)."""
     if not facets:
         return [[("", df)]], 1, 1
@@ -396,7 +397,8 @@ def facet_panels(df: pl.DataFrame, facets: list[str], rows: bool = False) -> tup
         return df.filter(e)
 
     def title(keys, vals):
-        return ", ".join(f"{k} = {v}" if not isinstance(v, float) else f"{k} = {v:g}" for k, v in zip(keys, vals))
+        return ", ".join(f"{k} = {v}" if not isinstance(v, float) else f"{k} = {fmt(v, k, units) if units else f'{v:g}'}"
+                         for k, v in zip(keys, vals))
 
     if len(facets) == 1:
         vals = values_of(df, facets[0])
@@ -562,7 +564,7 @@ def map_figure(study: Study, x: str, y: str, color: str, facet: list[str] | None
             f"Facet them (--facet {','.join(facet + vary[:2])}), filter them (--where \"{vary[0]} == "
             f"{values_of(df, vary[0])[0]!r}\"), or aggregate explicitly (--agg mean|median|min|max)"
             .replace("'", "" if study.runs.schema[vary[0]].is_numeric() else "'"))
-    grid, nrows, ncols = facet_panels(df, facet, rows=facet_rows)
+    grid, nrows, ncols = facet_panels(df, facet, rows=facet_rows, units=study.units)
     scattered = is_scattered(df, x, y)
     cells = {}
     allv = []
@@ -706,7 +708,7 @@ def scatter_figure(study: Study, x: str, y: str, color: str | None = None, facet
     df = apply_where(study, study.runs, where)
     ok = df.filter(pl.col("status") == "ok") if "status" in df.columns else df
     n_failed = df.height - ok.height
-    grid, nrows, ncols = facet_panels(ok, facet)
+    grid, nrows, ncols = facet_panels(ok, facet, units=study.units)
     _, fx = display_unit(x, study.units.get(x, "-"))
     _, fy = display_unit(y, study.units.get(y, "-"))
     fig, axes = plt.subplots(nrows, ncols, figsize=(min(5.4 * ncols, 18) + 1.2, min(4.2 * nrows, 16) + 1.2),

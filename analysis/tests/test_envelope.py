@@ -306,6 +306,7 @@ def test_margin_maps_are_centred_on_zero_and_frequency_maps_show_the_band(worked
     fig = plot.map_figure(st, "rod", "bore", "resonance_margin", ["p_back"], None, "min")
     meshes = [c for ax in panels(fig) for c in ax.collections if isinstance(c, QuadMesh)]
     assert len(meshes) == 3
+    assert [ax.get_title() for ax in panels(fig)] == ["p_back = 1 MPa", "p_back = 2 MPa", "p_back = 3 MPa"]  # units as the axes
     for m in meshes:
         assert isinstance(m.norm, TwoSlopeNorm) and m.norm.vcenter == 0 and m.norm(0.0) == pytest.approx(0.5)
         assert m.get_cmap().name == "RdBu" and m.norm.vmin < 0 < m.norm.vmax

@@ -227,6 +227,18 @@ fn a_duplicate_shard_is_refused_and_the_other_shard_joins() {
     let o = go(&["run", s(&a), "--out", s(&out), "--quiet", "--resume"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     still_running(&mut first, "the unsharded resume");
+    // A shard of another split of the same spec would rewrite the manifest's shard count under
+    // the running shard: refused, with or without --resume, and the manifest is unchanged.
+    for extra in [&[][..], &["--resume"][..]] {
+        let mut args = vec!["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1", "--shard", "2/3"];
+        args.extend_from_slice(extra);
+        let o = go(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(stderr(&o).contains("2-way split") && names_holder(&o), "{args:?}: {}", text(&o));
+        let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("hydrosweep.json")).unwrap()).unwrap();
+        assert_eq!(m["shards"], 2, "{args:?} rewrote the shard count under the running shard");
+        still_running(&mut first, "the other split's shard");
+    }
     // The other shard of another spec, with or without --force, may not join nor discard.
     let b = write_spec(d.path(), "b.toml", &LONG.replace("t_end = 8.0", "t_end = 9.0"));
     for force in [false, true] {
@@ -286,6 +298,47 @@ fn a_flipped_byte_in_a_sobol_runs_part_is_refused_then_repaired() {
     assert!(out.join(".damaged").join("runs").join(part(2)).exists());
     assert_same_dataset(&out, &want, "after the repair");
     assert_eq!(status(&out, true).status.code(), Some(0));
+    let o = analyze(&out);
+    assert!(o.status.success(), "{}", text(&o));
+    let (got, want_json) = (String::from_utf8_lossy(&o.stdout).replace(s(&out), "DIR"), String::from_utf8_lossy(&reference.stdout).replace(s(&want), "DIR"));
+    assert_eq!(got, want_json, "the indices after the repair differ from the clean dataset's");
+}
+
+/// A part of the same design at a larger n (its record vouches for it: same design, its own
+/// bytes) copied in beyond the plan, and the short last part of the same design at a smaller n
+/// over a full chunk (48 of its 96 runs): `analyze` refuses both, naming them, and `--resume`
+/// gives back the clean dataset.
+#[test]
+fn parts_of_the_same_design_at_another_n_copied_in_are_refused_by_analyze() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(d.path(), "sobol.toml", SOBOL);
+    let big = write_spec(d.path(), "big.toml", &SOBOL.replace("n = 64", "n = 128"));
+    let small = write_spec(d.path(), "small.toml", &SOBOL.replace("n = 64", "n = 40"));
+    let want = clean(d.path(), &spec, "ref");
+    let larger = clean(d.path(), &big, "larger");
+    let smaller = clean(d.path(), &small, "smaller");
+    let out = clean(d.path(), &spec, "out");
+    assert_eq!((parts(&out, "runs").len(), parts(&larger, "runs").len(), parts(&smaller, "runs").len()), (4, 8, 3));
+    let rec = |dir: &Path, k: usize| dir.join(".index").join("runs").join(format!("{}.json", part(k)));
+    std::fs::copy(larger.join("runs").join(part(5)), out.join("runs").join(part(5))).unwrap();
+    std::fs::copy(rec(&larger, 5), rec(&out, 5)).unwrap();
+    // n = 40: 240 runs, its part 2 holds the first 48 runs of chunk 2 of n = 64.
+    std::fs::copy(smaller.join("runs").join(part(2)), out.join("runs").join(part(2))).unwrap();
+    std::fs::copy(rec(&smaller, 2), rec(&out, 2)).unwrap();
+    let analyze = |dir: &Path| go(&["analyze", s(dir), "--json", "--resamples", "50"]);
+    let reference = analyze(&want);
+    assert!(reference.status.success(), "{}", text(&reference));
+    let o = analyze(&out);
+    assert_eq!(o.status.code(), Some(1), "analyze read parts of another n: {}", text(&o));
+    let e = stderr(&o);
+    assert!(e.contains(&part(5)) && e.contains("not a part of this plan") && e.contains(&part(2)) && e.contains("48 rows") && e.contains("2 damaged"), "{e}");
+    let o = status(&out, false);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains(&part(5)) && text(&o).contains(&part(2)), "{}", text(&o));
+    let o = go(&["run", s(&spec), "--out", s(&out), "--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(stderr(&o).contains(&format!("runs/{}", part(5))) && stderr(&o).contains(&format!("runs/{}", part(2))), "{}", text(&o));
+    assert_same_dataset(&out, &want, "after the repair");
     let o = analyze(&out);
     assert!(o.status.success(), "{}", text(&o));
     let (got, want_json) = (String::from_utf8_lossy(&o.stdout).replace(s(&out), "DIR"), String::from_utf8_lossy(&reference.stdout).replace(s(&want), "DIR"));
@@ -355,14 +408,31 @@ fn deleted_and_truncated_time_series_parts_are_found_and_recomputed() {
     let p = ts.join(part(4));
     let b = std::fs::read(&p).unwrap();
     std::fs::write(&p, &b[..b.len() - 100]).unwrap();
+    // One flipped byte in the samples of chunk 2 (same size: only the sha256 finds it), and a
+    // stray copy beside the plan.
+    flip_middle_byte(&ts.join(part(2)));
+    std::fs::copy(ts.join(part(3)), ts.join(part(6))).unwrap();
+    let summary = |o: &Output| String::from_utf8_lossy(&o.stdout).lines().find(|l| l.starts_with("all ")).map(|l| l.split_whitespace().map(str::to_string).collect::<Vec<_>>()).unwrap_or_default();
     let o = status(&out, false);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(text(&o).contains(&format!("timeseries/{}", part(1))) && text(&o).contains(&format!("timeseries/{}", part(4))), "{}", text(&o));
+    for name in [part(1), part(4), part(6)] {
+        assert!(text(&o).contains(&format!("timeseries/{name}")), "{name}: {}", text(&o));
+    }
     // Both chunks count as missing until they are recomputed.
-    assert!(String::from_utf8_lossy(&o.stdout).lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["all", "12", "8", "0", "4"]), "{}", text(&o));
+    assert_eq!(summary(&o), ["all", "12", "8", "0", "4"], "{}", text(&o));
+    // --verify hashes every byte: the flipped chunk is damaged too.
+    let o = status(&out, true);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains(&format!("timeseries/{}", part(2))) && text(&o).contains("sha256"), "{}", text(&o));
+    assert_eq!(summary(&o), ["all", "12", "6", "0", "6"], "{}", text(&o));
     let o = go(&["run", s(&spec), "--out", s(&out), "--resume"]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(stderr(&o).contains("runs: 4 done"), "{}", text(&o));
+    let e = stderr(&o);
+    assert!(e.contains("runs: 6 done (6 already present"), "{e}");
+    for name in [part(2), part(4), part(6)] {
+        assert!(e.contains(&format!("timeseries/{name}")), "{name} not reported: {e}");
+    }
+    assert!(out.join(".damaged").join("timeseries").join(part(2)).exists());
     assert_same_dataset(&out, &want, "after the repair");
     assert_eq!(status(&out, true).status.code(), Some(0));
 }

@@ -240,15 +240,22 @@ pub fn move_aside(out: &Path, table: &str, path: &Path) -> Result<PathBuf, Datas
     Ok(dest)
 }
 
-/// Check every part file `parts` of `out/runs` (a reader's list) against its record, hashing
-/// each: the first damaged one is an error naming it and why.
+/// Check every part file `parts` of `out/<table>` (a reader's list) against its record, hashing
+/// each, and against the manifest's plan (a part index beyond its parts, a runs part whose row
+/// count is not its chunk's): every damaged one is named, with why, in one error.
 pub fn verify_files(out: &Path, manifest: &super::Manifest, table: &str, parts: &[PathBuf]) -> Result<(), DatasetError> {
-    let expect = Expect { plan_sha256: &manifest.plan_sha256, extend_sha256: &manifest.extend_sha256, spec_sha256: &manifest.spec_sha256, rows: None, ids: None };
+    let chunk = manifest.chunk_runs as u64;
+    // Rows of chunk k of the manifest's plan (a runs part; a time-series part has one row a sample).
+    let rows_of = |k: usize| (table == "runs" && chunk > 0).then(|| manifest.runs.saturating_sub(k as u64 * chunk).min(chunk));
     let mut bad = Vec::new();
     for p in parts {
         let name = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
         let why = match parse_part_name(&name).filter(|&k| part_name(k) == name) {
-            Some(k) => check_part(out, table, k, &expect, true).err(),
+            Some(k) if chunk > 0 && k >= manifest.chunks => Some(format!("not a part of this plan (its {} parts are part-000000000 to {})", manifest.chunks, part_name(manifest.chunks.saturating_sub(1)))),
+            Some(k) => {
+                let expect = Expect { plan_sha256: &manifest.plan_sha256, extend_sha256: &manifest.extend_sha256, spec_sha256: &manifest.spec_sha256, rows: rows_of(k), ids: None };
+                check_part(out, table, k, &expect, true).err()
+            }
             None => Some("not a part name of this layout (a stray file)".into()),
         };
         if let Some(why) = why {

@@ -306,38 +306,41 @@ fn a_flipped_byte_in_a_sobol_runs_part_is_refused_then_repaired() {
 
 /// A part of the same design at a larger n (its record vouches for it: same design, its own
 /// bytes) copied in beyond the plan, and the short last part of the same design at a smaller n
-/// over a full chunk (48 of its 96 runs): `analyze` refuses both, naming them, and `--resume`
+/// over a full chunk (72 of its 120 runs): `analyze` refuses both, naming them, and `--resume`
 /// gives back the clean dataset.
 #[test]
 fn parts_of_the_same_design_at_another_n_copied_in_are_refused_by_analyze() {
     let d = tempfile::tempdir().unwrap();
-    let spec = write_spec(d.path(), "sobol.toml", SOBOL);
-    let big = write_spec(d.path(), "big.toml", &SOBOL.replace("n = 64", "n = 128"));
-    let small = write_spec(d.path(), "small.toml", &SOBOL.replace("n = 64", "n = 40"));
+    // Parts of 120 runs (20 samples): n = 64 is 384 runs in 4 parts, n = 128 768 in 7, n = 32
+    // 192 in 2 (the last of 72).
+    let sobol = SOBOL.replace("chunk_runs = 96", "chunk_runs = 120");
+    let spec = write_spec(d.path(), "sobol.toml", &sobol);
+    let big = write_spec(d.path(), "big.toml", &sobol.replace("n = 64", "n = 128"));
+    let small = write_spec(d.path(), "small.toml", &sobol.replace("n = 64", "n = 32"));
     let want = clean(d.path(), &spec, "ref");
     let larger = clean(d.path(), &big, "larger");
     let smaller = clean(d.path(), &small, "smaller");
     let out = clean(d.path(), &spec, "out");
-    assert_eq!((parts(&out, "runs").len(), parts(&larger, "runs").len(), parts(&smaller, "runs").len()), (4, 8, 3));
+    assert_eq!((parts(&out, "runs").len(), parts(&larger, "runs").len(), parts(&smaller, "runs").len()), (4, 7, 2));
     let rec = |dir: &Path, k: usize| dir.join(".index").join("runs").join(format!("{}.json", part(k)));
     std::fs::copy(larger.join("runs").join(part(5)), out.join("runs").join(part(5))).unwrap();
     std::fs::copy(rec(&larger, 5), rec(&out, 5)).unwrap();
-    // n = 40: 240 runs, its part 2 holds the first 48 runs of chunk 2 of n = 64.
-    std::fs::copy(smaller.join("runs").join(part(2)), out.join("runs").join(part(2))).unwrap();
-    std::fs::copy(rec(&smaller, 2), rec(&out, 2)).unwrap();
+    // n = 32's short last part holds the first 72 runs of chunk 1 of n = 64.
+    std::fs::copy(smaller.join("runs").join(part(1)), out.join("runs").join(part(1))).unwrap();
+    std::fs::copy(rec(&smaller, 1), rec(&out, 1)).unwrap();
     let analyze = |dir: &Path| go(&["analyze", s(dir), "--json", "--resamples", "50"]);
     let reference = analyze(&want);
     assert!(reference.status.success(), "{}", text(&reference));
     let o = analyze(&out);
     assert_eq!(o.status.code(), Some(1), "analyze read parts of another n: {}", text(&o));
     let e = stderr(&o);
-    assert!(e.contains(&part(5)) && e.contains("not a part of this plan") && e.contains(&part(2)) && e.contains("48 rows") && e.contains("2 damaged"), "{e}");
+    assert!(e.contains(&part(5)) && e.contains("not a part of this plan") && e.contains(&part(1)) && e.contains("72 rows") && e.contains("2 damaged"), "{e}");
     let o = status(&out, false);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(text(&o).contains(&part(5)) && text(&o).contains(&part(2)), "{}", text(&o));
+    assert!(text(&o).contains(&part(5)) && text(&o).contains(&part(1)), "{}", text(&o));
     let o = go(&["run", s(&spec), "--out", s(&out), "--resume"]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(stderr(&o).contains(&format!("runs/{}", part(5))) && stderr(&o).contains(&format!("runs/{}", part(2))), "{}", text(&o));
+    assert!(stderr(&o).contains(&format!("runs/{}", part(5))) && stderr(&o).contains(&format!("runs/{}", part(1))), "{}", text(&o));
     assert_same_dataset(&out, &want, "after the repair");
     let o = analyze(&out);
     assert!(o.status.success(), "{}", text(&o));
@@ -412,7 +415,7 @@ fn deleted_and_truncated_time_series_parts_are_found_and_recomputed() {
     // stray copy beside the plan.
     flip_middle_byte(&ts.join(part(2)));
     std::fs::copy(ts.join(part(3)), ts.join(part(6))).unwrap();
-    let summary = |o: &Output| String::from_utf8_lossy(&o.stdout).lines().find(|l| l.starts_with("all ")).map(|l| l.split_whitespace().map(str::to_string).collect::<Vec<_>>()).unwrap_or_default();
+    let summary = |o: &Output| String::from_utf8_lossy(&o.stdout).lines().find(|l| l.trim_start().starts_with("all ")).map(|l| l.split_whitespace().map(str::to_string).collect::<Vec<_>>()).unwrap_or_default();
     let o = status(&out, false);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     for name in [part(1), part(4), part(6)] {

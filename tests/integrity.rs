@@ -168,11 +168,10 @@ fn two_writers_of_different_specs_started_at_once_one_is_refused() {
             _ => panic!("trial {trial}: exit codes {ka:?} and {kb:?}\nA: {}\nB: {}", text(&oa), text(&ob)),
         };
         assert!(names_holder(loser) && stderr(loser).contains("being written by another hydrosweep"), "trial {trial}: {}", text(loser));
-        if trial == 0 {
-            let want = clean(d.path(), winner, "ref");
-            assert_same_dataset(&out, &want, "the winner's dataset");
-            let _ = std::fs::remove_dir_all(&want);
-        }
+        // Every trial: the winner's dataset is that of a clean run of its spec.
+        let name = if winner == &a { "ref-a" } else { "ref-b" };
+        let want = if d.path().join(name).exists() { d.path().join(name) } else { clean(d.path(), winner, name) };
+        assert_same_dataset(&out, &want, &format!("trial {trial}: the winner's dataset"));
         assert_eq!(status(&out, true).status.code(), Some(0), "{}", text(&status(&out, true)));
     }
 }

@@ -127,6 +127,7 @@ fn a_too_fine_sample_dt_is_refused_with_a_hint_that_is_accepted() {
     let body = |dt: f64| format!("name = \"fine\"\n[base]\ndirection = \"hoist\"\nt_end = 15\n[[grid]]\nH = [2, 5, 8, 9]\n[output]\ntimeseries = true\nsample_dt = {dt:e}\n");
     // 1e-7: over the 10^7 samples per run; 1.6e-6: 9.4e6 samples, whose buffer (about 2.4 GB in
     // flight) is over the default memory budget of 2 GiB.
+    let mut hints = Vec::new();
     for dt in [1e-7, 1.6e-6] {
         let spec = write_spec(d.path(), "fine.toml", &body(dt));
         let out = d.path().join("out");
@@ -137,12 +138,18 @@ fn a_too_fine_sample_dt_is_refused_with_a_hint_that_is_accepted() {
             assert!(e.contains("output.sample_dt"), "{e}");
             let hint = suggested_dt(&e, "sample_dt ≥ ");
             assert!(hint > dt, "the hint {hint} is not above the refused {dt}");
-            // The hinted step itself passes the same checks.
-            let ok = write_spec(d.path(), "hint.toml", &body(hint));
-            let p = run_at_most(&["plan", s(&ok)], 60);
-            assert!(p.status.success(), "the suggested sample_dt {hint} is refused too: {}", text(&p));
+            hints.push(hint);
         }
         assert!(nothing_written(&out));
+    }
+    // Each hinted step itself passes the same checks (plan calibrates on the 4 runs with their
+    // ~8e6-sample series: tens of seconds on a loaded machine, so each distinct hint once).
+    hints.sort_by(f64::total_cmp);
+    hints.dedup();
+    for hint in hints {
+        let ok = write_spec(d.path(), "hint.toml", &body(hint));
+        let p = run_at_most(&["plan", s(&ok)], 300);
+        assert!(p.status.success(), "the suggested sample_dt {hint} is refused too: {}", text(&p));
     }
     // `case --sample-dt`: the hint is within the limit of 10^7 samples.
     let o = run(&["case", "--H", "5", "--direction", "hoist", "--timeseries", s(&d.path().join("ts.parquet")), "--sample-dt", "1e-7"]);
@@ -375,10 +382,13 @@ fn the_progress_count_of_an_extension_ends_at_its_total() {
 #[test]
 fn sigterm_during_analyze_exits_130_and_writes_nothing() {
     let d = tempfile::tempdir().unwrap();
-    let spec = write_spec(d.path(), "i.toml", ISHIGAMI);
+    // One scramble (replicates = 1): the intervals are a bootstrap of 20,000 resamples, seconds
+    // of work, so each signal arrives while analyze runs (with the default 8 replicates it is
+    // done in a few ms and there is nothing to interrupt).
+    let spec = write_spec(d.path(), "i.toml", &ISHIGAMI.replace("seed = 7\n", "seed = 7\nreplicates = 1\n"));
     let ds = d.path().join("ds");
     assert!(run(&["run", s(&spec), "--out", s(&ds), "--quiet"]).status.success());
-    for ms in [0u64, 30, 200] {
+    for ms in [0u64, 30, 200, 1000] {
         let child = spawn_masked(&["analyze", s(&ds), "--resamples", "20000"]);
         sigterm_after(&child, ms);
         let o = wait_at_most(child, 300, "analyze after SIGTERM");

@@ -46,7 +46,7 @@ BUILTIN_OILS = ("ISO VG32", "Skydrol LD-4", "Skydrol 500B-4")
 DIRECTIONS = ("hoist", "lower")
 PARAM_KEYS = ("mass", "stroke", "bore", "rod", "speed", "H", "direction", "oil", "k_delta", "k_l", "t_move",
               "t_end", "t_ramp", "dead_length", "p_back", "bulk_modulus", "density", "viscosity_cst", "p_cav", "g")
-# MODEL-EXTENSIONS.md keys and their defaults (every term off).
+# docs/MODEL.md (Model extensions) keys and their defaults (every term off).
 EXTENSION_DEFAULTS = {
     "air_fraction": 0.0, "polytropic_index": 1.0, "p_atm": 101325.0, "wall_compliance": 0.0,
     "leak_internal": 0.0, "leak_external_lower": 0.0, "leak_external_upper": 0.0,

@@ -151,7 +151,7 @@ pub struct StatusArgs {
 /// Solver settings shared by every command that simulates.
 #[derive(Debug, Clone, Args)]
 pub struct SolverArgs {
-    /// Method: taylor (the default: the Taylor series of order 20; DOP853 for cases with extension terms), dop853 or dopri5.
+    /// Method: taylor (the default: the Taylor series of order 22; DOP853 for cases with extension terms), dop853 or dopri5.
     #[arg(long)]
     pub method: Option<String>,
     /// Relative tolerance.

@@ -105,7 +105,7 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         }
         format!("{}\n", serde_json::to_string_pretty(&v).expect("JSON"))
     } else {
-        // Which MODEL-EXTENSIONS.md terms are on, above the columns.
+        // Which docs/MODEL.md (Model extensions) terms are on, above the columns.
         let names = record.cylinder.terms().names();
         let terms = if names.is_empty() { "none (the paper model)".to_string() } else { names.join(", ") };
         let mut t = format!("terms: {terms}\n{}", record_table(&record, args.units == "eng"));

@@ -1,4 +1,4 @@
-//! MODEL-EXTENSIONS.md: the checks with a closed form or a limit, one test each.
+//! docs/MODEL.md (Model extensions): the checks with a closed form or a limit, one test each.
 
 use hydrosweep::model::linear::{analyse, hold_matrix};
 use hydrosweep::model::physics::{self, air, friction, stops, Lanes};
@@ -31,7 +31,7 @@ fn series(c: &Cylinder, dt: f64) -> Vec<(f64, [f64; 4])> {
     out
 }
 
-/// MODEL-EXTENSIONS.md's leakage eigenvalue to first order in C.
+/// docs/MODEL.md's (Model extensions) leakage eigenvalue to first order in C.
 fn eig3_first_order(c: &Cylinder) -> f64 {
     let (p, d) = (&c.inputs, &c.derived);
     let x = d.x_nominal;

@@ -30,7 +30,7 @@ RUN_COLUMNS: list[tuple[str, str, str]] = [
     ("viscosity_cst", "cSt", "f64"),
     ("p_cav", "Pa", "f64"),
     ("g", "m/s^2", "f64"),
-    # MODEL-EXTENSIONS.md keys (every term off by default)
+    # docs/MODEL.md (Model extensions) keys (every term off by default)
     ("air_fraction", "-", "f64"),
     ("polytropic_index", "-", "f64"),
     ("p_atm", "Pa", "f64"),

@@ -18,7 +18,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// The version of the model the data comes from; bump it when results change meaning.
-/// "2": the MODEL-EXTENSIONS.md keys (17 more input columns); the paper model's values unchanged.
+/// "2": the docs/MODEL.md (Model extensions) keys (17 more input columns); the paper model's values unchanged.
 /// "3": the events of the paper model (x extrema; |v| extrema; pressure extrema before the stop)
 /// are located by Newton on DOP853's dense polynomials (issue #12) instead of Illinois: on the
 /// bench workload f_sim moves by ≤ 7e-14 and zeta_sim by ≤ 8e-12 relative, the pressure

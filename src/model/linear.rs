@@ -283,7 +283,7 @@ pub fn sort_eigenvalues(mut ev: [c64; 3]) -> [c64; 3] {
     ev
 }
 
-/// Sort eigenvalues by MODEL-EXTENSIONS.md's rule: with a complex-conjugate pair, eig1 is its
+/// Sort eigenvalues by docs/MODEL.md's (Model extensions) rule: with a complex-conjugate pair, eig1 is its
 /// member with positive imaginary part, eig2 the other, eig3 the real one (which may be the
 /// largest in modulus, e.g. with venting). All real: eig3 has the smallest modulus, eig1 the
 /// larger real part of the other two. For the paper model this is the order of
@@ -309,7 +309,7 @@ pub fn sort_eigenvalues_extended(mut ev: [c64; 3]) -> [c64; 3] {
 }
 
 /// Eigenvalues of A with faer, sorted, and the frequencies and damping ratio derived from them.
-/// With any extension term on (MODEL-EXTENSIONS.md, "Linear columns"): sorted by
+/// With any extension term on (docs/MODEL.md, "Model extensions: Linearization with extension terms"): sorted by
 /// [`sort_eigenvalues_extended`], ω_n = √(λ1 λ2), ζ = −(λ1 + λ2)/(2 ω_n), f_d = f_n √(max(0, 1 − ζ²)).
 /// Without, MODEL.md's rule and formulas, unchanged.
 pub fn analyse(cyl: &Cylinder) -> Result<Linear, EigenError> {

@@ -319,7 +319,7 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
         }
     }
 
-    /// With end stops (MODEL-EXTENSIONS.md) the contact instants are state events: g_0 = x
+    /// With end stops (docs/MODEL.md, Model extensions) the contact instants are state events: g_0 = x
     /// (the lower stop) and g_1 = x − S (the upper one). None without.
     #[inline]
     fn switches(&self) -> usize {
@@ -358,7 +358,7 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
 
     /// A chamber volume that reaches zero ends the run: the model has left its domain. So does,
     /// with air in the oil (α > 0), an absolute chamber pressure p + p_a ≤ 0, where E_air is
-    /// undefined (MODEL-EXTENSIONS.md: such a trial step is rejected).
+    /// undefined (docs/MODEL.md (Model extensions): such a trial step is rejected).
     #[inline]
     fn check(&self, _t: f64, y: &[f64; N_STATE]) -> Result<(), &'static str> {
         let x = y[X];

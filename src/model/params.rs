@@ -57,7 +57,7 @@ impl std::fmt::Display for Direction {
     }
 }
 
-/// What the valve does at the stop (MODEL-EXTENSIONS.md, `hold`).
+/// What the valve does at the stop (docs/MODEL.md (Model extensions), `hold`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Hold {
@@ -399,7 +399,7 @@ key_table! {
         "from the oil", "cSt", POS, "kinematic viscosity (overrides the oil's)", plausible(0.1, 1e5);
     p_cav "p_cav": f64 => f64 = -1.0e5, given, "-1e5", "Pa", Range::ANY, "a chamber pressure below this flags cavitation";
     g "g": f64 => f64 = 9.81, given, "9.81", "m/s^2", POS, "gravity", plausible(1.0, 30.0);
-    // MODEL-EXTENSIONS.md: every term is off by default (the paper model, bit-identical).
+    // docs/MODEL.md (Model extensions): every term is off by default (the paper model, bit-identical).
     air_fraction "air_fraction": f64 => f64 = 0.0, given, "0", "-",
         Range::half_open(0.0, 0.2, "the undissolved air fraction must lie in [0, 0.2)"),
         "undissolved air volume per liquid volume, at atmospheric pressure";

@@ -1,5 +1,5 @@
 //! Air in the oil and wall compliance: the effective bulk modulus of a chamber
-//! (MODEL-EXTENSIONS.md, "Effective bulk modulus").
+//! (docs/MODEL.md, "Model extensions: Air and wall compliance").
 //!
 //! With p_abs = p + p_a and r = (p_a/p_abs)^(1/n), Simscape's entrained-air formula
 //!

@@ -23,7 +23,7 @@ pub fn pressure_rates<R: Real>(c: &Coeffs<R>, ll: R, lu: R, q: R, v: R) -> (R, R
     )
 }
 
-/// (dp_L/dt, dp_U/dt) with the extension terms (MODEL-EXTENSIONS.md, "State equations"):
+/// (dp_L/dt, dp_U/dt) with the extension terms (docs/MODEL.md, "Model extensions: State equations"):
 ///
 /// ```text
 ///     dp_L/dt = E_eff(p_L)/V_L · (Q1 − A_L v − Q_i − Q_eL) = E_eff(p_L)/(x + L0)     · (q − v − (Q_i + Q_eL)/A_L)

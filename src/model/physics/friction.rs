@@ -1,4 +1,4 @@
-//! Seal friction (MODEL-EXTENSIONS.md, "Friction force"): Simscape's smooth translational
+//! Seal friction (docs/MODEL.md, "Model extensions: Seal friction"): Simscape's smooth translational
 //! friction, with a Coulomb level that grows with the gauge pressures.
 //!
 //! ```text

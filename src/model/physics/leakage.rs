@@ -1,4 +1,4 @@
-//! Leakage and the vented rod chamber (MODEL-EXTENSIONS.md, "Flows").
+//! Leakage and the vented rod chamber (docs/MODEL.md, "Model extensions: Leakage and the vented rod chamber").
 //!
 //! ```text
 //!     Q_i  = C_i (p_L − p_U)      lower → upper, across the piston

@@ -8,7 +8,7 @@
 //! - [`valve`]: the valve command u(t), its smooth pieces and breakpoints, the commanded speed.
 //! - [`chamber`]: the chamber lengths V/A and the pressure rates of Eq. (2)-(3).
 //! - [`piston`]: the force balance of Eq. (1).
-//! - MODEL-EXTENSIONS.md, each off by default: [`air`] (air in the oil, wall compliance: the
+//! - docs/MODEL.md (Model extensions), each off by default: [`air`] (air in the oil, wall compliance: the
 //!   effective bulk modulus), [`leakage`] (internal and external leakage, the vented rod
 //!   chamber), [`friction`] (seal friction), [`stops`] (end stops).
 //!
@@ -37,7 +37,7 @@ pub use jet::Jet;
 pub use real::{Lanes, Real};
 pub use valve::ValvePiece;
 
-/// Which extension terms of MODEL-EXTENSIONS.md are on for a case. Cases batched in lanes share
+/// Which extension terms of docs/MODEL.md (Model extensions) are on for a case. Cases batched in lanes share
 /// them (`crate::simulate::batch`), so they are plain booleans, not lanes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Terms {
@@ -258,7 +258,7 @@ pub fn rhs_paper<R: Real>(c: &Coeffs<R>, u: f64, y: [R; 4]) -> [R; 4] {
     ]
 }
 
-/// dy/dt of MODEL-EXTENSIONS.md's state equations, each term only if it is on. Not inlined,
+/// dy/dt of docs/MODEL.md's (Model extensions) state equations, each term only if it is on. Not inlined,
 /// so that the paper model's hot loop stays as small as it was.
 #[inline(never)]
 pub fn rhs_extended<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {

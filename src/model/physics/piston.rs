@@ -8,7 +8,7 @@ pub fn acceleration<R: Real>(c: &Coeffs<R>, v: R, pl: R, pu: R) -> R {
     (pl * c.area_lower - pu * c.area_upper - c.weight - c.damping * v) * c.inv_mass
 }
 
-/// dv/dt with the extension terms (MODEL-EXTENSIONS.md, "State equations"):
+/// dv/dt with the extension terms (docs/MODEL.md, "Model extensions: State equations"):
 /// m dv/dt = p_L A_L − p_U A_U − m g − c v − F_f + F_s, each of F_f, F_s only if its term is on.
 #[inline(always)]
 pub fn acceleration_extended<R: Real>(c: &Coeffs<R>, x: R, v: R, pl: R, pu: R) -> R {

@@ -1,4 +1,4 @@
-//! End stops at x = 0 and x = S (MODEL-EXTENSIONS.md, "End stops"): a contact spring and damper
+//! End stops at x = 0 and x = S (docs/MODEL.md, "Model extensions: End stops"): a contact spring and damper
 //! that only push, never pull.
 //!
 //! ```text

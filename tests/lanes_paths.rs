@@ -94,6 +94,9 @@ fn runnable_paths(test: &str) -> Vec<(&'static str, &'static [(&'static str, &'s
         let taken = path_taken(env);
         match want {
             Some(w) if w != taken => {
+                // Required by the environment (a CI machine that has the path proves it): fail.
+                assert!(!required_paths().iter().any(|r| r == w), "{test}: HYDROSWEEP_REQUIRE_SIMD asks for the {w} path, but the binary took {taken}");
+                // Otherwise shown as an ignored test of its own (the_PATH_path_runs_here).
                 eprintln!("{test}: SKIPPED the {label} path: this CPU cannot run it (the binary took {taken})");
                 continue;
             }
@@ -101,6 +104,40 @@ fn runnable_paths(test: &str) -> Vec<(&'static str, &'static [(&'static str, &'s
         }
     }
     v
+}
+
+/// The paths `HYDROSWEEP_REQUIRE_SIMD` names (comma-separated), which must run here.
+fn required_paths() -> Vec<String> {
+    std::env::var("HYDROSWEEP_REQUIRE_SIMD").unwrap_or_default().split(',').map(|s| s.trim().to_ascii_lowercase()).filter(|s| !s.is_empty()).collect()
+}
+
+/// The binary takes `path` when asked for it, and the standard workload on it equals the
+/// generic path's bit for bit.
+fn path_runs_and_equals_generic(path: &str) {
+    assert_eq!(path_taken(&[("HYDROSWEEP_SIMD", path)]), path, "HYDROSWEEP_SIMD={path} did not take the {path} path");
+    let d = tempfile::tempdir().unwrap();
+    let spec = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/bench.toml")).unwrap();
+    let generic = sweep(d.path(), "generic", &spec, &[("HYDROSWEEP_SIMD", "generic")]);
+    let this = sweep(d.path(), path, &spec, &[("HYDROSWEEP_SIMD", path)]);
+    assert_eq!(generic.len(), 7938);
+    for (k, (a, b)) in generic.iter().zip(&this).enumerate() {
+        assert_eq!(a, b, "run {k}: the {path} path differs from the generic path");
+    }
+}
+
+// One test per SIMD path: a path the CPU of the build (and test) machine lacks is an ignored
+// test with the reason (build.rs sets the cfgs), never a pass; HYDROSWEEP_REQUIRE_SIMD=avx512
+// at build time makes it run, and fail where the CPU lacks it.
+#[test]
+#[cfg_attr(not(hs_cpu_avx2), ignore = "this CPU lacks AVX2: the avx2 path is not tested here (HYDROSWEEP_REQUIRE_SIMD=avx2 makes this a failure)")]
+fn the_avx2_path_runs_here_and_equals_generic() {
+    path_runs_and_equals_generic("avx2");
+}
+
+#[test]
+#[cfg_attr(not(hs_cpu_avx512), ignore = "this CPU lacks AVX-512F: the avx512 path is not tested here (HYDROSWEEP_REQUIRE_SIMD=avx512 makes this a failure)")]
+fn the_avx512_path_runs_here_and_equals_generic() {
+    path_runs_and_equals_generic("avx512");
 }
 
 #[test]

@@ -447,16 +447,18 @@ def test_design_grid_has_both_regimes(design_dataset):
     assert 0 < n_cav < r.height, "the small design grid should have cavitating and clean runs"
 
 
-def test_batched_rows_carry_their_batch_statistics(batched_dataset):
-    """MODEL.md, "Batched runs": n_steps, n_rejected and n_rhs of a batched row are its batch's,
-    so the four rows of each batch agree on them (four different designs run singly never do)."""
+def test_batched_rows_carry_their_own_statistics(batched_dataset, batched_single_dataset):
+    """MODEL.md, "Batched runs": each lane is a run of its own (its own step size, time and
+    events), so n_steps, n_rejected and n_rhs of a batched row are that run's, equal to the same
+    run's through the single-lane path (here: with time series), and the four rows of a batch
+    (four different designs) do not share them."""
     r = pl.read_parquet(str(batched_dataset.path / "runs/*.parquet")).sort("run_id")
+    s = pl.read_parquet(str(batched_single_dataset.path / "runs/*.parquet")).sort("run_id")
     assert r.height == 12 and r["status"].cast(pl.String).to_list() == ["ok"] * 12
     stats = list(r.select("n_steps", "n_rejected", "n_rhs").iter_rows())
+    assert stats == list(s.select("n_steps", "n_rejected", "n_rhs").iter_rows())
     batches = [stats[i:i + 4] for i in range(0, 12, 4)]
-    for k, b in enumerate(batches):
-        assert len(set(b)) == 1, f"batch {k} (runs {4 * k}..{4 * k + 3}): statistics differ {b}"
-    assert len(set(stats)) > 1
+    assert all(len(set(b)) > 1 for b in batches), f"a batch's rows share their statistics: {batches}"
     rel = np.abs(r["f_sim"].to_numpy() / r["f_d_lin"].to_numpy() - 1)
     assert rel.max() < 1e-4, f"f_sim vs f_d_lin: worst {rel.max():.2e}"
 

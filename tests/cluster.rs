@@ -8,33 +8,11 @@ use common::*;
 use std::path::Path;
 use std::process::Command;
 
-/// 240 runs in 12 chunks of 20: chunk K belongs to shard K mod 4.
-const SPEC: &str = r#"
-name = "cluster-test"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 20] }
-oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
-k_l = [0.5, 1.5]
-[output]
-chunk_runs = 20
-"#;
+/// 240 runs in 12 chunks of 20: chunk K belongs to shard K mod 4 (tests/common).
+const SPEC: &str = GRID_240;
 
 /// 9,600 runs in 96 chunks of 100 (24 per shard of 4): long enough to kill one shard mid-way.
-const LONG_SPEC: &str = r#"
-name = "cluster-long"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 800] }
-oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
-k_l = [0.5, 1.5]
-[output]
-chunk_runs = 100
-"#;
+const LONG_SPEC: &str = GRID_9600;
 
 const SCHEDULER_VARS: [&str; 5] =
     ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_MAX", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX"];

@@ -8,7 +8,7 @@
 //! before issue 18, where each of them fails).
 
 mod common;
-use common::{parts, text, write_spec};
+use common::{parts, text, write_spec, GRID_240, GRID_9600};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
@@ -25,33 +25,11 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// 240 runs in 12 parts of 20.
-const SPEC: &str = r#"
-name = "integrity"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 20] }
-oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
-k_l = [0.5, 1.5]
-[output]
-chunk_runs = 20
-"#;
+/// 240 runs in 12 parts of 20 (tests/common).
+const SPEC: &str = GRID_240;
 
-/// 9,600 runs in 96 parts of 100: a writer that runs for seconds on one thread.
-const LONG: &str = r#"
-name = "integrity-long"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 800] }
-oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
-k_l = [0.5, 1.5]
-[output]
-chunk_runs = 100
-"#;
+/// 9,600 runs in 96 parts of 100: a writer that runs for seconds on one thread (tests/common).
+const LONG: &str = GRID_9600;
 
 /// 12 runs with time series, 6 parts of 2.
 const TS: &str = r#"
@@ -139,6 +117,16 @@ fn wait_started(child: &mut Child, out: &Path) {
     }
 }
 
+/// The fault-injection environment that holds a writer after its first part until `gate`
+/// exists (`open`): attacks then meet a writer that is provably running, on any machine.
+fn held(gate: &Path) -> (&'static str, String) {
+    ("HYDROSWEEP_FAULT", format!("hold_until:{}", gate.display()))
+}
+
+fn open(gate: &Path) {
+    std::fs::write(gate, b"").unwrap();
+}
+
 fn still_running(child: &mut Child, what: &str) {
     assert!(child.try_wait().unwrap().is_none(), "the first writer finished before {what}: make LONG longer");
 }
@@ -157,8 +145,18 @@ fn two_writers_of_different_specs_started_at_once_one_is_refused() {
     let out = d.path().join("out");
     for trial in 0..3 {
         let _ = std::fs::remove_dir_all(&out);
-        let start = |spec: &Path| hs().args(["run", s(spec), "--out", s(&out), "--quiet", "--threads", "1"]).stderr(std::process::Stdio::piped()).spawn().unwrap();
-        let (ca, cb) = (start(&a), start(&b));
+        let gate = d.path().join(format!("gate-{trial}"));
+        let (k, v) = held(&gate);
+        let start = |spec: &Path| hs().args(["run", s(spec), "--out", s(&out), "--quiet", "--threads", "1"]).env(k, &v).stderr(std::process::Stdio::piped()).spawn().unwrap();
+        let (mut ca, mut cb) = (start(&a), start(&b));
+        // The winner is held after its first part; the loser is refused meanwhile. Then the
+        // winner goes on.
+        let t0 = Instant::now();
+        while ca.try_wait().unwrap().is_none() && cb.try_wait().unwrap().is_none() {
+            assert!(t0.elapsed() < Duration::from_secs(120), "trial {trial}: neither writer ended in 120 s");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        open(&gate);
         let (oa, ob) = (ca.wait_with_output().unwrap(), cb.wait_with_output().unwrap());
         let (ka, kb) = (oa.status.code(), ob.status.code());
         // Exactly one wins; the other is refused at once, naming the holder.
@@ -184,7 +182,9 @@ fn force_resume_and_a_foreign_shard_while_a_writer_runs_are_refused() {
     // A larger grid that contains every run of `a`: an extension with --resume.
     let c = write_spec(d.path(), "c.toml", &LONG.replace("k_l = [0.5, 1.5]", "k_l = [0.5, 1.5, 2.5]"));
     let out = d.path().join("out");
-    let mut writer = hs().args(["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1"]).spawn().unwrap();
+    let gate = d.path().join("gate");
+    let (k, v) = held(&gate);
+    let mut writer = hs().args(["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1"]).env(k, &v).spawn().unwrap();
     wait_started(&mut writer, &out);
     // --force of another spec, --resume of the same spec, a shard of another split: each exit 2
     // at once naming the holder, and nothing of the running writer's dataset changes.
@@ -204,6 +204,7 @@ fn force_resume_and_a_foreign_shard_while_a_writer_runs_are_refused() {
         assert_eq!(m["shards"], 1, "{args:?} rewrote the manifest under the running writer");
         assert!(m["spec_toml"].as_str().unwrap().contains("t_end = 8.0"), "{args:?} rewrote the manifest");
     }
+    open(&gate);
     assert!(writer.wait().unwrap().success());
     let want = clean(d.path(), &a, "ref");
     assert_same_dataset(&out, &want, "after the attacks");
@@ -216,7 +217,9 @@ fn a_duplicate_shard_is_refused_and_the_other_shard_joins() {
     let a = write_spec(d.path(), "a.toml", LONG);
     let out = d.path().join("out");
     let shard = |i: &str| hs().args(["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1", "--shard", i]).spawn().unwrap();
-    let mut first = shard("0/2");
+    let gate = d.path().join("gate");
+    let (k, v) = held(&gate);
+    let mut first = hs().args(["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1", "--shard", "0/2"]).env(k, &v).spawn().unwrap();
     wait_started(&mut first, &out);
     let o = go(&["run", s(&a), "--out", s(&out), "--quiet", "--threads", "1", "--shard", "0/2"]);
     assert_eq!(o.status.code(), Some(2), "the duplicate shard: {}", text(&o));
@@ -253,6 +256,7 @@ fn a_duplicate_shard_is_refused_and_the_other_shard_joins() {
     // The other shard of the split writes side by side.
     let mut second = shard("1/2");
     assert!(second.wait().unwrap().success());
+    open(&gate);
     assert!(first.wait().unwrap().success());
     let want = clean(d.path(), &a, "ref");
     assert_same_dataset(&out, &want, "two shards");

@@ -5,19 +5,8 @@ mod common;
 use common::*;
 use std::time::Duration;
 
-/// 240 runs in 12 chunks of 20: enough part files to kill a run in the middle.
-const SPEC: &str = r#"
-name = "resume-test"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 20] }
-oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
-k_l = [0.5, 1.5]
-[output]
-chunk_runs = 20
-"#;
+/// 240 runs in 12 chunks of 20 (tests/common).
+const SPEC: &str = GRID_240;
 
 #[test]
 fn identical_data_on_one_and_two_threads() {

@@ -549,6 +549,10 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let fault = |kind: &str| -> Option<usize> { std::env::var("HYDROSWEEP_FAULT").ok().and_then(|v| v.strip_prefix(kind).and_then(|k| k.parse().ok())) };
     #[cfg(feature = "fault-injection")]
     let (fault_after_ts_rename, fault_after_part) = (fault("after_timeseries_rename:"), fault("after_part:"));
+    // HYDROSWEEP_FAULT=hold_until:PATH: after its first part the writer waits until PATH exists,
+    // so a test can attack a writer that is provably still running, whatever the machine's speed.
+    #[cfg(feature = "fault-injection")]
+    let hold_until: Option<PathBuf> = std::env::var("HYDROSWEEP_FAULT").ok().and_then(|v| v.strip_prefix("hold_until:").map(PathBuf::from));
     let (progress_w, saved_w) = (progress.clone(), saved_runs.clone());
     let writer = std::thread::spawn(move || -> Result<usize, Error> {
         let mut written = 0;
@@ -591,6 +595,12 @@ pub fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
             #[cfg(feature = "fault-injection")]
             if fault_after_part == Some(c.index) {
                 std::process::abort();
+            }
+            #[cfg(feature = "fault-injection")]
+            if let (Some(gate), 0) = (&hold_until, written) {
+                while !gate.exists() {
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                }
             }
             written += 1;
             let saved = saved_w.fetch_add(rows, Ordering::Relaxed) + rows;

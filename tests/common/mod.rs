@@ -7,8 +7,10 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The binary under test: this build's, or `HYDROSWEEP_TEST_BIN` (to show that a test fails
+/// on an older build, e.g. the one before a fix).
 pub fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hydrosweep"))
+    Command::new(std::env::var("HYDROSWEEP_TEST_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_hydrosweep").to_string()))
 }
 
 pub fn run(args: &[&str]) -> Output {
@@ -82,3 +84,33 @@ fn column_strings(c: &dyn Array) -> Vec<String> {
 pub fn col(name: &str) -> usize {
     hydrosweep::dataset::columns().iter().position(|c| c.name == name).unwrap()
 }
+
+/// The shared small grid of the sweep, integrity and cluster tests: 240 runs in 12 parts of 20
+/// (enough part files to kill a run in the middle; part K belongs to shard K mod 4 of 4).
+pub const GRID_240: &str = r#"
+name = "grid-240"
+[base]
+t_end = 8.0
+[[grid]]
+direction = ["hoist", "lower"]
+H = { linspace = [2.0, 8.0, 20] }
+oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
+k_l = [0.5, 1.5]
+[output]
+chunk_runs = 20
+"#;
+
+/// The same grid with 800 values of H: 9,600 runs in 96 parts of 100 (24 per shard of 4), a
+/// writer that runs for seconds on one thread.
+pub const GRID_9600: &str = r#"
+name = "grid-9600"
+[base]
+t_end = 8.0
+[[grid]]
+direction = ["hoist", "lower"]
+H = { linspace = [2.0, 8.0, 800] }
+oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
+k_l = [0.5, 1.5]
+[output]
+chunk_runs = 100
+"#;

@@ -36,7 +36,11 @@ use std::sync::Arc;
 /// on its lane mates and equal `hydrosweep case` bit for bit), and the Taylor series' roots are
 /// found by Halley from the predicted root in single runs too (issue #19): the paper model's
 /// values move in the last bits, within every accuracy bound; DOP853's are unchanged.
-pub const MODEL_VERSION: &str = "6";
+/// "7": the hard regimes (issue #19): the x extrema counted by MODEL.md choice 12 (end gap,
+/// noise floor), the Taylor method's pressure tolerances relative to the static pressure and
+/// its step angle from the known damping below ζ = 1e-8, the end stops' release located as a
+/// state event; the paper model's and the bench's values unchanged.
+pub const MODEL_VERSION: &str = "7";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

@@ -56,6 +56,34 @@ pub const MAX_OMEGA_H_MOVING: f64 = 0.55;
 /// least 10× inside its bound.
 pub const MAX_OMEGA_H_TAYLOR: f64 = 2.8;
 
+/// The Taylor method's pressure tolerances are relative to min(|p|, this factor × the larger
+/// static chamber pressure) ([`Cylinder::p_scale`]): the bench workload's pressures stay
+/// within 1.75× of it (so its steps are unchanged); a stiff column's GPa peaks (240× in the
+/// nonlinear hold of MODEL.md's Solver section) get the tolerance of 4× the load pressure.
+pub const P_SCALE_FACTOR: f64 = 4.0;
+
+/// Below this damping ratio of the linearized hold the Taylor step angle shrinks
+/// ([`taylor_theta`]): at θ = [`MAX_OMEGA_H_TAYLOR`] the numerical damping of the series
+/// (and of the roots on it) stays below 1e-3 of ζ above it.
+pub const ZETA_FULL_THETA: f64 = 1e-8;
+
+/// The Taylor step angle of a case, known before the run: with ζ = c / (2√(k_hyd m)) of the
+/// linearized hold (the closed form of MODEL.md, c with seal viscous friction added),
+/// θ = [`MAX_OMEGA_H_TAYLOR`] · min(1, (ζ / [`ZETA_FULL_THETA`])^(1/22)) and at least 1
+/// (0.4 steps per radian: the truncation per step falls as θ^23, the numerical damping per
+/// radian as θ^22, so ζ_num / ζ stays where it is at ζ = [`ZETA_FULL_THETA`]).
+pub fn taylor_theta(p: &Inputs, d: &Derived) -> f64 {
+    let zref = ZETA_FULL_THETA;
+    let x = d.x_nominal;
+    let (vl, vu) = (d.area_lower * (x + p.dead_length), d.area_upper * (p.stroke - x + p.dead_length));
+    let k_hyd = p.bulk_modulus * (d.area_lower * d.area_lower / vl + d.area_upper * d.area_upper / vu);
+    let zeta = (d.damping_c + p.friction_viscous) / (2.0 * (k_hyd * p.mass).sqrt());
+    if !(zeta < zref) {
+        return MAX_OMEGA_H_TAYLOR;
+    }
+    (MAX_OMEGA_H_TAYLOR * (zeta / zref).powf(1.0 / 22.0)).max(1.0)
+}
+
 /// The four states y = (x, v, p_L, p_U).
 pub const N_STATE: usize = 4;
 /// Index of the position x (m, up positive).
@@ -101,6 +129,12 @@ pub struct Cylinder {
     pub derived: Derived,
     /// The coefficients of the right-hand side ([`physics::rhs`]).
     pub coeffs: Coeffs<f64>,
+    /// The Taylor method's step angle θ (ω·h ≤ θ, [`taylor_theta`]): [`MAX_OMEGA_H_TAYLOR`],
+    /// less for a nearly undamped hold.
+    pub taylor_theta: f64,
+    /// The pressure scale of the Taylor method's tolerances, Pa: [`P_SCALE_FACTOR`] times the
+    /// larger static chamber pressure of the initial state, max((m g + p_b A_U)/A_L, |p_b|).
+    pub p_scale: f64,
 }
 
 impl Cylinder {
@@ -164,7 +198,9 @@ impl Cylinder {
             stop_stiffness: p.stop_stiffness,
             stop_damping: p.stop_damping,
         };
-        Cylinder { inputs, derived, coeffs }
+        let theta = taylor_theta(&inputs, &derived);
+        let p_scale = P_SCALE_FACTOR * ((inputs.mass * inputs.g + inputs.p_back * area_upper) / area_lower).abs().max(inputs.p_back.abs());
+        Cylinder { inputs, derived, coeffs, taylor_theta: theta, p_scale }
     }
 
     /// Lower-chamber volume V_L(x) = A_L (x + L0), m³.
@@ -249,16 +285,33 @@ impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
         if self.coeffs.extended {
             return self.series_extended(piece, t, y, out);
         }
-        taylor_cap(physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out))
+        taylor_cap(physics::taylor::series(&self.coeffs, piece.at(t), piece.slope, *y, out), self.taylor_theta)
+    }
+
+    /// atol + rtol·|y| per component, except that the pressures' relative part is taken of
+    /// min(|p|, [`Cylinder::p_scale`]) (MODEL.md, Solver: tolerances that follow the motion):
+    /// the pressure swing of a stiff column (GPa peaks in a column of millimetres) gets the
+    /// tolerance of the pressure that holds the load, not a tolerance that grows with the
+    /// peak.
+    #[inline(always)]
+    fn tolerance(&self, y: &[f64; N_STATE], opts: &crate::ode::Options<N_STATE>) -> [f64; N_STATE] {
+        let ps = self.p_scale;
+        [
+            opts.atol[X] + opts.rtol * y[X].abs(),
+            opts.atol[V] + opts.rtol * y[V].abs(),
+            opts.atol[PL] + opts.rtol * y[PL].abs().min(ps),
+            opts.atol[PU] + opts.rtol * y[PU].abs().min(ps),
+        ]
     }
 }
 
-/// The Taylor method's step cap from ω² of [`physics::taylor::series`]: [`MAX_OMEGA_H_TAYLOR`] / ω,
-/// none when ω² is not positive (the single run and each batched lane, the same operations).
+/// The Taylor method's step cap from ω² of [`physics::taylor::series`]: θ / ω (θ the case's
+/// [`Cylinder::taylor_theta`]), none when ω² is not positive (the single run and each batched
+/// lane, the same operations).
 #[inline(always)]
-pub fn taylor_cap(w2: f64) -> f64 {
+pub fn taylor_cap(w2: f64, theta: f64) -> f64 {
     if w2 > 0.0 {
-        MAX_OMEGA_H_TAYLOR / w2.sqrt()
+        theta / w2.sqrt()
     } else {
         f64::INFINITY
     }
@@ -275,7 +328,7 @@ impl Cylinder {
         if c.terms.stops && (y[X] < 0.0 || y[X] > c.stroke) {
             w2 += c.stop_stiffness * c.inv_mass;
         }
-        let cap = if w2 > 0.0 { MAX_OMEGA_H_TAYLOR / w2.sqrt() } else { f64::INFINITY };
+        let cap = taylor_cap(w2, self.taylor_theta);
         // Search the switches over the cap, or over the piece when there is none.
         let span = if cap.is_finite() { cap } else { f64::MAX };
         match physics::jet::first_switch(c, out, span) {
@@ -319,8 +372,11 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
         }
     }
 
-    /// With end stops (MODEL-EXTENSIONS.md) the contact instants are state events: g_0 = x
-    /// (the lower stop) and g_1 = x − S (the upper one). None without.
+    /// With end stops (MODEL-EXTENSIONS.md) the instants where the contact force switches on
+    /// or off are state events: g_0 = max(x, K_s x + D_s v) at the lower stop (the force
+    /// max(0, −K_s x − D_s v) acts iff g_0 < 0: contact at x = 0, release where the damper
+    /// would pull, K_s x + D_s v = 0, while x < 0 still) and g_1 = min(x − S, K_s (x − S) +
+    /// D_s v) at the upper one (acts iff g_1 > 0). None without.
     #[inline]
     fn switches(&self) -> usize {
         if self.coeffs.terms.stops {
@@ -332,10 +388,12 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
 
     #[inline]
     fn switch(&self, k: usize, y: &[f64; N_STATE]) -> f64 {
+        let (ks, ds) = (self.inputs.stop_stiffness, self.inputs.stop_damping);
         if k == 0 {
-            y[X]
+            y[X].max(ks * y[X] + ds * y[V])
         } else {
-            y[X] - self.inputs.stroke
+            let d = y[X] - self.inputs.stroke;
+            d.min(ks * d + ds * y[V])
         }
     }
 

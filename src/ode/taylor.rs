@@ -57,6 +57,14 @@ pub trait TaylorSystem<const N: usize>: OdeSystem<N> {
     /// (for an oscillator a fixed angle over its local angular frequency; `f64::INFINITY` for
     /// none).
     fn series(&self, piece: &Self::Piece, t: f64, y: &[f64; N], out: &mut Series<N>) -> f64;
+
+    /// The tolerance of each component for the error bound at state `y` ([`error_step`]):
+    /// atol_i + rtol·|y_i| unless the system knows better (the cylinder ties the pressures'
+    /// to the position's through the oil springs).
+    #[inline(always)]
+    fn tolerance(&self, y: &[f64; N], opts: &Options<N>) -> [f64; N] {
+        default_tolerance(y, opts)
+    }
 }
 
 /// What an observer sees of one accepted Taylor step: its ends and slopes, and the series.
@@ -238,13 +246,19 @@ pub fn horner_d3<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
 ///   min_k (max_i |c_{k,i}|/tol_i)^(−1/k) by `powf`.
 #[inline(always)]
 pub fn error_step<const N: usize>(series: &Series<N>, y: &[f64; N], opts: &Options<N>, cap: f64) -> f64 {
-    error_step_rows(&series[ORDER - 1], &series[ORDER], y, opts, cap)
+    error_step_rows(&series[ORDER - 1], &series[ORDER], &default_tolerance(y, opts), cap)
 }
 
-/// [`error_step`] from the series' last two rows: `c_km1` = c_{K−1}, `c_k` = c_K.
+/// The tolerance of each component at state `y`: atol_i + rtol·|y_i|.
 #[inline(always)]
-pub fn error_step_rows<const N: usize>(c_km1: &[f64; N], c_k: &[f64; N], y: &[f64; N], opts: &Options<N>, cap: f64) -> f64 {
-    let tol: [f64; N] = std::array::from_fn(|i| opts.atol[i] + opts.rtol * y[i].abs());
+pub fn default_tolerance<const N: usize>(y: &[f64; N], opts: &Options<N>) -> [f64; N] {
+    std::array::from_fn(|i| opts.atol[i] + opts.rtol * y[i].abs())
+}
+
+/// [`error_step`] from the series' last two rows: `c_km1` = c_{K−1}, `c_k` = c_K, with the
+/// tolerances `tol`.
+#[inline(always)]
+pub fn error_step_rows<const N: usize>(c_km1: &[f64; N], c_k: &[f64; N], tol: &[f64; N], cap: f64) -> f64 {
     if cap.is_finite() {
         let p = powi_k1(cap); // cap^(K−1), then cap^K
         let pk = p * cap;
@@ -368,7 +382,7 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
         S: TaylorSystem<N, Piece = P>,
         O: FnMut(&mut TaylorStep<'_, S, N>) -> Result<(), &'static str>,
     {
-        let mut h = match self.plan(&series[ORDER - 1], &series[ORDER], opts, h_sys) {
+        let mut h = match self.plan(sys, &series[ORDER - 1], &series[ORDER], opts, h_sys) {
             Ok(h) => h,
             Err(e) => return Some(Err(e)),
         };
@@ -395,9 +409,9 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
     /// The step size from the expansion's last two rows `c_km1`, `c_k` ([`error_step_rows`],
     /// at most `h_sys`, `Options::h_max` and the window), counting the expansion's evaluation.
     #[inline(always)]
-    pub fn plan(&mut self, c_km1: &[f64; N], c_k: &[f64; N], opts: &Options<N>, h_sys: f64) -> Result<f64, IntegrateError> {
+    pub fn plan<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, c_km1: &[f64; N], c_k: &[f64; N], opts: &Options<N>, h_sys: f64) -> Result<f64, IntegrateError> {
         self.stats.n_rhs += 1;
-        let h = error_step_rows(c_km1, c_k, &self.y, opts, h_sys.min(self.h_cap));
+        let h = error_step_rows(c_km1, c_k, &sys.tolerance(&self.y, opts), h_sys.min(self.h_cap));
         if h.is_nan() {
             return Err(IntegrateError::NonFinite { t: self.t });
         }

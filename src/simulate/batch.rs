@@ -385,7 +385,7 @@ macro_rules! taylor_lanes_body {
                     let (c1, c2) = (&series[ORDER - 1], &series[ORDER]);
                     let c_km1 = [c1[0].0[l], c1[1].0[l], c1[2].0[l], c1[3].0[l]];
                     let c_k = [c2[0].0[l], c2[1].0[l], c2[2].0[l], c2[3].0[l]];
-                    match slot.run.plan(&c_km1, &c_k, &opts, taylor_cap(w2.0[l])).and_then(|h| slot.run.attempt(slot.cyl, &opts, h)) {
+                    match slot.run.plan(slot.cyl, &c_km1, &c_k, &opts, taylor_cap(w2.0[l], slot.cyl.taylor_theta)).and_then(|h| slot.run.attempt(slot.cyl, &opts, h)) {
                         Ok((h, land)) => (hs[l], landing[l], on[l]) = (h, land, true),
                         Err(e) => ended[l] = Some(Err(e)),
                     }

@@ -8,10 +8,35 @@ use crate::model::Cylinder;
 use crate::ode::Stats;
 use std::f64::consts::PI;
 
+/// The noise floor of the x extrema (MODEL.md, choice 12): a half-swing |x_i − x_{i−1}| below
+/// this fraction of the first one, |x_1 − x_0|, ends the counted extrema.
+pub const NOISE_FLOOR: f64 = 1e-6;
+
+/// An extremum this close to t_end (s, times max(1, t_end)) is not counted (MODEL.md, choice 12).
+pub const END_GAP: f64 = 1e-9;
+
+/// The extrema the metrics count (MODEL.md, choice 12), a prefix of `ext`, and the number
+/// kept when the noise floor cut the list: extrema within [`END_GAP`] of `t_end` are dropped,
+/// then the list ends before the first half-swing below [`NOISE_FLOOR`] of the first one.
+pub(crate) fn counted_extrema(ext: &[Extremum], t_end: f64) -> (&[Extremum], Option<usize>) {
+    let gap = END_GAP * t_end.abs().max(1.0);
+    let n = ext.iter().rposition(|e| e.t < t_end - gap).map_or(0, |k| k + 1);
+    let ext = &ext[..n];
+    if ext.len() < 2 {
+        return (ext, None);
+    }
+    let floor = NOISE_FLOOR * (ext[1].x - ext[0].x).abs();
+    match (2..ext.len()).find(|&i| !((ext[i].x - ext[i - 1].x).abs() >= floor)) {
+        Some(i) => (&ext[..i], Some(i)),
+        None => (ext, None),
+    }
+}
+
 impl Tracker {
     /// Turn the extrema into the MODEL.md metrics.
     pub(crate) fn finish(self, cyl: &Cylinder, ext: &[Extremum], stats: Stats, linear: Linear) -> RunOutput {
         let p = &cyl.inputs;
+        let (ext, floor_at) = counted_extrema(ext, p.t_end);
         let maxima = || ext.iter().filter(|e| e.is_max);
         let minima = || ext.iter().filter(|e| !e.is_max);
         let n_max = maxima().count();
@@ -58,7 +83,12 @@ impl Tracker {
             (Some(a), Some(b)) => 0.5 * (a.x + b.x),
             _ => f64::NAN,
         };
-        let message = if have_both {
+        let message = if let (true, Some(k)) = (have_both, floor_at) {
+            format!(
+                "the swing fell below the noise floor ({NOISE_FLOOR:e} of the first half-swing) after {k} extrema of x: later sign changes of v are rounding, not counted{}",
+                if f_sim.is_nan() || zeta_sim.is_nan() { "; f_sim or zeta_sim is NaN (too few extrema above it)" } else { "" }
+            )
+        } else if have_both {
             String::new()
         } else {
             format!(

@@ -1,0 +1,437 @@
+//! The hard regimes of issue 19 against an independent reference: classic RK4 at a fixed step
+//! (Kahan-compensated state updates, end stops' contact and release located by bisection of
+//! the step) on the right-hand side written here from docs/MODEL.md (Eq. 1-3 and the end
+//! stops), with the metrics of MODEL.md ("Simulated", choices 1, 4, 12) computed here from its
+//! extrema. Each reference is run at h and h/2 and must agree with itself within 1 % of every
+//! bound (converged); the code's default outputs must then meet the MODEL.md bounds
+//! (`bench::Accuracy::within_bounds`: f_sim 1e-6, x_amplitude and v_max 1e-4, x_center 1e-4 of
+//! x_amplitude, pressure extremes 1e-4 of the chamber's largest |p|, zeta_sim 1e-2).
+
+use hydrosweep::model::{Cylinder, Direction, OilCatalog, Params};
+use hydrosweep::simulate::{MethodKind, RunOutput};
+use hydrosweep::{simulate, SolverSettings, Status};
+use std::f64::consts::PI;
+
+fn case(h: f64, dir: Direction, set: &[(&str, &str)]) -> Cylinder {
+    let mut p = Params::new(h, dir);
+    for (k, v) in set {
+        p.set_str(k, v).unwrap();
+    }
+    p.resolve(&OilCatalog::default()).unwrap()
+}
+
+/// MODEL.md's right-hand side (paper model plus end stops), with the valve command u.
+struct Model {
+    m: f64,
+    al: f64,
+    au: f64,
+    c: f64,
+    e: f64,
+    l0: f64,
+    s: f64,
+    q: f64,
+    mg: f64,
+    ks: f64,
+    ds: f64,
+}
+
+impl Model {
+    fn new(cyl: &Cylinder) -> Model {
+        let p = &cyl.inputs;
+        let al = PI * p.bore * p.bore / 4.0;
+        let au = PI * (p.bore * p.bore - p.rod * p.rod) / 4.0;
+        let sign = if p.direction == Direction::Hoist { 1.0 } else { -1.0 };
+        let c = PI * p.density * p.viscosity_cst * 1e-6 * p.k_delta * p.k_l * p.bore;
+        Model { m: p.mass, al, au, c, e: p.bulk_modulus, l0: p.dead_length, s: p.stroke, q: sign * p.speed, mg: p.mass * p.g, ks: p.stop_stiffness, ds: p.stop_damping }
+    }
+    fn y0(&self, cyl: &Cylinder) -> [f64; 4] {
+        let p = &cyl.inputs;
+        [p.h, 0.0, (self.mg + p.p_back * self.au) / self.al, p.p_back]
+    }
+    fn stop(&self, x: f64, v: f64) -> f64 {
+        if self.ks == 0.0 {
+            0.0
+        } else if x < 0.0 {
+            (-self.ks * x - self.ds * v).max(0.0)
+        } else if x > self.s {
+            (-self.ks * (x - self.s) - self.ds * v).min(0.0)
+        } else {
+            0.0
+        }
+    }
+    /// The switching functions of the contact force (on/off), continuous.
+    fn g(&self, y: &[f64; 4]) -> [f64; 2] {
+        if self.ks == 0.0 {
+            return [1.0, -1.0];
+        }
+        let d = y[0] - self.s;
+        [y[0].max(self.ks * y[0] + self.ds * y[1]), d.min(self.ks * d + self.ds * y[1])]
+    }
+    fn f(&self, u: f64, y: &[f64; 4]) -> [f64; 4] {
+        let [x, v, pl, pu] = *y;
+        let w = self.q * u - v;
+        [
+            v,
+            (pl * self.al - pu * self.au - self.mg - self.c * v + self.stop(x, v)) / self.m,
+            self.e / (x + self.l0) * w,
+            -self.e / (self.s - x + self.l0) * w,
+        ]
+    }
+    fn rk4(&self, u: f64, y: &[f64; 4], h: f64) -> [f64; 4] {
+        let add = |y: &[f64; 4], k: &[f64; 4], s: f64| -> [f64; 4] { std::array::from_fn(|i| y[i] + s * k[i]) };
+        let k1 = self.f(u, y);
+        let k2 = self.f(u, &add(y, &k1, 0.5 * h));
+        let k3 = self.f(u, &add(y, &k2, 0.5 * h));
+        let k4 = self.f(u, &add(y, &k3, h));
+        std::array::from_fn(|i| h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Ext {
+    t: f64,
+    x: f64,
+    is_max: bool,
+}
+
+/// What the reference records: x extrema after the stop, v_max, the pressure extremes, x_stop.
+#[derive(Debug, Default)]
+struct Record {
+    ext: Vec<Ext>,
+    v_max: f64,
+    pl: (f64, f64),
+    pu: (f64, f64),
+    n_events: usize,
+}
+
+/// Root of the cubic Hermite interpolant of g on [0, h] (values g0, g1, slopes d0, d1), by
+/// bisection.
+fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64, h: f64) -> f64 {
+    let herm = |s: f64| {
+        let (h00, h10, h01, h11) = (2.0 * s * s * s - 3.0 * s * s + 1.0, s * s * s - 2.0 * s * s + s, -2.0 * s * s * s + 3.0 * s * s, s * s * s - s * s);
+        h00 * g0 + h10 * h * d0 + h01 * g1 + h11 * h * d1
+    };
+    let (mut a, mut b) = (0.0, 1.0);
+    for _ in 0..80 {
+        let mid = 0.5 * (a + b);
+        if (herm(mid) > 0.0) == (g0 > 0.0) {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+    0.5 * (a + b) * h
+}
+
+fn hermite(y0: f64, y1: f64, d0: f64, d1: f64, h: f64, tau: f64) -> f64 {
+    let s = tau / h;
+    let (h00, h10, h01, h11) = (2.0 * s * s * s - 3.0 * s * s + 1.0, s * s * s - 2.0 * s * s + s, -2.0 * s * s * s + 3.0 * s * s, s * s * s - s * s);
+    h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
+}
+
+/// RK4 at (about) step `h` over [0, T] (u = 1) and [T, t_end] (u = 0), τ = 0 only.
+fn reference(cyl: &Cylinder, h: f64) -> Record {
+    let p = &cyl.inputs;
+    assert_eq!(p.t_ramp, 0.0);
+    let md = Model::new(cyl);
+    let mut y = md.y0(cyl);
+    let mut comp = [0.0; 4];
+    let mut r = Record { v_max: 0.0, pl: (y[2], y[2]), pu: (y[3], y[3]), ..Default::default() };
+    for (ta, tb, u) in [(0.0, p.t_move, 1.0), (p.t_move, p.t_end, 0.0)] {
+        let n = ((tb - ta) / h).ceil();
+        let hs = (tb - ta) / n;
+        let mut t = ta;
+        let mut k = 0.0;
+        while t < tb {
+            let mut step = if k + 1.0 >= n { tb - t } else { (ta + (k + 1.0) * hs) - t };
+            if step <= 0.0 {
+                k += 1.0;
+                continue;
+            }
+            let mut dy = md.rk4(u, &y, step);
+            let mut y1: [f64; 4] = std::array::from_fn(|i| y[i] + dy[i]);
+            // A contact switch inside the step: shorten it to the switch (bisection), landing
+            // just past it.
+            let (g0, g1) = (md.g(&y), md.g(&y1));
+            let mut event = false;
+            for j in 0..2 {
+                if g0[j] != 0.0 && g1[j] != 0.0 && (g0[j] > 0.0) != (g1[j] > 0.0) {
+                    let (mut a, mut b) = (0.0, step);
+                    while b - a > 1e-15 * step.max(1e-300) && b - a > 1e-16 {
+                        let mid = 0.5 * (a + b);
+                        let dm = md.rk4(u, &y, mid);
+                        let ym: [f64; 4] = std::array::from_fn(|i| y[i] + dm[i]);
+                        if (md.g(&ym)[j] > 0.0) == (g0[j] > 0.0) {
+                            a = mid;
+                        } else {
+                            b = mid;
+                        }
+                    }
+                    if b < step {
+                        step = b;
+                        event = true;
+                    }
+                }
+            }
+            if event {
+                dy = md.rk4(u, &y, step);
+                y1 = std::array::from_fn(|i| y[i] + dy[i]);
+                r.n_events += 1;
+            }
+            // Kahan-compensated update of the state.
+            let mut yn = [0.0; 4];
+            for i in 0..4 {
+                let d = dy[i] - comp[i];
+                yn[i] = y[i] + d;
+                comp[i] = (yn[i] - y[i]) - d;
+            }
+            let _ = y1;
+            let (f0, f1) = (md.f(u, &y), md.f(u, &yn));
+            if t >= p.t_move {
+                let (v0, v1) = (y[1], yn[1]);
+                let is_max = v0 > 0.0 && v1 <= 0.0;
+                let is_min = v0 < 0.0 && v1 >= 0.0;
+                if is_max || is_min {
+                    let tau = if v1 == 0.0 { step } else { hermite_root(v0, v1, f0[1], f1[1], step) };
+                    let x = hermite(y[0], yn[0], v0, v1, step, tau);
+                    r.ext.push(Ext { t: t + tau, x, is_max });
+                    r.pl = (r.pl.0.min(hermite(y[2], yn[2], f0[2], f1[2], step, tau)), r.pl.1.max(hermite(y[2], yn[2], f0[2], f1[2], step, tau)));
+                    r.pu = (r.pu.0.min(hermite(y[3], yn[3], f0[3], f1[3], step, tau)), r.pu.1.max(hermite(y[3], yn[3], f0[3], f1[3], step, tau)));
+                }
+            }
+            y = yn;
+            r.v_max = r.v_max.max(y[1].abs());
+            r.pl = (r.pl.0.min(y[2]), r.pl.1.max(y[2]));
+            r.pu = (r.pu.0.min(y[3]), r.pu.1.max(y[3]));
+            t += step;
+            if !event {
+                k += 1.0;
+            }
+        }
+    }
+    r
+}
+
+/// The metrics MODEL.md defines, from the reference's extrema (with choice 12's counting
+/// rules: the end gap, then the noise floor).
+#[derive(Debug, Clone, Copy)]
+struct Metrics {
+    f_sim: f64,
+    zeta_sim: f64,
+    x_amplitude: f64,
+    x_center: f64,
+    v_max: f64,
+    pl: (f64, f64),
+    pu: (f64, f64),
+    n_ext: usize,
+}
+
+fn metrics(r: &Record, t_end: f64) -> Metrics {
+    let gap = 1e-9 * t_end.max(1.0);
+    let mut ext: Vec<Ext> = r.ext.iter().copied().filter(|e| e.t < t_end - gap).collect();
+    if ext.len() >= 2 {
+        let floor = 1e-6 * (ext[1].x - ext[0].x).abs();
+        if let Some(i) = (2..ext.len()).find(|&i| (ext[i].x - ext[i - 1].x).abs() < floor) {
+            ext.truncate(i);
+        }
+    }
+    let maxima: Vec<&Ext> = ext.iter().filter(|e| e.is_max).collect();
+    let minima: Vec<&Ext> = ext.iter().filter(|e| !e.is_max).collect();
+    let f_sim = if maxima.len() >= 3 { (maxima.len() - 1) as f64 / (maxima[maxima.len() - 1].t - maxima[0].t) } else { f64::NAN };
+    let mut a = Vec::new();
+    for (k, e) in ext.iter().enumerate() {
+        if e.is_max {
+            if let Some(m) = ext[k + 1..].iter().find(|m| !m.is_max) {
+                if e.x - m.x > 0.0 {
+                    a.push((e.x - m.x).ln());
+                }
+            }
+        }
+    }
+    let zeta_sim = if a.len() >= 3 {
+        let n = a.len() as f64;
+        let (si, sii) = ((0..a.len()).map(|i| i as f64).sum::<f64>(), (0..a.len()).map(|i| (i * i) as f64).sum::<f64>());
+        let (sl, sil) = (a.iter().sum::<f64>(), a.iter().enumerate().map(|(i, l)| i as f64 * l).sum::<f64>());
+        let delta = -(n * sil - si * sl) / (n * sii - si * si);
+        delta / (4.0 * PI * PI + delta * delta).sqrt()
+    } else {
+        f64::NAN
+    };
+    let big = maxima.iter().map(|e| e.x).fold(f64::NEG_INFINITY, f64::max);
+    let small = minima.iter().map(|e| e.x).fold(f64::INFINITY, f64::min);
+    let x_amplitude = if big.is_finite() && small.is_finite() { 0.5 * (big - small) } else { f64::NAN };
+    let x_center = match (maxima.last(), minima.last()) {
+        (Some(a), Some(b)) => 0.5 * (a.x + b.x),
+        _ => f64::NAN,
+    };
+    Metrics { f_sim, zeta_sim, x_amplitude, x_center, v_max: r.v_max, pl: r.pl, pu: r.pu, n_ext: ext.len() }
+}
+
+/// Errors in units of each MODEL.md bound (≤ 1 meets it): f_sim, zeta_sim, x_amplitude,
+/// x_center, v_max, pressure extremes. A NaN against a finite number is infinite; NaN against
+/// NaN is 0 (both say "not measurable").
+fn errors(o: &Metrics, r: &Metrics) -> [f64; 6] {
+    let rel = |a: f64, b: f64, scale: f64, bound: f64| {
+        if a.is_nan() && b.is_nan() {
+            0.0
+        } else if a.is_nan() || b.is_nan() {
+            f64::INFINITY
+        } else {
+            (a - b).abs() / scale.abs() / bound
+        }
+    };
+    let pls = r.pl.0.abs().max(r.pl.1.abs());
+    let pus = r.pu.0.abs().max(r.pu.1.abs());
+    let p = [rel(o.pl.0, r.pl.0, pls, 1e-4), rel(o.pl.1, r.pl.1, pls, 1e-4), rel(o.pu.0, r.pu.0, pus, 1e-4), rel(o.pu.1, r.pu.1, pus, 1e-4)];
+    [
+        rel(o.f_sim, r.f_sim, r.f_sim, 1e-6),
+        rel(o.zeta_sim, r.zeta_sim, r.zeta_sim, 1e-2),
+        rel(o.x_amplitude, r.x_amplitude, r.x_amplitude, 1e-4),
+        rel(o.x_center, r.x_center, r.x_amplitude, 1e-4),
+        rel(o.v_max, r.v_max, r.v_max, 1e-4),
+        p.iter().copied().fold(0.0, f64::max),
+    ]
+}
+
+fn show(e: &[f64; 6]) -> String {
+    e.iter().map(|x| format!("{x:.2e}")).collect::<Vec<_>>().join(" ")
+}
+
+fn of_output(o: &RunOutput) -> Metrics {
+    Metrics {
+        f_sim: o.f_sim,
+        zeta_sim: o.zeta_sim,
+        x_amplitude: o.x_amplitude,
+        x_center: o.x_center,
+        v_max: o.v_max,
+        pl: (o.p_lower_min, o.p_lower_max),
+        pu: (o.p_upper_min, o.p_upper_max),
+        n_ext: 0,
+    }
+}
+
+/// The reference at h and h/2 (converged: within 1 % of every bound of each other).
+fn converged_reference(cyl: &Cylinder, h: f64) -> Metrics {
+    let (a, b) = (metrics(&reference(cyl, h), cyl.inputs.t_end), metrics(&reference(cyl, 0.5 * h), cyl.inputs.t_end));
+    let e = errors(&a, &b);
+    println!("reference h = {h:e} vs h/2: {} (units of the bounds); {b:?}", show(&e));
+    assert!(e.iter().all(|&x| x <= 1e-2), "the reference is not converged: {e:?}");
+    assert_eq!(a.n_ext, b.n_ext);
+    b
+}
+
+fn settings(method: MethodKind, rtol: Option<f64>) -> SolverSettings {
+    let mut s = SolverSettings { method, ..SolverSettings::default() };
+    if let Some(r) = rtol {
+        s.rtol = r;
+    }
+    s
+}
+
+fn check(name: &str, cyl: &Cylinder, s: &SolverSettings, r: &Metrics) -> [f64; 6] {
+    let o = simulate(cyl, s);
+    assert_eq!(o.status, Status::Ok, "{name}: {}", o.message);
+    let e = errors(&of_output(&o), r);
+    println!("{name}: errors in units of the bounds (f, zeta, amp, center, v_max, p) {}, steps {}, message '{}'", show(&e), o.stats.n_steps, o.message);
+    e
+}
+
+/// (a) A strongly nonlinear hold near a stroke end: the swing (2.4 mm) larger than the dead
+/// length (2 mm), at 134 Hz (f_d_lin 151 Hz): the issue's case, f_sim was 3.3x its bound.
+#[test]
+fn nonlinear_hold_near_a_stroke_end_meets_the_bounds() {
+    let set = [("speed", "1.892361"), ("dead_length", "0.002"), ("mass", "50000"), ("t_move", "2"), ("t_end", "6"), ("stroke", "20")];
+    let cyl = case(3.784722001, Direction::Lower, &set);
+    let r = converged_reference(&cyl, 4e-7);
+    let e = check("taylor default", &cyl, &SolverSettings::default(), &r);
+    assert!(e.iter().all(|&x| x <= 1.0), "{e:?}");
+}
+
+/// (b) Very low physical damping: zeta_lin 3.4e-12 (the issue's case) and 1e-10; zeta_sim was
+/// 2.8x zeta_lin from the series' own damping and the noise of its extrema.
+#[test]
+fn very_low_damping_meets_the_zeta_bound() {
+    for (kd, expect_zeta) in [("10", 3.4e-12), ("294", 1.0e-10)] {
+        let cyl = case(5.0, Direction::Hoist, &[("k_delta", kd), ("k_l", "0.01"), ("viscosity_cst", "0.1")]);
+        let zl = hydrosweep::model::linear::analyse(&cyl).unwrap().zeta_lin;
+        assert!((zl / expect_zeta - 1.0).abs() < 0.03, "zeta_lin {zl}");
+        let r = converged_reference(&cyl, 1e-4);
+        // The reference agrees with linear theory (the hold is weakly nonlinear).
+        assert!((r.zeta_sim / zl - 1.0).abs() < 1e-2, "reference zeta {} vs zeta_lin {zl}", r.zeta_sim);
+        let e = check(&format!("k_delta {kd}"), &cyl, &SolverSettings::default(), &r);
+        assert!(e.iter().all(|&x| x <= 1.0), "k_delta {kd}: {e:?}");
+    }
+}
+
+/// (c) End stops (K_s 5e9, D_s 1e6) with the piston bouncing on the lower stop every cycle:
+/// DOP853 converges as rtol tightens (no step-size underflow at 1e-12) to the reference, and
+/// the default meets the bounds.
+#[test]
+fn end_stops_converge_to_the_reference() {
+    let cyl = case(0.1667, Direction::Lower, &[("stop_stiffness", "5e9"), ("stop_damping", "1e6"), ("t_end", "8")]);
+    let rec = reference(&cyl, 1e-6);
+    assert!(rec.n_events > 50, "the case should bounce on the stop: {} contact switches", rec.n_events);
+    let r = converged_reference(&cyl, 1e-6);
+    let mut last = f64::INFINITY;
+    for rtol in [1e-8, 1e-10, 1e-12] {
+        let mut s = settings(MethodKind::Dop853, Some(rtol));
+        s.atol_x = 1e-14;
+        s.atol_v = 1e-14;
+        s.atol_p = 1e-6;
+        let e = check(&format!("dop853 rtol {rtol:e}"), &cyl, &s, &r);
+        let worst = e.iter().copied().fold(0.0, f64::max);
+        assert!(worst <= 1.0, "rtol {rtol:e}: {e:?}");
+        assert!(worst < last || worst < 1e-2, "rtol {rtol:e}: no convergence ({worst:e} after {last:e})");
+        last = worst;
+    }
+    assert!(last < 0.05, "rtol 1e-12 is not converged: {last:e}");
+    let e = check("default", &cyl, &SolverSettings::default(), &r);
+    assert!(e.iter().all(|&x| x <= 1.0), "{e:?}");
+}
+
+/// (d) Heavy damping (ζ 0.34): the swing decays into rounding within the record. Every method
+/// counts the extrema above the noise floor (MODEL.md choice 12) and so agrees with the
+/// reference within the bounds, or says NaN with a message.
+#[test]
+fn heavy_damping_noise_floor_every_method() {
+    for (h, dir) in [(5.0, Direction::Hoist), (2.0, Direction::Lower)] {
+        let cyl = case(h, dir, &[("k_delta", "1e6"), ("viscosity_cst", "1000")]);
+        let r = converged_reference(&cyl, 1e-4);
+        let raw = reference(&cyl, 1e-4);
+        assert!(r.n_ext < raw.ext.len(), "{dir} H={h}: the noise floor should cut ({} of {})", r.n_ext, raw.ext.len());
+        for m in [MethodKind::Taylor, MethodKind::Dop853, MethodKind::Dopri5] {
+            let o = simulate(&cyl, &settings(m, None));
+            assert_eq!(o.status, Status::Ok);
+            let e = errors(&of_output(&o), &r);
+            println!("{dir} H={h} {m:?}: {} '{}'", show(&e), o.message);
+            for (k, x) in e.iter().enumerate() {
+                assert!(*x <= 1.0, "{dir} H={h} {m:?}: metric {k} is {x:e} times its bound");
+            }
+            if o.f_sim.is_nan() || o.zeta_sim.is_nan() {
+                assert!(o.message.contains("noise floor") || o.message.contains("no oscillation"), "{m:?}: NaN without a message");
+            }
+        }
+    }
+}
+
+/// (d) An extremum within 1e-12 s of t_end: every method drops it (choice 12's end gap), so the
+/// counts agree.
+#[test]
+fn an_extremum_at_t_end_is_counted_by_no_method() {
+    let cyl = case(5.0, Direction::Hoist, &[]);
+    let rec = reference(&cyl, 1e-4);
+    let last_max = rec.ext.iter().rev().find(|e| e.is_max).unwrap().t;
+    for dt in [-4e-13, 0.0, 4e-13] {
+        let set = [("t_end", format!("{}", last_max + dt))];
+        let cyl = case(5.0, Direction::Hoist, &[(set[0].0, set[0].1.as_str())]);
+        let r = metrics(&reference(&cyl, 1e-4), cyl.inputs.t_end);
+        for m in [MethodKind::Taylor, MethodKind::Dop853, MethodKind::Dopri5] {
+            let o = simulate(&cyl, &settings(m, None));
+            // The same number of maxima as the reference: f_sim within its bound (one maximum
+            // more or less moves it by ~1/150 = 7e-3).
+            let f_err = (o.f_sim - r.f_sim).abs() / r.f_sim;
+            println!("t_end = t_max {dt:+e}: {m:?} f_sim {} vs {} ({f_err:.1e})", o.f_sim, r.f_sim);
+            assert!(f_err < 1e-5, "{m:?}, t_end = last max {dt:+e}: f_sim {} vs reference {}", o.f_sim, r.f_sim);
+        }
+    }
+}

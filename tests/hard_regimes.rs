@@ -352,6 +352,31 @@ fn nonlinear_hold_near_a_stroke_end_meets_the_bounds() {
     assert!(e.iter().all(|&x| x <= 1.0), "{e:?}");
 }
 
+/// (a) More such holds: lowering onto the lower end (x_nom within 1e-6 m of 0) at 1-2 m/s
+/// into a dead length of 1-2 mm, the swing 0.6-2.4 dead lengths (before the pressure
+/// tolerances followed the motion, 4 of 10 random such cases were outside a bound against
+/// DOP853 at rtol 1e-12; measured here: the largest error 0.23 of the f_sim bound).
+#[test]
+fn nonlinear_holds_at_random_meet_the_bounds() {
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut uniform = |lo: f64, hi: f64| {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    for _ in 0..4 {
+        let l0 = if uniform(0.0, 1.0) < 0.5 { 0.001 } else { 0.002 };
+        let (speed, tm) = (uniform(1.0, 2.0), uniform(1.0, 2.5));
+        let h = speed * tm + uniform(0.0, 1e-6);
+        let set = [("speed", speed.to_string()), ("dead_length", l0.to_string()), ("mass", "50000".into()), ("t_move", tm.to_string()), ("t_end", (tm + 3.0).to_string()), ("stroke", "20".into())];
+        let set: Vec<(&str, &str)> = set.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        let cyl = case(h, Direction::Lower, &set);
+        let r = converged_reference(&cyl, 4e-7);
+        assert!(r.x_amplitude > 0.5 * l0, "not a strongly nonlinear hold: swing {} at L0 {l0}", r.x_amplitude);
+        let e = check(&format!("H {h} speed {speed} t_move {tm} L0 {l0}"), &cyl, &SolverSettings::default(), &r);
+        assert!(e.iter().all(|&x| x <= 1.0), "{e:?}");
+    }
+}
+
 /// (b) Very low physical damping: zeta_lin 3.4e-12 (the case) and 1e-10; zeta_sim was
 /// 2.8x zeta_lin from the series' own damping and the noise of its extrema.
 #[test]

@@ -2,10 +2,12 @@
 //! brute-force Monte Carlo reference:
 //! `cargo run --release --example distribution_coverage -- [N] [SEEDS] [REF_POINTS]`
 //! (defaults 1024, 100, 10^7). Prints, per statistic, the share of seeds whose nominal 95 %
-//! interval covers the reference, for independent uniform points (what the intervals assume)
-//! and for scrambled Sobol' points (the A rows of a Saltelli design / a PCE design).
-use hydrosweep::sensitivity::distribution::{distribution, ExceedSide};
-use hydrosweep::sensitivity::SobolSequence;
+//! interval covers the reference and the mean half-width over 1.96 x RMSE, for independent
+//! uniform points (the independent-draw intervals), for one scrambled Sobol' sequence (a PCE
+//! design; the same intervals) and for the A rows of a Saltelli design with R = 8 replicates
+//! (the replicate intervals `analyze` uses there).
+use hydrosweep::sensitivity::distribution::{distribution, distribution_replicated, ExceedSide};
+use hydrosweep::sensitivity::{SobolDesign, SobolSequence};
 use std::f64::consts::PI;
 
 fn ishigami(u: &[f64]) -> f64 {
@@ -46,23 +48,38 @@ fn main() {
             _ => truth[i].value,
         }
     };
-    for (label, qmc) in [("independent uniform points", false), ("scrambled Sobol' points", true)] {
+    for (label, mode) in [("independent uniform points", 0), ("one scrambled Sobol' sequence", 1), ("Saltelli A rows, R = 8 replicates", 2)] {
         let mut hits = vec![0u32; truth.len()];
         let mut width = vec![0.0; truth.len()];
         let mut sq = vec![0.0; truth.len()];
         for s in 0..seeds {
-            let y: Vec<f64> = if qmc {
-                let seq = SobolSequence::new(3, 1000 + s).unwrap();
-                let mut u = [0.0; 3];
-                (0..n as u64).map(|i| {
-                    seq.point(i, &mut u);
-                    ishigami(&u)
-                }).collect()
-            } else {
-                let mut r = Rng(1000 + s);
-                (0..n).map(|_| ishigami(&[r.next(), r.next(), r.next()])).collect()
+            let d = match mode {
+                0 => {
+                    let mut r = Rng(1000 + s);
+                    let y: Vec<f64> = (0..n).map(|_| ishigami(&[r.next(), r.next(), r.next()])).collect();
+                    distribution("y", &y, 0.95, &LIMITS).unwrap()
+                }
+                1 => {
+                    let seq = SobolSequence::new(3, 1000 + s).unwrap();
+                    let mut u = [0.0; 3];
+                    let y: Vec<f64> = (0..n as u64).map(|i| {
+                        seq.point(i, &mut u);
+                        ishigami(&u)
+                    }).collect();
+                    distribution("y", &y, 0.95, &LIMITS).unwrap()
+                }
+                _ => {
+                    let des = SobolDesign::with_replicates(3, n as u64, false, 1000 + s, 8).unwrap();
+                    let step = des.layout().step() as u64;
+                    let mut u = [0.0; 3];
+                    let y: Vec<f64> = (0..n as u64).map(|j| {
+                        des.row_into(j * step, &mut u).unwrap();
+                        ishigami(&u)
+                    }).collect();
+                    let rep: Vec<usize> = (0..n).map(|j| des.layout().replicate(j)).collect();
+                    distribution_replicated("y", &y, &rep, 8, 0.95, &LIMITS).unwrap()
+                }
             };
-            let d = distribution("y", &y, 0.95, &LIMITS).unwrap();
             for (i, st) in d.iter().enumerate() {
                 let t = reference(st.statistic, i);
                 if st.conf_low <= t && t <= st.conf_high {

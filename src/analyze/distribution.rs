@@ -6,10 +6,15 @@
 //! coordinates of the scrambled Sobol' points), not the AB/BA mixes or B; PCE datasets: every
 //! run. Morris and local datasets are skipped with a note: their points are a grid of steps,
 //! not a sample of the factor distribution.
+//!
+//! **Which intervals.** A Saltelli dataset with R ≥ 2 replicates: Student t over the R replicate
+//! estimates of each statistic ([`crate::sensitivity::distribution::distribution_replicated`]),
+//! which cover at their level; one scrambled sequence (a PCE dataset, `replicates = 1`): the
+//! independent-draw intervals, conservative on QMC points.
 
 use crate::dataset::parquet::{file_metadata, write_parquet_atomic};
 use crate::dataset::DatasetError;
-use crate::sensitivity::distribution::{distribution, ExceedSide};
+use crate::sensitivity::distribution::{distribution_replicated, ExceedSide};
 use crate::sensitivity::{Matrix, SensitivityError};
 use crate::study::criteria::{Criterion, Side};
 use crate::study::sensitivity::{SaDesign, SensitivityDesign};
@@ -43,6 +48,28 @@ pub struct DistRow {
     pub n_used: u64,
 }
 
+/// The sample's randomized-QMC replicates: the replicate of each run of [`sample_runs`] and
+/// their number R (a Saltelli design's A row of base point j belongs to replicate j mod R;
+/// a PCE design is one scrambled sequence, R = 1).
+pub fn sample_replicates(sens: &SensitivityDesign, runs: &[u64]) -> (Vec<usize>, usize) {
+    match sens.design() {
+        SaDesign::Sobol(s) if s.replicates() > 1 => {
+            let layout = s.layout();
+            (runs.iter().map(|&id| layout.replicate(sens.meta(id).sample as usize)).collect(), layout.replicates)
+        }
+        _ => (vec![0; runs.len()], 1),
+    }
+}
+
+/// What the intervals of a sample with `replicates` replicates are, for the report.
+pub fn interval_kind(replicates: usize) -> String {
+    if replicates > 1 {
+        format!("Student t over the {replicates} replicate estimates (randomized QMC); order-statistic / Clopper-Pearson where a replicate has under 5 points in the tail")
+    } else {
+        "independent-draw intervals (t, kurtosis-corrected sd, order statistics, Clopper-Pearson); on one scrambled Sobol' sequence they are conservative".to_string()
+    }
+}
+
 /// The run ids that are a sample of the factor distribution, or why there are none.
 pub fn sample_runs(sens: &SensitivityDesign) -> Result<Vec<u64>, String> {
     match sens.design() {
@@ -65,10 +92,18 @@ pub fn limits_of(criteria: &[Criterion], output: &str) -> Vec<(f64, ExceedSide)>
         .collect()
 }
 
-/// The rows of one output: `y` in run_id order (failed runs NaN), `runs` the sample's run ids.
-pub fn output_rows(output: &str, y: &[f64], runs: &[u64], limits: &[(f64, ExceedSide)], conf: f64) -> Result<Vec<DistRow>, SensitivityError> {
+/// The rows of one output: `y` in run_id order (failed runs NaN), `runs` the sample's run ids,
+/// `replicate` / `replicates` from [`sample_replicates`].
+pub fn output_rows(
+    output: &str,
+    y: &[f64],
+    runs: &[u64],
+    (replicate, replicates): (&[usize], usize),
+    limits: &[(f64, ExceedSide)],
+    conf: f64,
+) -> Result<Vec<DistRow>, SensitivityError> {
     let x: Vec<f64> = runs.iter().map(|&id| y[id as usize]).collect();
-    Ok(distribution(output, &x, conf, limits)?
+    Ok(distribution_replicated(output, &x, replicate, replicates, conf, limits)?
         .into_iter()
         .map(|s| DistRow {
             output: output.to_string(),
@@ -136,8 +171,9 @@ pub fn write_text(s: &mut String, r: &super::Report) {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "distribution over {n} sample points ({what}); {}% intervals assume independent draws (conservative on scrambled Sobol' points; see sweeps/README.md):",
-        r.options.conf_level * 100.0
+        "distribution over {n} sample points ({what}); {}% intervals: {}:",
+        r.options.conf_level * 100.0,
+        r.distribution_intervals.as_deref().unwrap_or("independent-draw intervals")
     );
     let mut names: Vec<&str> = Vec::new();
     for row in &r.distribution {
@@ -156,7 +192,7 @@ pub fn write_text(s: &mut String, r: &super::Report) {
     }
     let p: Vec<&DistRow> = r.distribution.iter().filter(|x| x.statistic == "p_exceed").collect();
     if !p.is_empty() {
-        let _ = writeln!(s, "exceedance probabilities of the [criteria] limits (Clopper-Pearson intervals):");
+        let _ = writeln!(s, "exceedance probabilities of the [criteria] limits:");
         for x in p {
             let op = if x.side == Some("above") { ">" } else { "<" };
             let _ = writeln!(

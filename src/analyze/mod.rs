@@ -193,6 +193,8 @@ pub struct Report {
     pub distribution: Vec<distribution::DistRow>,
     /// Sample points the distribution is over, and which rows they are.
     pub distribution_sample: Option<(u64, &'static str)>,
+    /// What the distribution's intervals are (replicate t or independent-draw).
+    pub distribution_intervals: Option<String>,
     /// Why there is no distribution (Morris, local), if so.
     pub distribution_note: Option<String>,
     /// The PCE fits, per output.
@@ -239,6 +241,7 @@ impl Report {
         doc["distribution"] = serde_json::json!({
             "sample_points": self.distribution_sample.map(|s| s.0),
             "rows": self.distribution_sample.map(|s| s.1),
+            "intervals": self.distribution_intervals,
             "note": self.distribution_note,
             "statistics": self.distribution,
         });
@@ -584,6 +587,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         kept: Vec::new(),
         distribution: Vec::new(),
         distribution_sample: None,
+        distribution_intervals: None,
         distribution_note: None,
         pce: Vec::new(),
     };
@@ -668,11 +672,13 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         Ok(sample) => {
             let what = if design.is_some() { "the A rows (one per base point)" } else { "every run" };
             report.distribution_sample = Some((sample.len() as u64, what));
+            let (rep, nrep) = distribution::sample_replicates(sens, &sample);
+            report.distribution_intervals = Some(distribution::interval_kind(nrep));
             let mut short: Vec<((u64, u64), Vec<String>)> = Vec::new();
             for name in &dist_names {
                 let y = runs.output(name).expect("read above");
                 let limits = distribution::limits_of(&criteria, name);
-                match distribution::output_rows(name, &y, &sample, &limits, opts.conf_level) {
+                match distribution::output_rows(name, &y, &sample, (&rep, nrep), &limits, opts.conf_level) {
                     Ok(rows) => {
                         let used = rows.first().map_or(0, |r| r.n_used);
                         let n = sample.len() as u64;

@@ -14,8 +14,11 @@
 //!
 //! On scrambled Sobol' points (the rows of a Saltelli or PCE design) the values are not
 //! independent: for smooth outputs the errors are smaller than for Monte Carlo, so these
-//! intervals are conservative (wider than needed); for indicator-like statistics (quantiles,
-//! exceedances) the gain is smaller but the intervals are not too narrow in our measurements.
+//! intervals are conservative: on Ishigami with 1024 points of one scrambled sequence they cover
+//! 100 % of 100 seeds and are 2-43x the actual error (`examples/distribution_coverage.rs`).
+//! That is why a Saltelli dataset (R ≥ 2 independently scrambled replicates) uses
+//! [`distribution_replicated`]: the same point estimates, intervals from the spread of the R
+//! replicate estimates, which cover at their level on QMC points.
 //! Nothing here is valid for Morris or local designs, whose points are not a sample.
 //!
 //! Non-finite values (failed runs) are left out; `n_used` counts the rest.
@@ -219,6 +222,78 @@ pub fn distribution(output: &str, y: &[f64], conf: f64, limits: &[(f64, ExceedSi
         let k = x.iter().filter(|&&v| exceeds(v, t, side)).count();
         let (lo, hi) = clopper_pearson(k, n, conf);
         out.push(DistStat { statistic: "p_exceed", threshold: t, side: Some(side), value: k as f64 / n as f64, conf_low: lo, conf_high: hi, n_used: n as u64 });
+    }
+    Ok(out)
+}
+
+/// The expected number of a replicate's points beyond a quantile below which
+/// [`distribution_replicated`] keeps the order-statistic interval.
+pub const MIN_TAIL_POINTS: f64 = 5.0;
+
+/// The distribution of `output` over a sample made of `replicates` independent randomized-QMC
+/// replicates (`replicate[i]` ∈ 0..R the replicate of value `i`): the point estimates are those
+/// of [`distribution`] on all finite values; the interval of `mean`, `sd`, every quantile and
+/// every `p_exceed` is value ± t_{R−1}((1 + conf)/2) · s/√R, s the standard deviation of the R
+/// replicate estimates of the same statistic (each on its replicate's finite values), as for the
+/// Sobol' indices. Points of one scrambled Sobol' sequence are not independent, so the
+/// independent-draw intervals of [`distribution`] overstate their error several times (measured:
+/// `examples/distribution_coverage.rs`); independent replicates do not.
+///
+/// Fallbacks, to the independent-draw interval of [`distribution`] (conservative on QMC
+/// points): fewer than 2 replicates, a replicate with fewer than 2 finite values, a quantile
+/// q_p with fewer than [`MIN_TAIL_POINTS`] of a replicate's points beyond it (min(p, 1 − p) · m
+/// < 5, m the smallest replicate: a replicate's q01 from 128 points interpolates its two lowest
+/// values, and their spread covered only 87 % of 100 seeds), and a `p_exceed` with no exceedance or no non-exceedance in some replicate (a spread of counts
+/// that are mostly zero says nothing: Clopper–Pearson on the pooled count bounds a rare event).
+/// Probability bounds are clipped to [0, 1]; `min` and `max` keep no interval.
+pub fn distribution_replicated(
+    output: &str,
+    y: &[f64],
+    replicate: &[usize],
+    replicates: usize,
+    conf: f64,
+    limits: &[(f64, ExceedSide)],
+) -> Result<Vec<DistStat>, SensitivityError> {
+    let mut out = distribution(output, y, conf, limits)?;
+    if replicates < 2 || replicate.len() != y.len() {
+        return Ok(out);
+    }
+    let mut groups: Vec<Vec<f64>> = vec![Vec::new(); replicates];
+    for (&v, &r) in y.iter().zip(replicate) {
+        if v.is_finite() && r < replicates {
+            groups[r].push(v);
+        }
+    }
+    if groups.iter().any(|g| g.len() < 2) {
+        return Ok(out);
+    }
+    let per: Vec<Vec<DistStat>> = groups.iter().map(|g| distribution(output, g, conf, limits)).collect::<Result<_, _>>()?;
+    let rf = replicates as f64;
+    let min_len = groups.iter().map(Vec::len).min().unwrap_or(0) as f64;
+    let t = StudentsT::new(0.0, 1.0, rf - 1.0).expect("df > 0").inverse_cdf(0.5 + conf / 2.0);
+    for (i, st) in out.iter_mut().enumerate() {
+        if st.statistic == "min" || st.statistic == "max" {
+            continue;
+        }
+        let vals: Vec<f64> = per.iter().map(|p| p[i].value).collect();
+        if st.statistic == "p_exceed" && vals.iter().any(|&p| p == 0.0 || p == 1.0) {
+            continue;
+        }
+        if let Some(&(_, p)) = QUANTILES.iter().find(|(name, _)| *name == st.statistic) {
+            if p.min(1.0 - p) * min_len < MIN_TAIL_POINTS {
+                continue;
+            }
+        }
+        let m = vals.iter().sum::<f64>() / rf;
+        let s = (vals.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (rf - 1.0)).sqrt();
+        let h = t * s / rf.sqrt();
+        let (mut lo, mut hi) = (st.value - h, st.value + h);
+        if st.statistic == "p_exceed" {
+            lo = lo.max(0.0);
+            hi = hi.min(1.0);
+        }
+        st.conf_low = lo;
+        st.conf_high = hi;
     }
     Ok(out)
 }

@@ -5,7 +5,8 @@
 mod common;
 
 use common::{run, text, write_spec};
-use hydrosweep::sensitivity::distribution::{distribution, ExceedSide};
+use hydrosweep::sensitivity::distribution::{distribution, distribution_replicated, ExceedSide};
+use hydrosweep::sensitivity::{SobolDesign, SobolSequence};
 use serde_json::Value;
 use std::f64::consts::PI;
 
@@ -75,6 +76,93 @@ fn intervals_cover_at_their_nominal_level_on_independent_points() {
         eprintln!("{} {:?} {}: coverage {cov}", st.statistic, st.side, st.threshold);
         assert!((0.90..=0.99).contains(&cov), "{} {:?}: coverage {cov}", st.statistic, st.side);
     }
+}
+
+/// What `analyze` does on a Saltelli dataset: the A rows of N = 1024 base points in R = 8
+/// replicates, intervals from the replicate spread. Over 100 seeds the statistics with a
+/// replicate interval cover the brute-force values in 90-98 % pooled (binomial sd of 900
+/// intervals ≈ 0.7 %, correlated within a seed), each at least 85 % (sd 2.2 %). On one scrambled
+/// sequence of the same 1024 points the independent-draw intervals cover every seed and the
+/// mean's is far wider than its error: the defect the replicates fix. Full figures (200 seeds,
+/// N = 8192): `cargo run --release --example distribution_coverage`.
+#[test]
+fn replicate_intervals_cover_at_their_nominal_level_on_sobol_points() {
+    let mut r = Rng(0xDEAD_BEEF);
+    let big: Vec<f64> = (0..2_000_000).map(|_| r.ishigami()).collect();
+    let truth = distribution("y", &big, 0.95, &LIMITS).unwrap();
+    drop(big);
+    let var = 49.0 / 8.0 + 0.1 * PI.powi(4) / 5.0 + 0.01 * PI.powi(8) / 18.0 + 0.5;
+    let reference = |st: &str, i: usize| match st {
+        "mean" => 3.5,
+        "sd" => var.sqrt(),
+        _ => truth[i].value,
+    };
+    let (n, seeds) = (1024u64, 100u64);
+    // Replicated statistics: mean, sd, q05 … q95 (q01 and q99 have 1.3 expected points of a
+    // 128-point replicate beyond them: order-statistic fallback), both exceedances.
+    let replicated = ["mean", "sd", "q05", "q25", "q50", "q75", "q95", "p_exceed"];
+    let mut hits = vec![0u32; truth.len()];
+    let (mut err_mean, mut hw_mean) = (0.0, 0.0);
+    let mut single_hits = vec![0u32; truth.len()];
+    let (mut single_err, mut single_hw) = (0.0, 0.0);
+    for s in 0..seeds {
+        let des = SobolDesign::with_replicates(3, n, false, 500 + s, 8).unwrap();
+        let step = des.layout().step() as u64;
+        let mut u = [0.0; 3];
+        let y: Vec<f64> = (0..n)
+            .map(|j| {
+                des.row_into(j * step, &mut u).unwrap();
+                ishigami(&u)
+            })
+            .collect();
+        let rep: Vec<usize> = (0..n as usize).map(|j| des.layout().replicate(j)).collect();
+        let d = distribution_replicated("y", &y, &rep, 8, 0.95, &LIMITS).unwrap();
+        let plain = distribution("y", &y, 0.95, &LIMITS).unwrap();
+        for (i, st) in d.iter().enumerate() {
+            let t = reference(st.statistic, i);
+            assert_eq!(st.value, plain[i].value, "the same point estimates");
+            if st.conf_low <= t && t <= st.conf_high {
+                hits[i] += 1;
+            }
+        }
+        err_mean += (d[0].value - 3.5f64).powi(2);
+        hw_mean += (d[0].conf_high - d[0].conf_low) / 2.0;
+        let seq = SobolSequence::new(3, 500 + s).unwrap();
+        let y1: Vec<f64> = (0..n)
+            .map(|i| {
+                seq.point(i, &mut u);
+                ishigami(&u)
+            })
+            .collect();
+        let one = distribution("y", &y1, 0.95, &LIMITS).unwrap();
+        for (i, st) in one.iter().enumerate() {
+            let t = reference(st.statistic, i);
+            if !(st.conf_low > t) && !(t > st.conf_high) {
+                single_hits[i] += 1;
+            }
+        }
+        single_err += (one[0].value - 3.5f64).powi(2);
+        single_hw += (one[0].conf_high - one[0].conf_low) / 2.0;
+    }
+    let (mut pooled, mut count) = (0u32, 0u32);
+    for (i, st) in truth.iter().enumerate() {
+        if !replicated.contains(&st.statistic) {
+            continue;
+        }
+        let cov = hits[i] as f64 / seeds as f64;
+        eprintln!("{} {:?}: replicate coverage {cov}", st.statistic, st.side);
+        assert!(cov >= 0.85, "{} {:?}: coverage {cov}", st.statistic, st.side);
+        pooled += hits[i];
+        count += seeds as u32;
+    }
+    let pooled = pooled as f64 / count as f64;
+    let ratio = hw_mean / seeds as f64 / (1.96 * (err_mean / seeds as f64).sqrt());
+    let single_ratio = single_hw / seeds as f64 / (1.96 * (single_err / seeds as f64).sqrt());
+    eprintln!("pooled {pooled:.3}; mean half-width / 1.96 rmse: replicates {ratio:.2}, one sequence {single_ratio:.2}");
+    assert!((0.90..=0.98).contains(&pooled), "pooled coverage {pooled}");
+    assert!((0.7..=1.5).contains(&ratio), "replicate width ratio {ratio}");
+    assert!(single_ratio > 5.0, "one sequence: the independent-draw interval of the mean is {single_ratio}x its error");
+    assert!(single_hits[0] as u64 == seeds, "and covers every seed");
 }
 
 /// `[criteria] y = { max = 10 }` on an Ishigami PCE dataset: P[y > 10] in

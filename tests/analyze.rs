@@ -315,6 +315,8 @@ fn failed_runs_do_not_bias_outputs_that_exist() {
             let (a, b) = (index(&vf, out, "S1", fac, None), index(&vo, out, "S1", fac, None));
             let (lo, hi) = (f(&b["conf_low"]), f(&b["conf_high"]));
             assert!(lo <= f(&a["value"]) && f(&a["value"]) <= hi, "{out} S1 {fac}: {} outside [{lo}, {hi}]", a["value"]);
+            // The linear columns do not depend on the transient: the same rows, the same numbers.
+            assert_eq!(a["value"], b["value"], "{out} S1 {fac}");
         }
     }
     let xa = vf["outputs"].as_array().unwrap().iter().find(|o| o["output"] == "x_amplitude").unwrap();

@@ -14,7 +14,12 @@ per output:
 - `morris_<output>.png`: the Morris mu*-sigma plane, one labelled point per factor, with the
   lines sigma / mu* = 0.1 and 1 (linear / monotonic / non-linear or interacting);
 - `local_<output>.png`: the elasticities, ranked by magnitude (and the exact derivative's
-  elasticity where there is one).
+  elasticity where there is one);
+- `pce_<output>.png` (and `pce_s2_<output>.png`): the PCE indices (`method = "pce"`), bars without
+  intervals;
+- `dist_<output>.png` (with DIR/sensitivity/distribution.parquet): the empirical CDF of the
+  output on the sample rows (the A rows), the quantiles with their intervals, and each
+  `[criteria]` limit as a dashed line labelled with its exceedance probability and interval.
 
 Outputs that were constant over their used rows (listed in the file's
 `hydrosweep.constant_outputs` metadata, e.g. the eig3 columns) have no variance to apportion:
@@ -59,7 +64,8 @@ def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name)
 
 
-def plot_sobol(df, output: str, out: Path) -> list[Path]:
+def plot_sobol(df, output: str, out: Path, prefix: str = "sobol") -> list[Path]:
+    """S1/ST bars (and the S2 map); `prefix` "pce" for the PCE indices (no intervals)."""
     files = []
     s1 = df[(df["index"] == "S1")].set_index("factor")
     st = df[(df["index"] == "ST")].set_index("factor")
@@ -77,10 +83,11 @@ def plot_sobol(df, output: str, out: Path) -> list[Path]:
     ax.axhline(0, color="k", lw=0.6)
     ax.set_ylabel("Sobol' index")
     n_used = int(s1["n_used"].iloc[0]) if len(s1) else 0
-    ax.set_title(f"{output}: first-order and total indices (N used = {n_used})")
+    what = "PCE" if prefix == "pce" else "Saltelli"
+    ax.set_title(f"{output}: first-order and total indices ({what}, N used = {n_used})")
     ax.legend()
     fig.tight_layout()
-    p = out / f"sobol_{_safe(output)}.png"
+    p = out / f"{prefix}_{_safe(output)}.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)
     files.append(p)
@@ -106,7 +113,7 @@ def plot_sobol(df, output: str, out: Path) -> list[Path]:
         fig.colorbar(im, ax=ax, label="S2")
         ax.set_title(f"{output}: second-order indices")
         fig.tight_layout()
-        p = out / f"s2_{_safe(output)}.png"
+        p = out / (f"s2_{_safe(output)}.png" if prefix == "sobol" else f"{prefix}_s2_{_safe(output)}.png")
         fig.savefig(p, dpi=110)
         plt.close(fig)
         files.append(p)
@@ -209,19 +216,69 @@ def make_plots(dataset: Path, out: Path, outputs: list[str] | None = None) -> li
         if skipped:
             print(f"not plotted (constant, no variance to apportion): {', '.join(skipped)}", file=sys.stderr)
         names = [o for o in names if o not in constant]
+    dist = _read(sens / "distribution.parquet") if (sens / "distribution.parquet").is_file() else None
     files: list[Path] = []
     for o in names:
-        d = df[df["output"] == o]
-        method = d["method"].iloc[0]
-        if method == "sobol":
-            files += plot_sobol(d, o, out)
-            if conv is not None:
-                files += plot_convergence(conv, o, out)
-        elif method == "morris":
-            files += plot_morris(d, o, out)
-        else:
-            files += plot_local(d, o, out)
+        for method in dict.fromkeys(df.loc[df["output"] == o, "method"]):
+            d = df[(df["output"] == o) & (df["method"] == method)]
+            if method == "sobol":
+                files += plot_sobol(d, o, out)
+                if conv is not None:
+                    files += plot_convergence(conv, o, out)
+            elif method == "pce":
+                files += plot_sobol(d, o, out, prefix="pce")
+            elif method == "morris":
+                files += plot_morris(d, o, out)
+            else:
+                files += plot_local(d, o, out)
+        if dist is not None and (dist["output"] == o).any():
+            files += plot_distribution(dataset, dist[dist["output"] == o], o, out)
     return files
+
+
+def sample_values(dataset: Path, output: str) -> np.ndarray:
+    """The output's finite values on the sample rows (`sa_matrix` = A: one per Saltelli base
+    point, every run of a PCE design), the rows `distribution.parquet` describes."""
+    parts = sorted((dataset / "runs").glob("part-*.parquet"))
+    t = pq.read_table([str(p) for p in parts], columns=["sa_matrix", output]) if len(parts) > 1 else pq.read_table(parts[0], columns=["sa_matrix", output])
+    m = np.asarray(t.column("sa_matrix").to_pylist(), dtype=object)
+    y = np.asarray(t.column(output).to_numpy(zero_copy_only=False), dtype=float)
+    y = y[m == "A"]
+    return y[np.isfinite(y)]
+
+
+def plot_distribution(dataset: Path, dist, output: str, out: Path) -> list[Path]:
+    """`dist_<output>.png`: the empirical CDF of the sample, the quantiles with their intervals
+    (horizontal bars) and every [criteria] limit as a vertical line labelled with P[exceed]."""
+    y = np.sort(sample_values(dataset, output))
+    if len(y) == 0:
+        return []
+    fig, ax = plt.subplots(figsize=(6.0, 3.8))
+    ax.step(y, np.arange(1, len(y) + 1) / len(y), where="post", color="tab:blue", lw=1.2, label=f"ECDF ({len(y)} points)")
+    q = dist[dist["statistic"].astype(str).str.match(r"^q\d\d$")]
+    for _, r in q.iterrows():
+        p = int(str(r["statistic"])[1:]) / 100.0
+        lo, hi = float(r["conf_low"]), float(r["conf_high"])
+        lo = lo if np.isfinite(lo) else float(r["value"])
+        hi = hi if np.isfinite(hi) else float(r["value"])
+        ax.errorbar([float(r["value"])], [p], xerr=[[float(r["value"]) - lo], [hi - float(r["value"])]], fmt="o", ms=3,
+                    color="k", capsize=2, lw=0.8)
+    lim = dist[dist["statistic"].astype(str) == "p_exceed"]
+    for _, r in lim.iterrows():
+        op = ">" if r["side"] == "above" else "<"
+        ax.axvline(float(r["threshold"]), color="tab:red", ls="--", lw=1.0)
+        ax.text(float(r["threshold"]), 0.5 if op == ">" else 0.1, f" P[{op} {r['threshold']:.4g}] = {r['value']:.3g}\n [{r['conf_low']:.3g}, {r['conf_high']:.3g}]",
+                color="tab:red", fontsize=8, va="bottom")
+    ax.set_xlabel(output)
+    ax.set_ylabel("P[output <= x]")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(f"{output}: distribution over the sample (quantiles with their intervals)")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    p = out / f"dist_{_safe(output)}.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return [p]
 
 
 def main(argv: list[str] | None = None) -> int:

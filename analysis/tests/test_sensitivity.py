@@ -272,7 +272,7 @@ def test_plots(sobol_ds, morris_ds, local_ds, tmp_path):
     _run(cmd + [str(morris_ds), "--out", str(out), "--outputs", "x_stop"])
     _run(cmd + [str(local_ds), "--out", str(out), "--outputs", "k_hyd"])
     expected = ["sobol_x_stop.png", "s2_x_stop.png", "convergence_x_stop.png", "sobol_k_hyd.png", "morris_x_stop.png",
-                "local_k_hyd.png"]
+                "local_k_hyd.png", "dist_x_stop.png", "dist_k_hyd.png"]
     for name in expected:
         _nontrivial_png(out / name)
     bad = subprocess.run(cmd + [str(sobol_ds), "--out", str(out), "--outputs", "nope"], capture_output=True, text=True)
@@ -326,3 +326,28 @@ def test_sobol_groups_equal_salib(tmp_path_factory):
     # And the analytic group index: S1 of {x1, x3} = 1 - S1(x2) = 0.5576 within the interval.
     r = df[(df["index"] == "S1") & (df["factor"] == "x13")]
     assert abs(r["value"].item() - 0.5576) <= r["conf"].item() + 1e-3
+
+
+def test_distribution_equals_numpy_on_the_sample_rows(sobol_ds):
+    """distribution.parquet's point estimates are numpy's on the A rows the plot draws: mean,
+    sd (ddof = 1), every quantile (type 7, numpy's default), min, max; n_used = the finite rows."""
+    sys.path.insert(0, str(ANALYSIS))
+    import sensitivity_plots
+
+    dist = pq.read_table(sobol_ds / "sensitivity" / "distribution.parquet").to_pandas()
+    checked = 0
+    for output in ("k_hyd", "x_stop", "f_d_lin"):
+        y = sensitivity_plots.sample_values(sobol_ds, output)
+        d = dist[dist["output"].astype(str) == output].set_index("statistic")
+        assert int(d.loc["mean", "n_used"]) == len(y) > 0, output
+        want = {"mean": y.mean(), "sd": y.std(ddof=1), "min": y.min(), "max": y.max()}
+        for q in (1, 5, 25, 50, 75, 95, 99):
+            want[f"q{q:02d}"] = np.quantile(y, q / 100.0)
+        for stat, v in want.items():
+            got = float(d.loc[stat, "value"])
+            assert abs(got - v) <= 1e-12 * max(1.0, abs(v)), (output, stat, got, v)
+            if stat in ("mean", "sd", "q25", "q50", "q75"):
+                lo, hi = float(d.loc[stat, "conf_low"]), float(d.loc[stat, "conf_high"])
+                assert lo <= got <= hi, (output, stat, lo, got, hi)
+        checked += 1
+    assert checked == 3

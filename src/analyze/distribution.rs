@@ -50,13 +50,14 @@ pub struct DistRow {
 
 /// The sample's randomized-QMC replicates: the replicate of each run of [`sample_runs`] and
 /// their number R (a Saltelli design's A row of base point j belongs to replicate j mod R;
-/// a PCE design is one scrambled sequence, R = 1).
+/// a PCE design's run j to replicate j mod R).
 pub fn sample_replicates(sens: &SensitivityDesign, runs: &[u64]) -> (Vec<usize>, usize) {
     match sens.design() {
         SaDesign::Sobol(s) if s.replicates() > 1 => {
             let layout = s.layout();
             (runs.iter().map(|&id| layout.replicate(sens.meta(id).sample as usize)).collect(), layout.replicates)
         }
+        SaDesign::Pce(p) if p.replicates() > 1 => (runs.iter().map(|&id| p.replicate(id)).collect(), p.replicates() as usize),
         _ => (vec![0; runs.len()], 1),
     }
 }

@@ -5,28 +5,52 @@
 //! sample of the factor distributions (so `analyze` uses all of them for the output's
 //! distribution) and the regression points of the polynomial chaos expansion.
 //!
-//! Prefix-stable: the sequence does not depend on `n`.
+//! With R = `replicates` (default 8, as for Sobol'), run j is point ⌊j/R⌋ of replicate j mod R,
+//! replicate r scrambled with [`replicate_seed`]`(seed, r)` (r = 0: `seed` itself): R
+//! independent randomized-QMC samples, whose spread gives the distribution's intervals.
+//!
+//! Prefix-stable: the sequences do not depend on `n`, so the runs of n points are the first n
+//! runs of any larger n with the same seed and R.
 
-use crate::sensitivity::{Matrix, RowMeta, SensitivityError, SobolSequence};
+use crate::sensitivity::{replicate_seed, Matrix, RowMeta, SensitivityError, SobolSequence};
 
-/// `n` scrambled Sobol' points in (0, 1)^D.
+/// `n` scrambled Sobol' points in (0, 1)^D, interleaved over R replicates.
 #[derive(Debug, Clone)]
 pub struct PceSample {
     n: u64,
     seed: u64,
-    seq: SobolSequence,
+    seqs: Vec<SobolSequence>,
 }
 
 impl PceSample {
     /// `n ≥ 1` points for `d` factors.
     pub fn new(d: usize, n: u64, seed: u64) -> Result<Self, SensitivityError> {
+        Self::with_replicates(d, n, seed, 1)
+    }
+
+    /// `n` points over `replicates` independently scrambled sequences (a power of two ≤ n).
+    pub fn with_replicates(d: usize, n: u64, seed: u64, replicates: u64) -> Result<Self, SensitivityError> {
+        if !replicates.is_power_of_two() || replicates > n.max(1) {
+            return Err(SensitivityError::InvalidDesign { reason: format!("PCE replicates = {replicates} must be a power of two no larger than n = {n}") });
+        }
         if d == 0 {
             return Err(SensitivityError::InvalidDesign { reason: "no factors".into() });
         }
         if n == 0 {
             return Err(SensitivityError::InvalidDesign { reason: "n = 0 points".into() });
         }
-        Ok(PceSample { n, seed, seq: SobolSequence::new(d, seed)? })
+        let seqs = (0..replicates).map(|r| SobolSequence::new(d, replicate_seed(seed, r))).collect::<Result<Vec<_>, _>>()?;
+        Ok(PceSample { n, seed, seqs })
+    }
+
+    /// Replicates R.
+    pub fn replicates(&self) -> u64 {
+        self.seqs.len() as u64
+    }
+
+    /// The replicate of run `id`: `id mod R`.
+    pub fn replicate(&self, id: u64) -> usize {
+        (id % self.replicates()) as usize
     }
 
     /// Points (= runs).
@@ -46,13 +70,14 @@ impl PceSample {
 
     /// Factors D.
     pub fn dims(&self) -> usize {
-        self.seq.dims()
+        self.seqs[0].dims()
     }
 
     /// The unit-cube point of run `id` into `out[..D]`.
     pub fn row_into(&self, id: u64, out: &mut [f64]) -> Result<RowMeta, SensitivityError> {
         let meta = self.meta(id)?;
-        self.seq.point(id, out);
+        let r = self.replicates();
+        self.seqs[(id % r) as usize].point(id / r, out);
         Ok(meta)
     }
 

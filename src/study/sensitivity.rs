@@ -63,7 +63,7 @@ impl SensitivityDesign {
                 })
             }
             SaMethod::Morris { r, levels, seed } => SaDesign::Morris(MorrisDesign::new(d, *r, *levels, *seed).map_err(|e| at(e.to_string()))?),
-            SaMethod::Pce { n, seed } => SaDesign::Pce(PceSample::new(d, *n, *seed).map_err(|e| at(e.to_string()))?),
+            SaMethod::Pce { n, seed, replicates } => SaDesign::Pce(PceSample::with_replicates(d, *n, *seed, *replicates).map_err(|e| at(e.to_string()))?),
             SaMethod::Local { factors, step } => {
                 // The point is [base] over the model defaults, resolved.
                 let case = base.resolve(&spec.oils).map_err(|e| at(format!("the local point ([base] over the defaults) is not a valid case: {e}")))?;
@@ -293,7 +293,7 @@ impl Design for SensitivityDesign {
                 m.seed()
             ),
             SaDesign::Local(l) => writeln!(out, "runs: {} (sensitivity: local, relative step {})", thousands(total), l.step()),
-            SaDesign::Pce(p) => writeln!(out, "runs: {} (sensitivity: pce, n = {} scrambled Sobol' points, seed {})", thousands(total), p.len(), p.seed()),
+            SaDesign::Pce(p) => writeln!(out, "runs: {} (sensitivity: pce, n = {} scrambled Sobol' points, seed {}, {} replicates)", thousands(total), p.len(), p.seed(), p.replicates()),
         };
         let _ = writeln!(out, "model: {}", self.model.as_str());
         if spec.base.is_empty() {

@@ -349,6 +349,8 @@ pub enum SaMethod {
         n: u64,
         /// Seed of the scrambling.
         seed: u64,
+        /// Independently scrambled replicates R (run j: point ⌊j/R⌋ of replicate j mod R).
+        replicates: u64,
     },
     /// One-at-a-time central differences around `[base]`.
     Local {
@@ -467,6 +469,7 @@ impl Spec {
             let method = match (&sa.method, without_n) {
                 (SaMethod::Sobol { second_order, seed, replicates, .. }, true) => format!("Sobol {{ second_order: {second_order}, seed: {seed}{} }}", reps(*replicates)),
                 (SaMethod::Sobol { n, second_order, seed, replicates }, false) => format!("Sobol {{ n: {n}, second_order: {second_order}, seed: {seed}{} }}", reps(*replicates)),
+                (SaMethod::Pce { n, seed, replicates }, _) => format!("Pce {{ n: {n}, seed: {seed}{} }}", reps(*replicates)),
                 (m, _) => format!("{m:?}"),
             };
             let _ = writeln!(c, "sensitivity {method}");

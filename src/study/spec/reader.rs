@@ -766,7 +766,7 @@ impl<'t> Parser<'t> {
             "sobol" => &["method", "n", "second_order", "seed", "replicates", "groups"],
             "morris" => &["method", "r", "levels", "seed"],
             "local" => &["method", "factors", "step"],
-            "pce" => &["method", "n", "seed"],
+            "pce" => &["method", "n", "seed", "replicates"],
             other => {
                 let hint = suggest(other, METHODS.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
                 return Err(self.err_at(mv.span().start, "sensitivity.method".to_string(), format!("unknown method {other:?}{hint}; allowed: {}", METHODS.join(", "))));
@@ -834,7 +834,17 @@ impl<'t> Parser<'t> {
                     return Err(self.err_at(header, "sensitivity.n".to_string(), "missing: the number of points of the PCE experimental design (e.g. n = 256)"));
                 };
                 let n = self.uint("sensitivity.n", nv, 8, 1 << 30)?;
-                SaMethod::Pce { n, seed }
+                let replicates = match get("replicates") {
+                    Some((_, v)) => {
+                        let r = self.uint("sensitivity.replicates", v, 1, 1 << 30)?;
+                        if !r.is_power_of_two() || r > n {
+                            return Err(self.err_at(v.span().start, "sensitivity.replicates".to_string(), format!("{r} is outside the allowed range: a power of 2 from 1 to n = {n} (run j is point j / replicates of replicate j mod replicates)")));
+                        }
+                        r
+                    }
+                    None => DEFAULT_REPLICATES,
+                };
+                SaMethod::Pce { n, seed, replicates }
             }
             _ => {
                 let Some((_, fv)) = get("factors") else {

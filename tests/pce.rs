@@ -181,6 +181,8 @@ fn pce_spec_errors() {
         ("seed = 1\n", "sensitivity.n"),
         ("n = 64\nsecond_order = true\n", "second_order"),
         ("n = 4\n", "[8, 1073741824]"),
+        ("n = 64\nreplicates = 3\n", "sensitivity.replicates"),
+        ("n = 64\nreplicates = 128\n", "a power of 2 from 1 to n = 64"),
     ] {
         let spec = write_spec(tmp.path(), "p.toml", &format!("{head}{body}{factors}"));
         let o = run(&["plan", spec.to_str().unwrap()]);

@@ -111,4 +111,32 @@ mod tests {
         assert!(cells.iter().all(|&c| c == 1), "{cells:?}");
         assert!(s.row_into(64, &mut a).is_err());
     }
+
+    #[test]
+    fn replicates_interleave_independent_nets_and_stay_prefix_stable() {
+        let (n, r) = (200u64, 8u64);
+        let s = PceSample::with_replicates(2, n, 5, r).unwrap();
+        let small = PceSample::with_replicates(2, 64, 5, r).unwrap();
+        let seqs: Vec<SobolSequence> = (0..r).map(|k| SobolSequence::new(2, replicate_seed(5, k)).unwrap()).collect();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        // Per replicate, its first 16 points (runs k, k + 8, ..., k + 120) are a (0, 4, 2)-net.
+        let mut cells = vec![[0u32; 16]; r as usize];
+        for id in 0..n {
+            s.row_into(id, &mut a).unwrap();
+            seqs[(id % r) as usize].point(id / r, &mut b);
+            assert_eq!(a, b, "run {id}");
+            assert_eq!(s.replicate(id), (id % r) as usize);
+            if id < 64 {
+                small.row_into(id, &mut b).unwrap();
+                assert_eq!(a, b, "the 64-point design is the prefix of the 200-point one");
+            }
+            if id < 16 * r {
+                cells[(id % r) as usize][(a[0] * 4.0) as usize * 4 + (a[1] * 4.0) as usize] += 1;
+            }
+        }
+        assert!(cells.iter().all(|c| c.iter().all(|&k| k == 1)), "{cells:?}");
+        // Replicate 0 is the spec's seed itself: R = 1 is the single sequence.
+        assert_eq!(replicate_seed(5, 0), 5);
+        assert!(PceSample::with_replicates(2, 64, 5, 3).is_err() && PceSample::with_replicates(2, 4, 5, 8).is_err());
+    }
 }

@@ -5,7 +5,7 @@
 //! interval covers the reference and the mean half-width over 1.96 x RMSE, for independent
 //! uniform points (the independent-draw intervals), for one scrambled Sobol' sequence (a PCE
 //! design; the same intervals) and for the A rows of a Saltelli design with R = 8 replicates
-//! (the replicate intervals `analyze` uses there).
+//! and for a `method = "pce"` design with R = 8 (the replicate intervals `analyze` uses there).
 use hydrosweep::sensitivity::distribution::{distribution, distribution_replicated, ExceedSide};
 use hydrosweep::sensitivity::{SobolDesign, SobolSequence};
 use std::f64::consts::PI;
@@ -48,7 +48,7 @@ fn main() {
             _ => truth[i].value,
         }
     };
-    for (label, mode) in [("independent uniform points", 0), ("one scrambled Sobol' sequence", 1), ("Saltelli A rows, R = 8 replicates", 2)] {
+    for (label, mode) in [("independent uniform points", 0), ("one scrambled Sobol' sequence", 1), ("Saltelli A rows, R = 8 replicates", 2), ("PCE design, R = 8 replicates", 3)] {
         let mut hits = vec![0u32; truth.len()];
         let mut width = vec![0.0; truth.len()];
         let mut sq = vec![0.0; truth.len()];
@@ -67,6 +67,16 @@ fn main() {
                         ishigami(&u)
                     }).collect();
                     distribution("y", &y, 0.95, &LIMITS).unwrap()
+                }
+                3 => {
+                    let des = hydrosweep::study::pce::PceSample::with_replicates(3, n as u64, 1000 + s, 8).unwrap();
+                    let mut u = [0.0; 3];
+                    let y: Vec<f64> = (0..n as u64).map(|j| {
+                        des.row_into(j, &mut u).unwrap();
+                        ishigami(&u)
+                    }).collect();
+                    let rep: Vec<usize> = (0..n as u64).map(|j| des.replicate(j)).collect();
+                    distribution_replicated("y", &y, &rep, 8, 0.95, &LIMITS).unwrap()
                 }
                 _ => {
                     let des = SobolDesign::with_replicates(3, n as u64, false, 1000 + s, 8).unwrap();

@@ -244,7 +244,8 @@ pub const MIN_TAIL_POINTS: f64 = 5.0;
 /// q_p with fewer than [`MIN_TAIL_POINTS`] of a replicate's points beyond it (min(p, 1 − p) · m
 /// < 5, m the smallest replicate: a replicate's q01 from 128 points interpolates its two lowest
 /// values, and their spread covered only 87 % of 100 seeds), and a `p_exceed` with no exceedance or no non-exceedance in some replicate (a spread of counts
-/// that are mostly zero says nothing: Clopper–Pearson on the pooled count bounds a rare event).
+/// that are mostly zero says nothing: Clopper–Pearson on the pooled count bounds a rare event),
+/// and a quantile or `p_exceed` whose R replicate estimates are all equal (no spread to scale).
 /// Probability bounds are clipped to [0, 1]; `min` and `max` keep no interval.
 pub fn distribution_replicated(
     output: &str,
@@ -286,6 +287,11 @@ pub fn distribution_replicated(
         }
         let m = vals.iter().sum::<f64>() / rf;
         let s = (vals.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (rf - 1.0)).sqrt();
+        if s == 0.0 && st.statistic != "mean" && st.statistic != "sd" {
+            // Replicates that agree exactly (equal counts, a quantile on the same value): no
+            // spread to scale, keep the independent-draw interval.
+            continue;
+        }
         let h = t * s / rf.sqrt();
         let (mut lo, mut hi) = (st.value - h, st.value + h);
         if st.statistic == "p_exceed" {
@@ -309,7 +315,9 @@ mod tests {
         // Too few points to bound q01 at n = 20.
         assert_eq!(quantile_ranks(20, 0.01, 0.95).0, None);
         // The exact coverage of the ranks is at least the nominal level.
-        for &(n, p) in &[(50usize, 0.05), (256, 0.25), (1000, 0.99)] {
+        // (n = 50 cannot bound q05 from below: P[B = 0] = 0.95^50 = 0.077 > 2.5 %.)
+        assert_eq!(quantile_ranks(50, 0.05, 0.95).0, None);
+        for &(n, p) in &[(100usize, 0.05), (256, 0.25), (1000, 0.99)] {
             let (l, u) = quantile_ranks(n, p, 0.95);
             let (l, u) = (l.unwrap(), u.unwrap());
             let cov = binom_cdf(u - 1, n, p) - binom_cdf(l - 1, n, p);
@@ -351,5 +359,62 @@ mod tests {
         let p: Vec<f64> = d.iter().filter(|r| r.statistic == "p_exceed").map(|r| r.value).collect();
         assert_eq!(p, vec![1.0 / 3.0, 1.0 / 3.0], "the threshold itself does not exceed");
         assert!(distribution("y", &[f64::NAN], 0.95, &[]).is_err());
+    }
+
+    #[test]
+    fn replicate_intervals_and_their_fallbacks() {
+        // 4 replicates of 40 values: replicate r holds r + 0.5·k/40 (k = 0..40) and one 100 in
+        // replicate 0 only (exceeding 50 is seen by one replicate: Clopper-Pearson fallback).
+        let mut y = Vec::new();
+        let mut rep = Vec::new();
+        for r in 0..4usize {
+            for k in 0..40 {
+                y.push(r as f64 + 0.5 * k as f64 / 40.0 + if r == 0 && k == 39 { 100.0 } else { 0.0 });
+                rep.push(r);
+            }
+        }
+        let limits = [(50.0, ExceedSide::Above), (1.0, ExceedSide::Above)];
+        let d = distribution_replicated("y", &y, &rep, 4, 0.95, &limits).unwrap();
+        let plain = distribution("y", &y, 0.95, &limits).unwrap();
+        for (a, b) in d.iter().zip(&plain) {
+            assert_eq!(a.value, b.value, "{}: the same point estimate", a.statistic);
+        }
+        // mean: value ± t_3 · s/2, s the sd of the 4 replicate means.
+        let means: Vec<f64> = (0..4).map(|r| y[r * 40..(r + 1) * 40].iter().sum::<f64>() / 40.0).collect();
+        let m = means.iter().sum::<f64>() / 4.0;
+        let s = (means.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / 3.0).sqrt();
+        let h = 3.182446305284263 * s / 2.0;
+        assert!((d[0].conf_high - d[0].value - h).abs() < 1e-12 && (d[0].value - d[0].conf_low - h).abs() < 1e-12, "{:?}", d[0]);
+        let find = |st: &str, t: f64| d.iter().position(|x| x.statistic == st && (st != "p_exceed" || x.threshold == t)).unwrap();
+        // q05: 0.05 · 40 = 2 < 5 points beyond it: the order-statistic interval is kept.
+        let q05 = find("q05", 0.0);
+        assert_eq!((d[q05].conf_low, d[q05].conf_high), (plain[q05].conf_low, plain[q05].conf_high));
+        // q50 is replicated: symmetric around the estimate.
+        let q50 = find("q50", 0.0);
+        assert!((d[q50].conf_high - d[q50].value - (d[q50].value - d[q50].conf_low)).abs() < 1e-12);
+        assert_ne!(d[q50].conf_low, plain[q50].conf_low);
+        // P[y > 50]: replicates 1-3 see none: Clopper-Pearson on the pooled count.
+        let p50 = find("p_exceed", 50.0);
+        assert_eq!((d[p50].conf_low, d[p50].conf_high), (plain[p50].conf_low, plain[p50].conf_high));
+        // P[y > 1]: 1/40, 39/40, 1, 1 by replicate: replicates 2 and 3 never pass, the fallback too.
+        let p1 = find("p_exceed", 1.0);
+        assert_eq!((d[p1].conf_low, d[p1].conf_high), (plain[p1].conf_low, plain[p1].conf_high));
+        // Overlapping replicates (r holds (k + r/4)/40, its r lowest moved up by 0.5): 19, 21, 22
+        // and 23 of 40 above 0.5: replicated, symmetric around k/n, inside [0, 1], not
+        // Clopper-Pearson; with equal counts (no spread) the fallback.
+        let y2: Vec<f64> = (0..4).flat_map(|r| (0..40).map(move |k| (k as f64 + r as f64 / 4.0) / 40.0 + if k < r { 0.5 } else { 0.0 })).collect();
+        let lim2 = [(0.5, ExceedSide::Above)];
+        let d2 = distribution_replicated("y", &y2, &rep, 4, 0.95, &lim2).unwrap();
+        let cp = distribution("y", &y2, 0.95, &lim2).unwrap();
+        let (p, c) = (d2.last().unwrap(), cp.last().unwrap());
+        assert!(p.conf_low >= 0.0 && p.conf_high <= 1.0 && p.conf_low < p.value && p.value < p.conf_high, "{p:?}");
+        assert!((p.conf_high - p.value - (p.value - p.conf_low)).abs() < 1e-12 && p.conf_low != c.conf_low, "{p:?} {c:?}");
+        let y3: Vec<f64> = (0..4).flat_map(|r| (0..40).map(move |k| (k as f64 + 0.1 + r as f64 / 8.0) / 40.0)).collect();
+        let (p3, c3) = (distribution_replicated("y", &y3, &rep, 4, 0.95, &lim2).unwrap(), distribution("y", &y3, 0.95, &lim2).unwrap());
+        assert!(p3.last().unwrap().conf_high > p3.last().unwrap().value, "no zero-width interval");
+        assert_eq!(p3.last().unwrap().conf_low, c3.last().unwrap().conf_low);
+        // One replicate: the independent-draw intervals.
+        let one = distribution_replicated("y", &y, &vec![0; y.len()], 1, 0.95, &limits).unwrap();
+        assert_eq!(format!("{one:?}"), format!("{plain:?}"));
     }
 }

@@ -5,28 +5,52 @@
 //! sample of the factor distributions (so `analyze` uses all of them for the output's
 //! distribution) and the regression points of the polynomial chaos expansion.
 //!
-//! Prefix-stable: the sequence does not depend on `n`.
+//! With R = `replicates` (default 8, as for Sobol'), run j is point ⌊j/R⌋ of replicate j mod R,
+//! replicate r scrambled with [`replicate_seed`]`(seed, r)` (r = 0: `seed` itself): R
+//! independent randomized-QMC samples, whose spread gives the distribution's intervals.
+//!
+//! Prefix-stable: the sequences do not depend on `n`, so the runs of n points are the first n
+//! runs of any larger n with the same seed and R.
 
-use crate::sensitivity::{Matrix, RowMeta, SensitivityError, SobolSequence};
+use crate::sensitivity::{replicate_seed, Matrix, RowMeta, SensitivityError, SobolSequence};
 
-/// `n` scrambled Sobol' points in (0, 1)^D.
+/// `n` scrambled Sobol' points in (0, 1)^D, interleaved over R replicates.
 #[derive(Debug, Clone)]
 pub struct PceSample {
     n: u64,
     seed: u64,
-    seq: SobolSequence,
+    seqs: Vec<SobolSequence>,
 }
 
 impl PceSample {
     /// `n ≥ 1` points for `d` factors.
     pub fn new(d: usize, n: u64, seed: u64) -> Result<Self, SensitivityError> {
+        Self::with_replicates(d, n, seed, 1)
+    }
+
+    /// `n` points over `replicates` independently scrambled sequences (a power of two ≤ n).
+    pub fn with_replicates(d: usize, n: u64, seed: u64, replicates: u64) -> Result<Self, SensitivityError> {
+        if !replicates.is_power_of_two() || replicates > n.max(1) {
+            return Err(SensitivityError::InvalidDesign { reason: format!("PCE replicates = {replicates} must be a power of two no larger than n = {n}") });
+        }
         if d == 0 {
             return Err(SensitivityError::InvalidDesign { reason: "no factors".into() });
         }
         if n == 0 {
             return Err(SensitivityError::InvalidDesign { reason: "n = 0 points".into() });
         }
-        Ok(PceSample { n, seed, seq: SobolSequence::new(d, seed)? })
+        let seqs = (0..replicates).map(|r| SobolSequence::new(d, replicate_seed(seed, r))).collect::<Result<Vec<_>, _>>()?;
+        Ok(PceSample { n, seed, seqs })
+    }
+
+    /// Replicates R.
+    pub fn replicates(&self) -> u64 {
+        self.seqs.len() as u64
+    }
+
+    /// The replicate of run `id`: `id mod R`.
+    pub fn replicate(&self, id: u64) -> usize {
+        (id % self.replicates()) as usize
     }
 
     /// Points (= runs).
@@ -46,13 +70,14 @@ impl PceSample {
 
     /// Factors D.
     pub fn dims(&self) -> usize {
-        self.seq.dims()
+        self.seqs[0].dims()
     }
 
     /// The unit-cube point of run `id` into `out[..D]`.
     pub fn row_into(&self, id: u64, out: &mut [f64]) -> Result<RowMeta, SensitivityError> {
         let meta = self.meta(id)?;
-        self.seq.point(id, out);
+        let r = self.replicates();
+        self.seqs[(id % r) as usize].point(id / r, out);
         Ok(meta)
     }
 
@@ -85,5 +110,33 @@ mod tests {
         }
         assert!(cells.iter().all(|&c| c == 1), "{cells:?}");
         assert!(s.row_into(64, &mut a).is_err());
+    }
+
+    #[test]
+    fn replicates_interleave_independent_nets_and_stay_prefix_stable() {
+        let (n, r) = (200u64, 8u64);
+        let s = PceSample::with_replicates(2, n, 5, r).unwrap();
+        let small = PceSample::with_replicates(2, 64, 5, r).unwrap();
+        let seqs: Vec<SobolSequence> = (0..r).map(|k| SobolSequence::new(2, replicate_seed(5, k)).unwrap()).collect();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        // Per replicate, its first 16 points (runs k, k + 8, ..., k + 120) are a (0, 4, 2)-net.
+        let mut cells = vec![[0u32; 16]; r as usize];
+        for id in 0..n {
+            s.row_into(id, &mut a).unwrap();
+            seqs[(id % r) as usize].point(id / r, &mut b);
+            assert_eq!(a, b, "run {id}");
+            assert_eq!(s.replicate(id), (id % r) as usize);
+            if id < 64 {
+                small.row_into(id, &mut b).unwrap();
+                assert_eq!(a, b, "the 64-point design is the prefix of the 200-point one");
+            }
+            if id < 16 * r {
+                cells[(id % r) as usize][(a[0] * 4.0) as usize * 4 + (a[1] * 4.0) as usize] += 1;
+            }
+        }
+        assert!(cells.iter().all(|c| c.iter().all(|&k| k == 1)), "{cells:?}");
+        // Replicate 0 is the spec's seed itself: R = 1 is the single sequence.
+        assert_eq!(replicate_seed(5, 0), 5);
+        assert!(PceSample::with_replicates(2, 64, 5, 3).is_err() && PceSample::with_replicates(2, 4, 5, 8).is_err());
     }
 }

@@ -105,8 +105,21 @@ fn write_holder(f: &mut File, what: &str) {
     let _ = f.sync_data();
 }
 
-/// `host h, pid p, since t (what)` from a lock file's text.
+/// `host h, pid p, since t (what)` from a lock file's text. A holder writes its name just after
+/// it takes the lock: a refused writer that meets no name yet (or an earlier holder's) waits up
+/// to 2 s for it, so the refusal names the holder whenever the holder is alive to write it.
 fn describe(path: &Path) -> String {
+    for _ in 0..200 {
+        if let Some(d) = describe_once(path) {
+            return d;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    format!("a process that has not yet written its name into {}", path.display())
+}
+
+/// The holder named by the lock file now, if its text names a live one.
+fn describe_once(path: &Path) -> Option<String> {
     let mut text = String::new();
     let _ = File::open(path).and_then(|mut f| f.read_to_string(&mut text));
     let field = |k: &str| text.split_whitespace().find_map(|w| w.strip_prefix(&format!("{k}="))).map(str::to_string);
@@ -118,9 +131,9 @@ fn describe(path: &Path) -> String {
             && p.parse::<i32>().is_ok_and(|p| p > 0 && unsafe { libc::kill(p, 0) } != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH))
     };
     match (field("host"), field("pid"), field("since")) {
-        (Some(h), Some(p), Some(_)) if gone(&h, &p) => format!("a process that has not yet written its name into {}", path.display()),
-        (Some(h), Some(p), Some(s)) => format!("host {h}, pid {p}, since {s} ({})", field("what").unwrap_or_default().replace('_', " ")),
-        _ => format!("a process that has not yet written its name into {}", path.display()),
+        (Some(h), Some(p), Some(_)) if gone(&h, &p) => None,
+        (Some(h), Some(p), Some(s)) => Some(format!("host {h}, pid {p}, since {s} ({})", field("what").unwrap_or_default().replace('_', " "))),
+        _ => None,
     }
 }
 

@@ -33,18 +33,19 @@ fn cases_near_a_null_of_the_swing_meet_the_bounds() {
 
 #[test]
 fn the_same_tolerance_on_dopri5_misses_the_zeta_bound() {
-    // Why the default method is DOP853: at the default tolerances DOPRI5's numerical damping
-    // per period is of the order of the physical damping (ζ ~ 1e-5..1e-4), so zeta_sim misses
-    // its 1 % bound, while taking several times the steps. (A measured claim about the choice,
-    // not a physical law: measured 2026-12, DOPRI5 zeta error ≈ 3e-2 and ≈ 6× the steps.)
+    // Why DOPRI5 is not the default (the default is the Taylor series): at the default
+    // tolerances DOPRI5's numerical damping per period is of the order of the physical damping
+    // (ζ ~ 1e-5..1e-4), so zeta_sim misses its 1 % bound, while taking several times the
+    // default method's steps. (A measured claim about the choice, not a physical law: measured
+    // 2026-12, DOPRI5 zeta error ≈ 3e-2 and more than 3× the Taylor series' steps.)
     let cases: Vec<_> = workload_cases(None).into_iter().step_by(97).collect();
     let d = SolverSettings::default();
     let p5 = SolverSettings { method: MethodKind::Dopri5, ..d };
     let a5 = accuracy(&cases, &p5, &SolverSettings::reference(MethodKind::Dop853));
     assert!(a5.zeta_sim > 1e-2, "{a5:?}");
     let c = &cases[cases.len() / 2];
-    let (o8, o5) = (simulate(c, &d), simulate(c, &p5));
-    assert!(o5.stats.n_steps > 3 * o8.stats.n_steps, "{} vs {}", o5.stats.n_steps, o8.stats.n_steps);
+    let (ot, o5) = (simulate(c, &d), simulate(c, &p5));
+    assert!(o5.stats.n_steps > 3 * ot.stats.n_steps, "{} vs {}", o5.stats.n_steps, ot.stats.n_steps);
 }
 
 #[test]

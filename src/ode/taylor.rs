@@ -240,8 +240,9 @@ pub fn horner_d3<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
 ///   without a division), the cap is the step.
 /// - Otherwise z = max over both terms of max_i |c_{k,i}| cap^k / tol_i > 1, and a term of
 ///   order k needs h ≤ cap·z^(−1/k). Up to z = 1e3 the step is cap·z^(−1/16), four square
-///   roots, which is at most that for both k (K − 1 and K ≥ 16) and at most 9 % below it: IEEE
-///   square roots give the same bits on every machine, where `powf` may not.
+///   roots, which is at most that for both k (K − 1 = 21 and K = 22, both ≥ 16) and at most 10 %
+///   below it (z^(1/21 − 1/16) ≥ 0.90 for z ≤ 1e3): IEEE square roots give the same bits on
+///   every machine, where `powf` may not.
 /// - Beyond (far from the cap: an uncapped system, or tight tolerances), the exact
 ///   min_k (max_i |c_{k,i}|/tol_i)^(−1/k) by `powf`.
 #[inline(always)]
@@ -294,7 +295,7 @@ pub fn error_step_rows<const N: usize>(c_km1: &[f64; N], c_k: &[f64; N], tol: &[
     h1.min(h2).min(cap)
 }
 
-/// x^(K−1) by squaring (for K − 1 = 19: x^16 · x^2 · x, 6 multiplications, 4 in a chain).
+/// x^(K−1) by squaring (for K − 1 = 21: x^16 · x^4 · x, 6 multiplications).
 #[inline(always)]
 fn powi_k1(x: f64) -> f64 {
     let (mut e, mut base, mut acc) = (ORDER - 1, x, 1.0);
@@ -564,7 +565,7 @@ mod tests {
     }
 
     /// Over 100 periods at 2.5 rad per step, the amplitude and the phase are kept to 1e-9 and
-    /// the energy to 5e-9 (the truncation error θ^21/21! ≈ 4e-12 per step): a numerical
+    /// the energy to 5e-9 (the truncation error θ^23/23! ≈ 5e-14 per step): a numerical
     /// damping of ~1e-12 per period, far below anything an oscillation's measured ζ could see.
     #[test]
     fn oscillator_keeps_amplitude_and_phase() {

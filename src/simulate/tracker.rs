@@ -71,98 +71,64 @@ pub(crate) trait LaneStep {
     }
 }
 
-impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
-    #[inline(always)]
-    fn t0(&self) -> f64 {
-        self.data.t0
-    }
-    #[inline(always)]
-    fn t1(&self) -> f64 {
-        self.data.t1
-    }
-    #[inline(always)]
-    fn h(&self) -> f64 {
-        self.data.h
-    }
-    #[inline(always)]
-    fn y0(&self, i: usize) -> f64 {
-        self.data.y0[i]
-    }
-    #[inline(always)]
-    fn y1(&self, i: usize) -> f64 {
-        self.data.y1[i]
-    }
-    #[inline(always)]
-    fn f0(&self, i: usize) -> f64 {
-        self.data.f0[i]
-    }
-    #[inline(always)]
-    fn f1(&self, i: usize) -> f64 {
-        self.data.f1[i]
-    }
-    #[inline(always)]
-    fn piece(&self) -> ValvePiece {
-        *self.piece
-    }
-    #[inline(always)]
-    fn cylinder(&self) -> &Cylinder {
-        self.system()
-    }
-    #[inline(always)]
-    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        StepView::dense(self, t)
-    }
-    #[inline(always)]
-    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
-        StepView::dense_root(self, comps, g, g0, g1)
-    }
+/// The accessors every step view of the one-run path shares (the step's data, piece and system,
+/// its continuous output and root finder), written once for the Runge-Kutta and Taylor views.
+macro_rules! lane_step_accessors {
+    ($view:ident) => {
+        #[inline(always)]
+        fn t0(&self) -> f64 {
+            self.data.t0
+        }
+        #[inline(always)]
+        fn t1(&self) -> f64 {
+            self.data.t1
+        }
+        #[inline(always)]
+        fn h(&self) -> f64 {
+            self.data.h
+        }
+        #[inline(always)]
+        fn y0(&self, i: usize) -> f64 {
+            self.data.y0[i]
+        }
+        #[inline(always)]
+        fn y1(&self, i: usize) -> f64 {
+            self.data.y1[i]
+        }
+        #[inline(always)]
+        fn f0(&self, i: usize) -> f64 {
+            self.data.f0[i]
+        }
+        #[inline(always)]
+        fn f1(&self, i: usize) -> f64 {
+            self.data.f1[i]
+        }
+        #[inline(always)]
+        fn piece(&self) -> ValvePiece {
+            *self.piece
+        }
+        #[inline(always)]
+        fn cylinder(&self) -> &Cylinder {
+            self.system()
+        }
+        #[inline(always)]
+        fn dense(&mut self, t: f64) -> [f64; N_STATE] {
+            $view::dense(self, t)
+        }
+        #[inline(always)]
+        fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
+            $view::dense_root(self, comps, g, g0, g1)
+        }
+    };
 }
 
+impl<M: Method<N_STATE>> LaneStep for StepView<'_, Cylinder, M, N_STATE> {
+    lane_step_accessors!(StepView);
+}
+
+/// The Taylor view of the opt-in jet path ([`crate::simulate::simulate_taylor_all_terms`]).
 impl LaneStep for TaylorStep<'_, Cylinder, N_STATE> {
-    #[inline(always)]
-    fn t0(&self) -> f64 {
-        self.data.t0
-    }
-    #[inline(always)]
-    fn t1(&self) -> f64 {
-        self.data.t1
-    }
-    #[inline(always)]
-    fn h(&self) -> f64 {
-        self.data.h
-    }
-    #[inline(always)]
-    fn y0(&self, i: usize) -> f64 {
-        self.data.y0[i]
-    }
-    #[inline(always)]
-    fn y1(&self, i: usize) -> f64 {
-        self.data.y1[i]
-    }
-    #[inline(always)]
-    fn f0(&self, i: usize) -> f64 {
-        self.data.f0[i]
-    }
-    #[inline(always)]
-    fn f1(&self, i: usize) -> f64 {
-        self.data.f1[i]
-    }
-    #[inline(always)]
-    fn piece(&self) -> ValvePiece {
-        *self.piece
-    }
-    #[inline(always)]
-    fn cylinder(&self) -> &Cylinder {
-        self.system()
-    }
-    #[inline(always)]
-    fn dense(&mut self, t: f64) -> [f64; N_STATE] {
-        TaylorStep::dense(self, t)
-    }
-    #[inline(always)]
-    fn dense_root<const K: usize, G: Fn(f64, &[f64; K], &[f64; K]) -> (f64, f64)>(&mut self, comps: [usize; K], g: G, g0: f64, g1: f64) -> f64 {
-        TaylorStep::dense_root(self, comps, g, g0, g1)
-    }
+    lane_step_accessors!(TaylorStep);
     /// The root of dv/dt of v's series: one polynomial, not three.
     #[inline(always)]
     fn acceleration_root(&mut self, a0: f64, a1: f64) -> f64 {

@@ -8,7 +8,7 @@
 //! before issue 18, where each of them fails).
 
 mod common;
-use common::{parts, text, write_spec, GRID_240, GRID_9600};
+use common::{parts, text, write_spec, GRID_240, GRID_9600, GRID_TS_12};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
@@ -31,19 +31,8 @@ const SPEC: &str = GRID_240;
 /// 9,600 runs in 96 parts of 100: a writer that runs for seconds on one thread (tests/common).
 const LONG: &str = GRID_9600;
 
-/// 12 runs with time series, 6 parts of 2.
-const TS: &str = r#"
-name = "integrity-ts"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 6] }
-[output]
-timeseries = true
-sample_dt = 0.002
-chunk_runs = 2
-"#;
+/// 12 runs with time series, 6 parts of 2 (tests/common).
+const TS: &str = GRID_TS_12;
 
 /// A Sobol' study of the cylinder: 64 x (4 + 2) = 384 runs in 4 parts of 96.
 const SOBOL: &str = r#"

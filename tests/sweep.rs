@@ -341,19 +341,8 @@ fn unwritable_output_is_a_clear_error() {
     assert!(!text(&o).contains("panicked"));
 }
 
-/// 12 runs with time series in 6 chunks of 2: a few hundred kB per chunk.
-const TS_SPEC: &str = r#"
-name = "ts-small"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 6] }
-[output]
-timeseries = true
-sample_dt = 0.002
-chunk_runs = 2
-"#;
+/// 12 runs with time series in 6 chunks of 2 (tests/common).
+const TS_SPEC: &str = GRID_TS_12;
 
 /// Bytes a file occupies on a tmpfs: whole 4 kB pages.
 fn pages(p: &std::path::Path) -> u64 {

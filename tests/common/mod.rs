@@ -114,3 +114,18 @@ k_l = [0.5, 1.5]
 [output]
 chunk_runs = 100
 "#;
+
+/// 12 runs with time series in 6 parts of 2 (a few hundred kB each): the shared small
+/// time-series grid of the sweep and integrity tests.
+pub const GRID_TS_12: &str = r#"
+name = "grid-ts-12"
+[base]
+t_end = 8.0
+[[grid]]
+direction = ["hoist", "lower"]
+H = { linspace = [2.0, 8.0, 6] }
+[output]
+timeseries = true
+sample_dt = 0.002
+chunk_runs = 2
+"#;

@@ -10,8 +10,8 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::design::SobolDesign;
-use super::estimate::{sobol_indices, BootstrapOptions};
+use super::analyze::{sobol_indices, BootstrapOptions};
+use super::sample::SobolDesign;
 use super::SensitivityError;
 
 /// A test function with known indices.

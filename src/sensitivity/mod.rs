@@ -9,12 +9,12 @@
 //!   cube (0, 1)^d.
 //! - [`Factor`] / [`Dist`] — uniform, log-uniform, (truncated) normal, triangular and choice
 //!   factors, validated, with inverse CDFs ([`Factor::ppf`]) and supports.
-//! - Designs, lazy and random-access (`row(run_id)`, `len()`), in SALib's row order:
+//! - Designs ([`sample`], one file per method as SALib's `sample/`), lazy and random-access (`row(run_id)`, `len()`), in SALib's row order:
 //!   [`SobolDesign`] (Saltelli blocks `A, AB_1..AB_D, [BA_1..BA_D], B` per base point,
 //!   `run_id = j·(2D+2)+k` or `j·(D+2)+k`, prefix-stable in N), [`MorrisDesign`] (r
 //!   trajectories of D + 1 points on a p-level grid), [`LocalDesign`] (base point and ±h
 //!   relative perturbations, default h = [`DEFAULT_LOCAL_STEP`]).
-//! - Estimators: [`sobol_indices`] (S1, ST, S2 exactly as `SALib.analyze.sobol.analyze`, with
+//! - Estimators ([`analyze`], one file per method as SALib's `analyze/`): [`sobol_indices`] (S1, ST, S2 exactly as `SALib.analyze.sobol.analyze`, with
 //!   seeded, thread-count-independent bootstrap CIs), [`sobol_convergence`] (prefixes N/8 …
 //!   N), [`morris_indices`] (μ, μ*, σ as `SALib.analyze.morris.analyze`),
 //!   [`local_elasticities`] (central differences).
@@ -40,23 +40,23 @@
 
 #![warn(missing_docs)]
 
+pub mod analyze;
 pub mod coverage;
-pub mod design;
 pub mod dist;
 pub mod distribution;
-pub mod estimate;
 pub mod pce;
 mod rng;
+pub mod sample;
 pub mod sobol_seq;
 
-pub use design::{
-    replicate_seed, LocalDesign, LocalRow, Matrix, MorrisDesign, Row, RowMeta, SaltelliLayout, Side, SobolDesign,
-    Trajectory, DEFAULT_LOCAL_STEP,
-};
-pub use dist::{Dist, Factor, FactorValue, Support};
-pub use estimate::{
+pub use analyze::{
     local_elasticities, morris_indices, sobol_convergence, sobol_indices, student_t_ppf, BootstrapOptions,
     Estimate, LocalSensitivity, MorrisIndices, PairEstimate, SobolIndices,
+};
+pub use dist::{Dist, Factor, FactorValue, Support};
+pub use sample::{
+    replicate_seed, LocalDesign, LocalRow, Matrix, MorrisDesign, Row, RowMeta, SaltelliLayout, Side, SobolDesign,
+    Trajectory, DEFAULT_LOCAL_STEP,
 };
 pub use sobol_seq::{SobolSequence, MAX_DIMS};
 

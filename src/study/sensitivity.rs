@@ -1,7 +1,7 @@
 //! The sensitivity designs of a spec's `[sensitivity]` table: Saltelli/Sobol', Morris and local,
 //! as [`Design`]s, so they run through the same runner as grids (resume, shards, lanes).
 //!
-//! Row order is SALib's (`crate::sensitivity::design`): for Sobol' each base point j gives
+//! Row order is SALib's (`crate::sensitivity::sample`): for Sobol' each base point j gives
 //! A_j, AB_j,1 … AB_j,D, [BA_j,1 … BA_j,D], B_j, so run_id = j·(2D+2) + k (or j·(D+2) + k),
 //! and the first N·step runs of a 2N design are the N design (extend N with `--resume`).
 //!

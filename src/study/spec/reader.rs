@@ -38,6 +38,29 @@ const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "
 const OUTPUT_KEYS: &[&str] = &["timeseries", "sample_dt", "chunk_runs"];
 const GENERATORS: &[&str] = &["linspace", "logspace", "range"];
 
+/// The top-level entries of a spec, each checked for its type ([`Parser::top_level`]).
+#[derive(Default)]
+struct TopLevel<'a, 'i> {
+    /// `name`, with its offset.
+    name: Option<(String, usize)>,
+    description: Option<String>,
+    skip_invalid: bool,
+    allow_implausible: bool,
+    base: Option<&'a DeTable<'i>>,
+    grid: Option<&'a Spanned<DeValue<'i>>>,
+    oils: Option<&'a DeTable<'i>>,
+    /// A table with the offset of its header (as `model`, `sensitivity`, `factors`, `envelope`).
+    solver: Option<(&'a DeTable<'i>, usize)>,
+    output: Option<&'a DeTable<'i>>,
+    model: Option<(String, usize)>,
+    sensitivity: Option<(&'a DeTable<'i>, usize)>,
+    factors: Option<(&'a DeTable<'i>, usize)>,
+    /// Read as soon as it is met.
+    resonance: Vec<(f64, f64)>,
+    criteria: Option<&'a DeTable<'i>>,
+    envelope: Option<(&'a DeTable<'i>, usize)>,
+}
+
 pub(super) struct Parser<'t> {
     text: &'t str,
     file: &'t Path,
@@ -152,190 +175,22 @@ impl<'t> Parser<'t> {
     }
 
     pub(super) fn run(self) -> Result<Spec, SpecError> {
-        let doc = DeTable::parse(self.text).map_err(|e| {
-            let offset = e.span().map(|s| s.start).unwrap_or(0);
-            let key = e
-                .span()
-                .and_then(|s| self.text.get(s))
-                .filter(|k| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
-                .map(str::to_string);
-            self.err_at(offset, key, format!("TOML syntax error: {}", e.message()))
-        })?;
-        let root = doc.get_ref();
-
-        let mut name = None;
-        let mut description = None;
-        let mut skip_invalid = false;
-        let mut allow_implausible = false;
-        let mut base = None;
-        let mut grid = None;
-        let mut oils = None;
-        let mut solver = None;
-        let mut output = None;
-        let mut model = None;
-        let mut sensitivity = None;
-        let mut factors = None;
-        let mut resonance = Vec::new();
-        let mut criteria_table = None;
-        let mut envelope_table = None;
-        for (k, v) in root.iter() {
-            let key: &str = k.get_ref();
-            match key {
-                "name" => name = Some((self.string(key, v)?, v.span().start)),
-                "description" => description = Some(self.string(key, v)?),
-                "skip_invalid" => skip_invalid = self.boolean(key, v)?,
-                "allow_implausible" => allow_implausible = self.boolean(key, v)?,
-                "base" => base = Some(self.table(key, v, "write [base]")?),
-                "grid" => grid = Some(v),
-                "oils" => oils = Some(self.table(key, v, "write [oils.NAME] tables")?),
-                "solver" => solver = Some((self.table(key, v, "write [solver]")?, v.span().start)),
-                "output" => output = Some(self.table(key, v, "write [output]")?),
-                "model" => model = Some((self.string(key, v)?, v.span().start)),
-                "sensitivity" => sensitivity = Some((self.table(key, v, "write [sensitivity]")?, v.span().start)),
-                "factors" => factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
-                "resonance" => resonance = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
-                "criteria" => criteria_table = Some(self.table(key, v, "write [criteria] with column = { min = ..., max = ... }")?),
-                "envelope" => envelope_table = Some((self.table(key, v, "write [envelope] with design = [\"bore\", \"rod\"]")?, v.span().start)),
-                other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
-            }
-        }
-        let name = match name {
-            None => return Err(self.err_at(0, "name".to_string(), "missing: every spec needs a `name = \"...\"` at the top")),
-            Some((n, at)) if n.trim().is_empty() => return Err(self.err_at(at, "name".to_string(), "must not be empty")),
-            Some((n, _)) => n,
-        };
-
+        let doc = self.document()?;
+        let top = self.top_level(doc.get_ref())?;
+        let name = self.name(top.name)?;
         // Oils first: base and grids may name them wherever they are in the file.
-        let mut catalog = OilCatalog::default();
-        let mut custom_oils = Vec::new();
-        let mut oil_lines = Vec::new();
-        if let Some(oils) = oils {
-            for (k, v) in oils.iter() {
-                let oil_name: &str = k.get_ref();
-                let path = format!("oils.{}", path_part(oil_name));
-                let t = self.table(&path, v, "write [oils.NAME] with density, viscosity_cst, bulk_modulus")?;
-                if BUILTIN_OILS.iter().any(|(b, ..)| *b == oil_name) {
-                    return Err(self.err_at(
-                        k.span().start,
-                        path,
-                        format!("{oil_name:?} is a built-in oil and cannot be redefined; give the custom oil another name"),
-                    ));
-                }
-                let mut fields: [Option<f64>; 3] = [None; 3];
-                for (fk, fv) in t.iter() {
-                    let field: &str = fk.get_ref();
-                    let fpath = format!("{path}.{}", path_part(field));
-                    let Some(i) = OIL_KEYS.iter().position(|&o| o == field) else {
-                        return Err(self.err_at(fk.span().start, fpath, unknown_key_message(field, OIL_KEYS)));
-                    };
-                    let x = self.finite(&fpath, fv)?;
-                    if x <= 0.0 {
-                        return Err(self.err_at(fv.span().start, fpath, format!("{x} is outside the allowed range (0, inf): oil properties must be positive")));
-                    }
-                    fields[i] = Some(x);
-                }
-                for (i, f) in fields.iter().enumerate() {
-                    if f.is_none() {
-                        return Err(self.err_at(
-                            v.span().start,
-                            format!("{path}.{}", OIL_KEYS[i]),
-                            format!("missing: a custom oil needs all of {}", OIL_KEYS.join(", ")),
-                        ));
-                    }
-                }
-                let oil = Oil {
-                    name: oil_name.to_string(),
-                    density: fields[0].unwrap(),
-                    viscosity_cst: fields[1].unwrap(),
-                    bulk_modulus: fields[2].unwrap(),
-                };
-                catalog.define(oil.clone()).map_err(|e| self.err_at(v.span().start, path.clone(), e.to_string()))?;
-                custom_oils.push(oil);
-                oil_lines.push(self.line(v.span().start));
-            }
-        }
-
-        let solver = match solver {
+        let (catalog, custom_oils, oil_lines) = self.oils(top.oils)?;
+        let solver = match top.solver {
             Some((t, at)) => self.solver(t, at)?,
             None => SolverSettings::default(),
         };
-        let output = match output {
+        let output = match top.output {
             Some(t) => self.output(t)?,
             None => OutputSettings::default(),
         };
-
-        let model = match model {
-            None => ModelKind::Cylinder,
-            Some((m, at)) => match m.as_str() {
-                "cylinder" => ModelKind::Cylinder,
-                "ishigami" => ModelKind::Ishigami { a: 7.0, b: 0.1 },
-                "sobol_g" => ModelKind::SobolG { a: Vec::new() },
-                other => {
-                    let hint = suggest(other, MODELS.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
-                    return Err(self.err_at(at, "model".to_string(), format!("unknown model {other:?}{hint}; allowed: {}", MODELS.join(", "))));
-                }
-            },
-        };
-        let mut model = model;
-        let mut base_settings: Vec<Setting> = Vec::new();
-        if model != ModelKind::Cylinder {
-            if let Some(base) = base {
-                model = self.test_function_base(model, base)?;
-            }
-            if let ModelKind::SobolG { a } = &model {
-                if a.is_empty() {
-                    return Err(self.err_at(0, "base.a".to_string(), "missing: model = \"sobol_g\" needs `a = [a_1, ..., a_k]` in [base] (one a_i >= 0 per factor)"));
-                }
-            }
-        } else if let Some(base) = base {
-            for (k, v) in base.iter() {
-                let key: &str = k.get_ref();
-                let path = format!("base.{}", path_part(key));
-                let spec = key_spec(key).map_err(|e| self.err_at(k.span().start, path.clone(), unknown_param(e)))?;
-                let value = match v.get_ref() {
-                    DeValue::Array(_) | DeValue::Table(_) => {
-                        return Err(self.err_at(
-                            v.span().start,
-                            path,
-                            format!(
-                                "expected a single {} in [base], found {}; to sweep `{key}`, put the list in a [[grid]] block",
-                                kind_name(spec.kind),
-                                type_name(v.get_ref())
-                            ),
-                        ))
-                    }
-                    _ => self.value(&path, spec.key, v, &catalog)?,
-                };
-                base_settings.push(Setting { key: spec.key, value, line: self.line(k.span().start) });
-            }
-        }
-
-        if let (Some(_), Some((_, at))) = (grid, &sensitivity) {
-            return Err(self.err_at(*at, "sensitivity".to_string(), "a spec has either [[grid]] blocks or one [sensitivity] table, never both"));
-        }
-        if let (Some((_, at)), None) = (&factors, &sensitivity) {
-            return Err(self.err_at(*at, "factors".to_string(), "[factors] belongs to a sensitivity study: add a [sensitivity] table (method = \"sobol\", \"morris\" or \"local\")"));
-        }
-        let (grids, sensitivity) = match (grid, sensitivity) {
-            (_, Some((t, at))) => (Vec::new(), Some(self.sensitivity(t, at, factors, &base_settings, &catalog, &model)?)),
-            (Some(g), None) if model == ModelKind::Cylinder => (self.grids(g, &base_settings, &catalog)?, None),
-            (_, None) if model != ModelKind::Cylinder => {
-                return Err(self.err_at(
-                    0,
-                    "sensitivity".to_string(),
-                    format!("missing: model = {:?} is a sensitivity test function and needs a [sensitivity] table with [factors]", model.as_str()),
-                ))
-            }
-            (_, None) => {
-                return Err(self.err_at(
-                    0,
-                    "grid".to_string(),
-                    "missing: a spec needs at least one [[grid]] block (an empty [[grid]] block is one run of [base]) or a [sensitivity] table",
-                ))
-            }
-        };
-
-        let criteria = match criteria_table {
+        let (model, base_settings) = self.model_and_base(top.model, top.base, &catalog)?;
+        let (grids, sensitivity) = self.study(top.grid, top.sensitivity, top.factors, &base_settings, &catalog, &model)?;
+        let criteria = match top.criteria {
             Some(t) => self.criteria(t, &model)?,
             None => Vec::new(),
         };
@@ -344,8 +199,8 @@ impl<'t> Parser<'t> {
         let mut spec = Spec {
             file: self.file.to_path_buf(),
             name,
-            description,
-            skip_invalid,
+            description: top.description,
+            skip_invalid: top.skip_invalid,
             base: base_settings,
             grids,
             custom_oils,
@@ -357,15 +212,216 @@ impl<'t> Parser<'t> {
             oil_lines,
             model,
             sensitivity,
-            resonance,
+            resonance: top.resonance,
             criteria,
-            allow_implausible,
+            allow_implausible: top.allow_implausible,
             envelope: None,
         };
-        if let Some((t, at)) = envelope_table {
+        if let Some((t, at)) = top.envelope {
             spec.envelope = Some(self.envelope(t, at, &spec)?);
         }
         Ok(spec)
+    }
+
+    /// The TOML document, a syntax error at its line (with the offending key when it is one).
+    fn document(&self) -> Result<Spanned<DeTable<'t>>, SpecError> {
+        DeTable::parse(self.text).map_err(|e| {
+            let offset = e.span().map(|s| s.start).unwrap_or(0);
+            let key = e
+                .span()
+                .and_then(|s| self.text.get(s))
+                .filter(|k| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+                .map(str::to_string);
+            self.err_at(offset, key, format!("TOML syntax error: {}", e.message()))
+        })
+    }
+
+    /// The top-level keys, each checked for its type in file order (unknown keys refused); the
+    /// tables are read later, in the order [`Parser::run`] needs them, except `[resonance]`.
+    fn top_level<'a, 'i>(&self, root: &'a DeTable<'i>) -> Result<TopLevel<'a, 'i>, SpecError> {
+        let mut top = TopLevel::default();
+        for (k, v) in root.iter() {
+            let key: &str = k.get_ref();
+            match key {
+                "name" => top.name = Some((self.string(key, v)?, v.span().start)),
+                "description" => top.description = Some(self.string(key, v)?),
+                "skip_invalid" => top.skip_invalid = self.boolean(key, v)?,
+                "allow_implausible" => top.allow_implausible = self.boolean(key, v)?,
+                "base" => top.base = Some(self.table(key, v, "write [base]")?),
+                "grid" => top.grid = Some(v),
+                "oils" => top.oils = Some(self.table(key, v, "write [oils.NAME] tables")?),
+                "solver" => top.solver = Some((self.table(key, v, "write [solver]")?, v.span().start)),
+                "output" => top.output = Some(self.table(key, v, "write [output]")?),
+                "model" => top.model = Some((self.string(key, v)?, v.span().start)),
+                "sensitivity" => top.sensitivity = Some((self.table(key, v, "write [sensitivity]")?, v.span().start)),
+                "factors" => top.factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
+                "resonance" => top.resonance = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
+                "criteria" => top.criteria = Some(self.table(key, v, "write [criteria] with column = { min = ..., max = ... }")?),
+                "envelope" => top.envelope = Some((self.table(key, v, "write [envelope] with design = [\"bore\", \"rod\"]")?, v.span().start)),
+                other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
+            }
+        }
+        Ok(top)
+    }
+
+    /// `name = "..."`: present and not blank.
+    fn name(&self, name: Option<(String, usize)>) -> Result<String, SpecError> {
+        match name {
+            None => Err(self.err_at(0, "name".to_string(), "missing: every spec needs a `name = \"...\"` at the top")),
+            Some((n, at)) if n.trim().is_empty() => Err(self.err_at(at, "name".to_string(), "must not be empty")),
+            Some((n, _)) => Ok(n),
+        }
+    }
+
+    /// `[oils.NAME]` tables: the catalog with the custom oils defined, the custom oils, and the
+    /// line of each.
+    fn oils(&self, oils: Option<&DeTable<'_>>) -> Result<(OilCatalog, Vec<Oil>, Vec<usize>), SpecError> {
+        let mut catalog = OilCatalog::default();
+        let mut custom_oils = Vec::new();
+        let mut oil_lines = Vec::new();
+        let Some(oils) = oils else {
+            return Ok((catalog, custom_oils, oil_lines));
+        };
+        for (k, v) in oils.iter() {
+            let oil_name: &str = k.get_ref();
+            let path = format!("oils.{}", path_part(oil_name));
+            let t = self.table(&path, v, "write [oils.NAME] with density, viscosity_cst, bulk_modulus")?;
+            if BUILTIN_OILS.iter().any(|(b, ..)| *b == oil_name) {
+                return Err(self.err_at(
+                    k.span().start,
+                    path,
+                    format!("{oil_name:?} is a built-in oil and cannot be redefined; give the custom oil another name"),
+                ));
+            }
+            let [density, viscosity_cst, bulk_modulus] = self.oil_fields(&path, t, v.span().start)?;
+            let oil = Oil { name: oil_name.to_string(), density, viscosity_cst, bulk_modulus };
+            catalog.define(oil.clone()).map_err(|e| self.err_at(v.span().start, path.clone(), e.to_string()))?;
+            custom_oils.push(oil);
+            oil_lines.push(self.line(v.span().start));
+        }
+        Ok((catalog, custom_oils, oil_lines))
+    }
+
+    /// The fields of one custom oil, in [`OIL_KEYS`] order: each present, finite and positive.
+    fn oil_fields(&self, path: &str, t: &DeTable<'_>, at: usize) -> Result<[f64; 3], SpecError> {
+        let mut fields: [Option<f64>; 3] = [None; 3];
+        for (fk, fv) in t.iter() {
+            let field: &str = fk.get_ref();
+            let fpath = format!("{path}.{}", path_part(field));
+            let Some(i) = OIL_KEYS.iter().position(|&o| o == field) else {
+                return Err(self.err_at(fk.span().start, fpath, unknown_key_message(field, OIL_KEYS)));
+            };
+            let x = self.finite(&fpath, fv)?;
+            if x <= 0.0 {
+                return Err(self.err_at(fv.span().start, fpath, format!("{x} is outside the allowed range (0, inf): oil properties must be positive")));
+            }
+            fields[i] = Some(x);
+        }
+        for (i, f) in fields.iter().enumerate() {
+            if f.is_none() {
+                return Err(self.err_at(at, format!("{path}.{}", OIL_KEYS[i]), format!("missing: a custom oil needs all of {}", OIL_KEYS.join(", "))));
+            }
+        }
+        Ok(fields.map(Option::unwrap))
+    }
+
+    /// `model = "..."` and its `[base]`: a test function's constants, or the cylinder's base
+    /// parameter settings.
+    fn model_and_base(&self, model: Option<(String, usize)>, base: Option<&DeTable<'_>>, catalog: &OilCatalog) -> Result<(ModelKind, Vec<Setting>), SpecError> {
+        let model = self.model(model)?;
+        if model == ModelKind::Cylinder {
+            let settings = match base {
+                Some(base) => self.base_settings(base, catalog)?,
+                None => Vec::new(),
+            };
+            return Ok((model, settings));
+        }
+        let model = match base {
+            Some(base) => self.test_function_base(model, base)?,
+            None => model,
+        };
+        if let ModelKind::SobolG { a } = &model {
+            if a.is_empty() {
+                return Err(self.err_at(0, "base.a".to_string(), "missing: model = \"sobol_g\" needs `a = [a_1, ..., a_k]` in [base] (one a_i >= 0 per factor)"));
+            }
+        }
+        Ok((model, Vec::new()))
+    }
+
+    /// The model named by `model = "..."` (the cylinder without it), test functions with their
+    /// default constants.
+    fn model(&self, model: Option<(String, usize)>) -> Result<ModelKind, SpecError> {
+        let Some((m, at)) = model else {
+            return Ok(ModelKind::Cylinder);
+        };
+        match m.as_str() {
+            "cylinder" => Ok(ModelKind::Cylinder),
+            "ishigami" => Ok(ModelKind::Ishigami { a: 7.0, b: 0.1 }),
+            "sobol_g" => Ok(ModelKind::SobolG { a: Vec::new() }),
+            other => {
+                let hint = suggest(other, MODELS.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
+                Err(self.err_at(at, "model".to_string(), format!("unknown model {other:?}{hint}; allowed: {}", MODELS.join(", "))))
+            }
+        }
+    }
+
+    /// The cylinder's `[base]`: one value per parameter key, in file order.
+    fn base_settings(&self, base: &DeTable<'_>, catalog: &OilCatalog) -> Result<Vec<Setting>, SpecError> {
+        let mut settings = Vec::new();
+        for (k, v) in base.iter() {
+            let key: &str = k.get_ref();
+            let path = format!("base.{}", path_part(key));
+            let spec = key_spec(key).map_err(|e| self.err_at(k.span().start, path.clone(), unknown_param(e)))?;
+            let value = match v.get_ref() {
+                DeValue::Array(_) | DeValue::Table(_) => {
+                    return Err(self.err_at(
+                        v.span().start,
+                        path,
+                        format!(
+                            "expected a single {} in [base], found {}; to sweep `{key}`, put the list in a [[grid]] block",
+                            kind_name(spec.kind),
+                            type_name(v.get_ref())
+                        ),
+                    ))
+                }
+                _ => self.value(&path, spec.key, v, catalog)?,
+            };
+            settings.push(Setting { key: spec.key, value, line: self.line(k.span().start) });
+        }
+        Ok(settings)
+    }
+
+    /// The kind of study: `[[grid]]` blocks (the cylinder only) or one `[sensitivity]` table
+    /// with its `[factors]`, never both, never neither.
+    fn study(
+        &self,
+        grid: Option<&Spanned<DeValue<'_>>>,
+        sensitivity: Option<(&DeTable<'_>, usize)>,
+        factors: Option<(&DeTable<'_>, usize)>,
+        base: &[Setting],
+        catalog: &OilCatalog,
+        model: &ModelKind,
+    ) -> Result<(Vec<Grid>, Option<SensitivitySpec>), SpecError> {
+        if let (Some(_), Some((_, at))) = (grid, &sensitivity) {
+            return Err(self.err_at(*at, "sensitivity".to_string(), "a spec has either [[grid]] blocks or one [sensitivity] table, never both"));
+        }
+        if let (Some((_, at)), None) = (&factors, &sensitivity) {
+            return Err(self.err_at(*at, "factors".to_string(), "[factors] belongs to a sensitivity study: add a [sensitivity] table (method = \"sobol\", \"morris\" or \"local\")"));
+        }
+        match (grid, sensitivity) {
+            (_, Some((t, at))) => Ok((Vec::new(), Some(self.sensitivity(t, at, factors, base, catalog, model)?))),
+            (Some(g), None) if *model == ModelKind::Cylinder => Ok((self.grids(g, base, catalog)?, None)),
+            (_, None) if *model != ModelKind::Cylinder => Err(self.err_at(
+                0,
+                "sensitivity".to_string(),
+                format!("missing: model = {:?} is a sensitivity test function and needs a [sensitivity] table with [factors]", model.as_str()),
+            )),
+            (_, None) => Err(self.err_at(
+                0,
+                "grid".to_string(),
+                "missing: a spec needs at least one [[grid]] block (an empty [[grid]] block is one run of [base]) or a [sensitivity] table",
+            )),
+        }
     }
 
     /// `[envelope] design = ["bore", "rod"]`: parameter keys, each varying over the grid.

@@ -41,6 +41,7 @@ pub mod simulate;
 pub mod study;
 
 pub use error::Error;
+pub use runner::{Study, Summary};
 pub use model::{EigenError, ParamError};
 pub use ode::IntegrateError;
 pub use simulate::{simulate, RunOutput, SolverSettings, Status};

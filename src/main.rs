@@ -23,15 +23,9 @@ fn main() -> ExitCode {
                 eprintln!("{summary}");
             }
         }),
-        Command::Status(args) => commands::status(args).and_then(|report| {
-            print!("{}", report.text);
-            if !report.damaged.is_empty() {
-                Err(hydrosweep::error::DatasetError::format(&args.dir, format!("{} damaged part(s): {}", report.damaged.len(), report.damaged.join("; "))).into())
-            } else if report.missing > 0 {
-                Err(hydrosweep::error::Error::Incomplete { missing: report.missing })
-            } else {
-                Ok(())
-            }
+        Command::Status(args) => commands::status(args).and_then(|(report, text)| {
+            print!("{text}");
+            report.check(&args.dir)
         }),
         Command::Analyze(args) => commands::analyze(args).and_then(|report| {
             print!("{}", if args.json { report.json() } else { report.text() });

@@ -89,6 +89,38 @@ pub fn show_bytes(b: u64) -> String {
     format!("{v:.1} {u} ({b} bytes)")
 }
 
+/// A byte estimate for messages, in decimal units: `820 kB`, `12.3 MB`, `4.5 GB`.
+pub fn human_bytes(b: f64) -> String {
+    match b {
+        b if b < 1e6 => format!("{:.0} kB", b / 1e3),
+        b if b < 1e9 => format!("{:.1} MB", b / 1e6),
+        b => format!("{:.1} GB", b / 1e9),
+    }
+}
+
+/// A duration estimate for messages: seconds below 2 min, minutes below 2 h, else hours.
+pub fn human_seconds(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// The threads a command uses: `threads` checked by [`check_threads`] (an `Err` names
+/// `--threads`), or all available cores.
+pub fn threads_or_all(threads: Option<usize>) -> Result<usize, crate::error::Error> {
+    match threads {
+        Some(n) => {
+            check_threads(n).map_err(|m| crate::error::Error::flag("--threads", m))?;
+            Ok(n)
+        }
+        None => Ok(std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
+    }
+}
+
 /// Samples of one run: t_end / sample_dt + 1 (the start and every full step).
 pub fn samples_per_run(t_end: f64, sample_dt: f64) -> f64 {
     t_end / sample_dt + 1.0

@@ -6,7 +6,7 @@ use crate::dataset::layout::part_name;
 use crate::dataset::reader::count_part;
 use crate::dataset::{read_manifest, DatasetError, MANIFEST};
 use crate::error::Error;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One shard's counts in [`status`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -34,6 +34,64 @@ pub struct DatasetStatus {
     pub damaged: Vec<String>,
     /// The shard count of the manifest.
     pub shard_count: usize,
+}
+
+/// What `hydrosweep status` reports about a dataset directory: [`status_verified`] and the
+/// state of the directory around it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusReport {
+    /// The counts per shard and the damaged parts.
+    pub status: DatasetStatus,
+    /// Whether an extension to a larger plan is under way (the earlier runs wait in
+    /// `DIR/.previous` until every part of the new plan is written).
+    pub extension_in_progress: bool,
+    /// Temporary directories of dead processes on this host (`run --resume` removes them).
+    pub stale_tmp: Vec<PathBuf>,
+}
+
+impl StatusReport {
+    /// Runs planned, done (in sound parts) and failed (of those), over every shard.
+    pub fn totals(&self) -> (u64, u64, u64) {
+        self.status.shards.iter().fold((0, 0, 0), |a, sh| (a.0 + sh.planned, a.1 + sh.done, a.2 + sh.failed))
+    }
+
+    /// Planned runs not done.
+    pub fn missing(&self) -> u64 {
+        let (planned, done, _) = self.totals();
+        planned - done
+    }
+
+    /// `Ok` for a complete, sound dataset; else the error `status` exits with: a damaged part
+    /// (exit 1, naming each), or runs missing (exit 3).
+    pub fn check(&self, dir: &Path) -> Result<(), Error> {
+        let damaged = &self.status.damaged;
+        if !damaged.is_empty() {
+            Err(DatasetError::format(dir, format!("{} damaged part(s): {}", damaged.len(), damaged.join("; "))).into())
+        } else if self.missing() > 0 {
+            Err(Error::Incomplete { missing: self.missing() })
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// `dir` must be a directory (the `--out` of a run): a flag error naming `DIR` otherwise.
+pub fn require_dir(dir: &Path) -> Result<(), Error> {
+    if !dir.is_dir() {
+        return Err(Error::flag("DIR", format!("{} is not a directory (give the --out of `hydrosweep run`)", dir.display())));
+    }
+    Ok(())
+}
+
+/// What `hydrosweep status DIR [--verify]` reports: `dir` must be a non-empty directory, then
+/// [`status_verified`], whether an extension is under way, and the stale temporary directories.
+pub fn status_report(dir: &Path, verify: bool) -> Result<StatusReport, Error> {
+    require_dir(dir)?;
+    if std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.next().is_none() {
+        return Err(Error::flag("DIR", format!("{} is empty: it holds no dataset (give the --out of `hydrosweep run`)", dir.display())));
+    }
+    let status = status_verified(dir, verify)?;
+    Ok(StatusReport { status, extension_in_progress: super::extend::in_progress(dir), stale_tmp: crate::dataset::layout::stale_tmp_dirs(dir) })
 }
 
 /// Compare a dataset directory with the plan in its manifest (see [`status_verified`]).

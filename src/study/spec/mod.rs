@@ -126,11 +126,17 @@ pub struct OutputSettings {
     pub sample_dt: f64,
     /// Runs per part file (default: 4096, or 32 with time series).
     pub chunk_runs: Option<usize>,
+    /// Line of `sample_dt` in the spec, when it is written there (for messages; not part of the
+    /// plan).
+    pub sample_dt_line: Option<usize>,
+    /// Line of `chunk_runs` in the spec, when it is written there (for messages; not part of the
+    /// plan).
+    pub chunk_runs_line: Option<usize>,
 }
 
 impl Default for OutputSettings {
     fn default() -> Self {
-        OutputSettings { timeseries: false, sample_dt: 0.001, chunk_runs: None }
+        OutputSettings { timeseries: false, sample_dt: 0.001, chunk_runs: None, sample_dt_line: None, chunk_runs_line: None }
     }
 }
 
@@ -485,7 +491,9 @@ impl Spec {
         }
         let _ = writeln!(c, "resonance {:?}", self.resonance);
         let _ = writeln!(c, "solver {:?}", self.solver);
-        let _ = writeln!(c, "output {:?}", self.output);
+        // The settings without their lines, in the text of the settings before lines existed.
+        let o = &self.output;
+        let _ = writeln!(c, "output OutputSettings {{ timeseries: {:?}, sample_dt: {:?}, chunk_runs: {:?} }}", o.timeseries, o.sample_dt, o.chunk_runs);
         c
     }
 

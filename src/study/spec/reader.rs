@@ -1135,8 +1135,12 @@ impl<'t> Parser<'t> {
                         return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range (0, inf) s")));
                     }
                     o.sample_dt = x;
+                    o.sample_dt_line = Some(self.line(k.span().start));
                 }
-                "chunk_runs" => o.chunk_runs = Some(self.uint(&path, v, 1, 1_000_000)? as usize),
+                "chunk_runs" => {
+                    o.chunk_runs = Some(self.uint(&path, v, 1, 1_000_000)? as usize);
+                    o.chunk_runs_line = Some(self.line(k.span().start));
+                }
                 other => return Err(self.err_at(k.span().start, path, unknown_key_message(other, OUTPUT_KEYS))),
             }
         }

@@ -1,0 +1,272 @@
+//! Before a run writes anything: the dataset directory prepared under the manifest lock (a
+//! different plan refused or discarded, shards joined, the manifest written), and every part
+//! already there verified before it is trusted.
+
+use super::{extend, lock, Job, RunOptions, Shard};
+use crate::dataset::index::{self, Expect};
+use crate::dataset::layout::{done_chunks, part_name, private_tmp, PrivateTmp};
+use crate::dataset::{atomic, read_manifest, Manifest, MANIFEST};
+use crate::error::Error;
+
+/// Prepare `out` for a run: refuse a non-empty directory without `--resume`, refuse a different
+/// spec without `--force` (which then discards the old parts), write the manifest. A shard of N
+/// joins a dataset of the same spec split into the same N shards without `--resume` while none
+/// of its own parts is there (shards started by hand at once into one directory).
+///
+/// It runs under the manifest lock ([`lock`]). A shard never changes the manifest under other
+/// running shards (another shard count, or discarding their dataset with `--force`); a
+/// directory with part files and no manifest is refused unless `--force` (which discards them).
+pub(super) fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock) -> Result<PrivateTmp, Error> {
+    let out = &opts.out;
+    if out.exists() && !out.is_dir() {
+        return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
+    }
+    let _manifest_lock = writers.manifest()?;
+    let (non_empty, foreign) = dir_entries(out)?;
+    if non_empty {
+        let existing = read_manifest(out)?;
+        // Parts without a manifest: whose they are is unknown; never adopted.
+        let has_parts = |sub: &str| std::fs::read_dir(out.join(sub)).is_ok_and(|mut rd| rd.next().is_some());
+        if existing.is_none() && (has_parts("runs") || has_parts("timeseries")) {
+            if !opts.force {
+                return Err(Error::flag(
+                    "--out",
+                    format!(
+                        "{} holds part files but no {MANIFEST}: which spec they belong to is unknown, so they are not adopted; \
+                         use another --out, or --force to discard them",
+                        out.display()
+                    ),
+                ));
+            }
+            discard(out)?;
+        }
+        // Other shards are writing: nothing they rely on may change.
+        let others = writers.others();
+        if !others.is_empty() {
+            if let Some(m) = existing.as_ref().filter(|m| m.shards != opts.shard.count) {
+                return Err(Error::flag(
+                    "--shard",
+                    format!(
+                        "{} is being written by shards of a {}-way split ({}); a shard of a {}-way split would change the manifest they rely on: \
+                         wait for them, or use --shard I/{}",
+                        out.display(),
+                        m.shards,
+                        others.join("; "),
+                        opts.shard.count,
+                        m.shards
+                    ),
+                ));
+            }
+        }
+        // The same spec, cut the same way, by the same model: only then may parts be mixed.
+        // The same plan (by its canonical text, so a comment edit is the same plan; by the
+        // spec text for manifests older than that), or a Sobol' design extended to a larger n.
+        let same_plan = |m: &Manifest| {
+            if m.plan_sha256.is_empty() {
+                m.spec_sha256 == job.spec_sha256
+            } else {
+                m.plan_sha256 == manifest.plan_sha256
+            }
+        };
+        let extends = |m: &Manifest| {
+            !m.extend_sha256.is_empty()
+                && m.extend_sha256 == manifest.extend_sha256
+                && matches!((m.sobol_n, manifest.sobol_n), (Some(old), Some(new)) if new > old)
+        };
+        let same_spec = existing.as_ref().map(|m| {
+            (same_plan(m) || extends(m)) && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version
+        });
+        // Extending n: the earlier runs keep their run ids and values; only a last part that
+        // was not full is recomputed (its runs are a prefix of the new, full chunk).
+        if let (Some(m), Some(true)) = (&existing, same_spec) {
+            if extends(m) && opts.resume && m.chunk_runs > 0 && m.runs % m.chunk_runs as u64 != 0 {
+                let last = part_name((m.runs / m.chunk_runs as u64) as usize);
+                for sub in ["runs", "timeseries"] {
+                    let p = out.join(sub).join(&last);
+                    if p.exists() {
+                        std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+                    }
+                }
+            }
+        }
+        let extension = match &job.extends {
+            extend::Extends::Yes(e) => Some(e),
+            _ => None,
+        };
+        if let (Some(ext), Some(false), true, false) = (extension, same_spec, opts.resume, opts.force) {
+            if opts.shard.count > 1 {
+                return Err(Error::flag(
+                    "--shard",
+                    format!(
+                        "this spec's plan contains the {} runs of the dataset in {} and adds more; extending a dataset \
+                         is done by one process: run it once without --shard (then shards may --resume it)",
+                        ext.carried.len(),
+                        out.display()
+                    ),
+                ));
+            }
+            extend::move_aside(ext, &out.join(".tmp"))?;
+        }
+        match same_spec {
+            Some(false) if extension.is_some() && opts.resume && !opts.force => {}
+            Some(false) if !opts.force => {
+                let m = existing.expect("manifest present");
+                let relation = match &job.extends {
+                    extend::Extends::Yes(e) => format!(
+                        "This spec's plan contains all {} of its runs: --resume keeps them and computes only the new ones. ",
+                        e.carried.len()
+                    ),
+                    extend::Extends::No(why) => format!("It cannot be extended to this plan: {why}. "),
+                    extend::Extends::NotApplicable => String::new(),
+                };
+                return Err(Error::flag(
+                    "--out",
+                    format!(
+                        "{} holds a dataset of a different spec or model ({} with sha256 {}, model version {}, \
+                         {} runs per part); this spec has sha256 {} (model version {}, {} runs per part). \
+                         {relation}Use another --out, or --force to discard the old dataset",
+                        out.display(),
+                        m.spec_name,
+                        m.spec_sha256,
+                        m.model_version,
+                        m.chunk_runs,
+                        job.spec_sha256,
+                        manifest.model_version,
+                        manifest.chunk_runs
+                    ),
+                ));
+            }
+            Some(false) => {
+                if !others.is_empty() {
+                    return Err(Error::flag(
+                        "--force",
+                        format!("{} is being written by other shards ({}); it cannot be discarded under them", out.display(), others.join("; ")),
+                    ));
+                }
+                discard(out)?;
+            }
+            None if foreign && !opts.force => {
+                return Err(Error::flag(
+                    "--out",
+                    format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", out.display()),
+                ));
+            }
+            Some(true) if !opts.resume && !opts.force => {
+                // Joining: a shard may start beside the other shards of the same split (shards
+                // started by hand at once) as long as none of its own parts is there yet.
+                let m = existing.expect("manifest present");
+                let own = done_chunks(out)?.into_iter().filter(|&k| opts.shard.owns(k)).count();
+                let split = m.shards == opts.shard.count;
+                if !(opts.shard.count > 1 && split && own == 0) {
+                    let why = if opts.shard.count > 1 && split {
+                        format!("already holds {own} part(s) of shard {}/{} of this spec", opts.shard.index, opts.shard.count)
+                    } else if opts.shard.count > 1 {
+                        format!("already holds a dataset of this spec split into {} shard(s), not {}", m.shards, opts.shard.count)
+                    } else {
+                        "already holds a dataset of this spec".to_string()
+                    };
+                    return Err(Error::flag("--out", format!("{} {why}; use --resume to continue it", out.display())));
+                }
+            }
+            _ => {}
+        }
+    }
+    for sub in ["runs", "timeseries"] {
+        if sub == "timeseries" && !manifest.timeseries {
+            continue;
+        }
+        let p = out.join(sub);
+        std::fs::create_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+    }
+    if opts.resume {
+        // Leftovers of killed or interrupted processes of this host (never another host's).
+        for stale in crate::dataset::layout::stale_tmp_dirs(out) {
+            let _ = std::fs::remove_dir_all(&stale);
+        }
+    }
+    let tmp = private_tmp(out)?;
+    // Every shard of a dataset writes the same manifest; rewrite it only when it changes.
+    let text = serde_json::to_string_pretty(manifest).expect("manifest serialises");
+    if std::fs::read_to_string(out.join(MANIFEST)).ok().as_deref() != Some(text.as_str()) {
+        atomic::write_bytes(&tmp.path().join(MANIFEST), &out.join(MANIFEST), text.as_bytes())?;
+    }
+    Ok(tmp)
+}
+
+/// Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
+fn ours(name: &str) -> bool {
+    matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED)
+}
+
+/// Whether `out` has entries, and whether any of them is not a dataset's.
+pub(super) fn dir_entries(out: &std::path::Path) -> Result<(bool, bool), Error> {
+    let (mut non_empty, mut foreign) = (false, false);
+    if out.is_dir() {
+        for e in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
+            let e = e.map_err(|e| Error::io(out, e))?;
+            non_empty = true;
+            foreign |= !ours(&e.file_name().to_string_lossy());
+        }
+    }
+    Ok((non_empty, foreign))
+}
+
+/// Discard a dataset (under the exclusive lock, or no other shard running): its parts, their
+/// records, an extension's earlier dataset, and the temporary directories of dead processes
+/// (never another host's).
+fn discard(out: &std::path::Path) -> Result<(), Error> {
+    for sub in ["runs", "timeseries", index::INDEX, extend::PREVIOUS] {
+        let p = out.join(sub);
+        if p.exists() {
+            std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+        }
+    }
+    for stale in crate::dataset::layout::stale_tmp_dirs(out) {
+        let _ = std::fs::remove_dir_all(&stale);
+    }
+    Ok(())
+}
+
+/// Verify before trusting: every part in `out` outside the plan (a stray) is moved to
+/// `out/.damaged/`; every present part of this shard's chunks is checked against its record
+/// (sha256, size, rows, run_id range, plan), and a chunk whose runs or time-series part fails is
+/// moved aside whole, so it is recomputed. One line per moved file.
+pub(super) fn repair(out: &std::path::Path, manifest: &Manifest, ids: &(dyn Fn(u64, u64) -> Vec<u64> + Sync), chunk: usize, shard: Shard) -> Result<Vec<String>, Error> {
+    let n_chunks = manifest.chunks;
+    let mut moved = Vec::new();
+    let tables: &[&str] = if manifest.timeseries { &index::TABLES } else { &index::TABLES[..1] };
+    for &table in tables {
+        for p in index::strays(out, table, n_chunks)? {
+            let name = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+            index::move_aside(out, table, &p)?;
+            moved.push(format!("{table}/{name}: not a part of this plan"));
+        }
+    }
+    for k in (0..n_chunks).filter(|&k| shard.owns(k)) {
+        let name = part_name(k);
+        let (runs, series) = (out.join("runs").join(&name), out.join("timeseries").join(&name));
+        if !runs.exists() {
+            continue; // to do anyway; an orphan time-series part is overwritten
+        }
+        let these = ids(k as u64 * chunk as u64, chunk as u64);
+        let span = these.first().zip(these.last()).map(|(a, b)| (*a, *b));
+        let expect = Expect { plan_sha256: &manifest.plan_sha256, extend_sha256: &manifest.extend_sha256, spec_sha256: &manifest.spec_sha256, rows: Some(these.len() as u64), ids: span };
+        let mut why = index::check_part(out, "runs", k, &expect, true).err().map(|w| format!("runs/{name}: {w}"));
+        if why.is_none() && manifest.timeseries {
+            let expect = Expect { rows: None, ..expect };
+            why = if !series.exists() {
+                Some(format!("timeseries/{name}: missing while its runs part is there"))
+            } else {
+                index::check_part(out, "timeseries", k, &expect, true).err().map(|w| format!("timeseries/{name}: {w}"))
+            };
+        }
+        if let Some(why) = why {
+            index::move_aside(out, "runs", &runs)?;
+            if series.exists() {
+                index::move_aside(out, "timeseries", &series)?;
+            }
+            moved.push(why);
+        }
+    }
+    Ok(moved)
+}

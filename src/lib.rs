@@ -12,7 +12,8 @@
 //! designs and estimators of global sensitivity, also independent) → [`model`] (parameters, oils,
 //! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`] (one run or a batch
 //! in SIMD lanes: events and metrics) → [`dataset`] (columns, layout, Parquet) and [`study`]
-//! (spec, designs, plan) → [`runner`] (rayon, chunks, resume, shards), [`analyze`] (sensitivity
+//! (spec, designs, plan) → [`runner`] ([`Study`], the entry point of a run: rayon, chunks, resume,
+//! shards), [`analyze`] (sensitivity
 //! indices of a dataset), [`envelope`] (the feasible designs of a grid dataset) and [`bench`]. The
 //! binary's `cli` and `commands` sit on top.
 //!
@@ -24,6 +25,29 @@
 //! assert_eq!(out.status, hydrosweep::Status::Ok);
 //! // The hold oscillation runs at the linear prediction, about 3.72 Hz at H = 5 m.
 //! assert!((out.f_sim / out.linear.f_d_lin - 1.0).abs() < 1e-4);
+//! ```
+//!
+//! A whole study runs through one entry point, [`Study`] (`runner::study`): a spec (a file, or
+//! TOML text as here) planned, options set, run into a dataset directory, and read back.
+//!
+//! ```
+//! use hydrosweep::{runner::Progress, Study};
+//!
+//! let spec = r#"
+//! name = "two hoists"
+//! [[grid]]
+//! direction = ["hoist"]
+//! H = [2, 5]
+//! "#;
+//! let dir = tempfile::tempdir().unwrap();
+//! let summary = Study::from_spec_text(spec, "two.toml")?.threads(1).progress(Progress::Quiet).run(dir.path())?;
+//! assert_eq!((summary.runs_done, summary.failures), (2, 0));
+//! // The runs table, in run_id order, through the verified reader.
+//! let runs = hydrosweep::analyze::load::read_runs(dir.path(), &["f_d_lin".to_string()])?;
+//! let f = runs.output("f_d_lin").unwrap();
+//! // The oil spring is softest at mid-stroke: about 3.72 Hz at H = 5 m, more at H = 2 m.
+//! assert!((f[1] - 3.72).abs() < 0.01 && f[0] > f[1], "{f:?}");
+//! # Ok::<(), hydrosweep::Error>(())
 //! ```
 
 #![warn(missing_docs)]

@@ -1,5 +1,11 @@
 //! The parallel runner: executes a plan in chunks with rayon and streams each chunk to its own
 //! Parquet part file as soon as it is complete (the layout is [`crate::dataset::layout`]).
+//! [`Study`] is its entry point: a plan and the options of a run in, a [`Summary`] out.
+//!
+//! A run, in order: the manifest and the thread pool (`run`), the directory opened (the writer
+//! lock, `prepare`: the directory under the manifest lock and every part verified), the work
+//! left in this shard, then `compute` (the chunks on the pool) feeding `writer` (the parts, on
+//! their own thread), and the summary.
 //!
 //! A chunk is done when its `runs` part exists: that is what `--resume` skips. Chunks are
 //! assigned to shards round-robin (chunk K belongs to shard K mod N), so N processes writing

@@ -36,7 +36,9 @@ pub mod error;
 pub mod model;
 pub mod ode;
 pub mod runner;
-pub mod sensitivity;
+/// Sensitivity math (designs, estimators, distributions, PCE): the workspace crate
+/// `hydrosweep-sensitivity` (`crates/sensitivity`), which imports nothing of the engine.
+pub use hydrosweep_sensitivity as sensitivity;
 pub mod simulate;
 pub mod study;
 

@@ -96,7 +96,7 @@ fn parity(x: u64) -> u64 {
 /// A Sobol' sequence of fixed dimension, optionally LMS + shift scrambled.
 ///
 /// ```
-/// use hydrosweep::sensitivity::SobolSequence;
+/// use hydrosweep_sensitivity::SobolSequence;
 /// let seq = SobolSequence::new(4, 7).unwrap();
 /// let mut x = [0.0; 4];
 /// seq.point(3, &mut x);

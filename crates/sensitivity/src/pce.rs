@@ -509,7 +509,7 @@ mod tests {
     #[test]
     fn exact_polynomial_recovered() {
         // y = 1 + 2 ψ1(x0) + ψ1(x0) ψ2(x1) (Legendre): V = 4 + 1, S1 = [0.8, 0], ST = [1, 0.2].
-        let seq = crate::sensitivity::SobolSequence::new(3, 1).unwrap();
+        let seq = crate::SobolSequence::new(3, 1).unwrap();
         let n = 128;
         let mut xi = Vec::new();
         let mut y = Vec::new();

@@ -4,9 +4,9 @@
 use serde::Serialize;
 
 use super::{out_of_range, Matrix, Row, RowMeta};
-use crate::sensitivity::rng::stream;
-use crate::sensitivity::sobol_seq::SobolSequence;
-use crate::sensitivity::SensitivityError;
+use crate::rng::stream;
+use crate::sobol_seq::SobolSequence;
+use crate::SensitivityError;
 
 /// Block layout of a Saltelli design: D factors, with or without the BA rows, and R
 /// independently scrambled replicates.
@@ -89,7 +89,7 @@ impl SaltelliLayout {
 /// replicate `r = j mod R`. Replicate 0 is scrambled with `seed` itself (so R = 1 is the
 /// single-sequence design), replicate r ≥ 1 with a seed mixed from (`seed`, r). Each
 /// replicate's N/R points are the first N/R points of its own sequence, a (t, m, 2D)-net,
-/// and the replicates are independent, which is what the interval of [`crate::sensitivity::sobol_indices`]
+/// and the replicates are independent, which is what the interval of [`crate::sobol_indices`]
 /// is made of.
 ///
 /// Prefix-stable: the sequences do not depend on `n`, so the design with `2n` base points

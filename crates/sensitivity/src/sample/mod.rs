@@ -83,7 +83,7 @@ pub struct RowMeta {
 pub struct Row {
     /// Provenance.
     pub meta: RowMeta,
-    /// Unit-cube coordinates, one per factor (map through [`crate::sensitivity::Factor::ppf`]).
+    /// Unit-cube coordinates, one per factor (map through [`crate::Factor::ppf`]).
     pub unit: Vec<f64>,
 }
 

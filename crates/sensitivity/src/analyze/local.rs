@@ -2,8 +2,8 @@
 
 use serde::Serialize;
 
-use crate::sensitivity::sample::{LocalDesign, Side};
-use crate::sensitivity::SensitivityError;
+use crate::sample::{LocalDesign, Side};
+use crate::SensitivityError;
 
 /// Local derivatives of one output at the base point of a [`LocalDesign`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -23,7 +23,7 @@ pub struct LocalSensitivity {
 
 /// Central-difference derivatives and elasticities of one output from the 1 + 2D rows of
 /// `design` (`y` in `run_id` order). Second-order accurate: the error is O(h²) plus noise
-/// / h (see [`crate::sensitivity::DEFAULT_LOCAL_STEP`]).
+/// / h (see [`crate::DEFAULT_LOCAL_STEP`]).
 pub fn local_elasticities(
     output: &str,
     design: &LocalDesign,

@@ -5,9 +5,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{resample_indices, BootstrapOptions, Estimate};
-use crate::sensitivity::rng::stream;
-use crate::sensitivity::sample::SaltelliLayout;
-use crate::sensitivity::SensitivityError;
+use crate::rng::stream;
+use crate::sample::SaltelliLayout;
+use crate::SensitivityError;
 
 const TAG_SOBOL_BOOT: u64 = 0xB007_5081_0000_0001;
 

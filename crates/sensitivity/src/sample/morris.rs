@@ -3,8 +3,8 @@
 use serde::Serialize;
 
 use super::{out_of_range, Matrix, Row, RowMeta};
-use crate::sensitivity::rng::stream;
-use crate::sensitivity::SensitivityError;
+use crate::rng::stream;
+use crate::SensitivityError;
 
 const TAG_MORRIS: u64 = 0x4D6F_7272_6973_0001;
 

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::{out_of_range, Matrix, RowMeta};
-use crate::sensitivity::{FactorValue, SensitivityError, Support};
+use crate::{FactorValue, SensitivityError, Support};
 
 /// Default relative step h of [`LocalDesign`]: 2·10⁻³.
 ///
@@ -124,7 +124,7 @@ impl LocalDesign {
     }
 
     /// Checks that the base point and both perturbations of every factor lie in that
-    /// factor's support (`supports[i]` for factor i, e.g. from [`crate::sensitivity::Factor::support`]);
+    /// factor's support (`supports[i]` for factor i, e.g. from [`crate::Factor::support`]);
     /// the error names the first factor that leaves it.
     pub fn check_within(&self, supports: &[Support]) -> Result<(), SensitivityError> {
         if supports.len() != self.dims() {

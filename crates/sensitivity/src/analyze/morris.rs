@@ -5,9 +5,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{resample_indices, BootstrapOptions, Estimate};
-use crate::sensitivity::rng::stream;
-use crate::sensitivity::sample::MorrisDesign;
-use crate::sensitivity::SensitivityError;
+use crate::rng::stream;
+use crate::sample::MorrisDesign;
+use crate::SensitivityError;
 
 const TAG_MORRIS_BOOT: u64 = 0xB007_3022_0000_0002;
 

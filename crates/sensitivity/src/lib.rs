@@ -23,7 +23,7 @@
 //! (trajectory) for that output only and report how many were used.
 //!
 //! ```
-//! use hydrosweep::sensitivity::*;
+//! use hydrosweep_sensitivity::*;
 //!
 //! // y = x0 + 2 x1 on the unit square: S1 = [0.2, 0.8], no interaction.
 //! let design = SobolDesign::new(2, 1024, false, 7).unwrap();

@@ -1,5 +1,5 @@
 //! Step-size control: the first step of a piece (Hairer's `HINIT`, lane-aware) and the scaled
-//! RMS error norm. The PI controller itself is in [`super::integrate_inline`].
+//! RMS error norm. The PI controller itself is in [`super::integrate`].
 
 use super::{OdeSystem, Options};
 

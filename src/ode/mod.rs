@@ -33,9 +33,11 @@ pub mod control;
 pub mod error;
 pub mod events;
 pub mod taylor;
+mod walk;
 
 pub use error::{IntegrateError, SolverOptionError};
 use control::initial_step;
+use walk::{land, Window};
 
 /// An ODE system dy/dt = f(t, y) on `N` states, smooth between breakpoints.
 pub trait OdeSystem<const N: usize> {
@@ -353,35 +355,18 @@ impl<'a, S: OdeSystem<N>, M: Method<N>, const N: usize> StepView<'a, S, M, N> {
     }
 }
 
+/// What an integration gives: the final state or the error that ended it, and the statistics
+/// (whether or not the integration reached the end).
+pub type Outcome<const N: usize> = (Result<[f64; N], IntegrateError>, Stats);
+
 /// Integrate `sys` from `t_points[0]` to the last entry of `t_points`, starting at `y0`.
 /// `t_points` is the sorted list of breakpoints, the end point included; the integrator lands
 /// exactly on each. `observe` sees every accepted step and may stop the run with a reason.
-/// The statistics are returned whether or not the integration reached the end.
-pub fn integrate<S, M, O, const N: usize>(
-    sys: &S,
-    y0: [f64; N],
-    t_points: &[f64],
-    opts: &Options<N>,
-    observe: &mut O,
-) -> (Result<[f64; N], IntegrateError>, Stats)
-where
-    S: OdeSystem<N>,
-    M: Method<N>,
-    O: FnMut(&mut StepView<'_, S, M, N>) -> Result<(), &'static str>,
-{
-    integrate_inline::<S, M, O, N>(sys, y0, t_points, opts, observe)
-}
-
-/// [`integrate`], always inlined: for a caller compiled with extra target features (a
-/// `#[target_feature(enable = "avx2")]` entry point), so that the step loop gets them too.
-#[inline(always)]
-pub fn integrate_inline<S, M, O, const N: usize>(
-    sys: &S,
-    y0: [f64; N],
-    t_points: &[f64],
-    opts: &Options<N>,
-    observe: &mut O,
-) -> (Result<[f64; N], IntegrateError>, Stats)
+/// The statistics are returned whether or not the integration reached the end. The walk over
+/// the breakpoints, the guards, the landing and the retries are [`walk`]'s, as for the Taylor
+/// series ([`taylor::TaylorRun`]); the step-size control (Hairer's PI controller, HINIT at
+/// every breakpoint) and the state events are this loop's own.
+pub fn integrate<S, M, O, const N: usize>(sys: &S, y0: [f64; N], t_points: &[f64], opts: &Options<N>, observe: &mut O) -> Outcome<N>
 where
     S: OdeSystem<N>,
     M: Method<N>,
@@ -391,67 +376,44 @@ where
     let mut stats = Stats::default();
     let mut y = y0;
     let mut h_prev = f64::INFINITY;
-    let t_first = t_points.first().copied().unwrap_or(0.0);
-    for w in t_points.windows(2) {
-        let (ta, tb) = (w[0], w[1]);
-        if !(tb > ta) {
-            continue;
-        }
-        let piece = sys.piece(ta, tb);
+    // Restart at every breakpoint: f there (from `enter`), a fresh first step, PI memory cleared.
+    let mut window = Window::enter(sys, t_points, 0, &y, &mut stats.n_rhs);
+    while let Some((win, f_start)) = window {
+        let (ta, tb, piece) = (win.ta, win.tb, win.piece);
         let mut t = ta;
-        // Restart: f at the breakpoint, a fresh first step, PI memory cleared.
-        let mut f = sys.rhs(&piece, t, &y);
-        stats.n_rhs += 1;
+        let mut f = f_start;
         let h_max = opts.h_max.min(sys.max_step(&piece)).min(tb - ta);
         let mut h = initial_step::<S, N>(sys, &piece, t, &y, &f, opts, M::ORDER, h_max, &mut stats.n_rhs).min(h_prev);
         let mut err_old = 1e-4_f64;
         let mut last_rejected = false;
-        let scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
         // State events (only for a system with switching functions): `event_at` is a located
         // zero of a switching function, landed on like a breakpoint (then a restart on the same
         // piece); `after_event` is (k, sign of g_k past its zero) for the step that starts there.
         let mut event_at: Option<f64> = None;
         let mut after_event: Option<(usize, f64)> = None;
         loop {
-            if stats.n_steps + stats.n_rejected >= opts.max_steps {
-                return (Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps }), stats);
+            if let Err(e) = win.guard(sys, &stats, opts, t, &y, h) {
+                return (Err(e), stats);
             }
-            if 0.1 * h <= scale_t * f64::EPSILON {
-                return match sys.diagnose(&y) {
-                    Some(reason) => (Err(IntegrateError::Model { t, reason }), stats),
-                    None => (Err(IntegrateError::StepSizeUnderflow { t, h }), stats),
-                };
-            }
-            // Land exactly on the breakpoint; never leave a sliver: a remainder between one
-            // and two steps is split into two equal steps.
             let h_unclipped = h;
             let target = event_at.unwrap_or(tb);
-            let landing = t + 1.01 * h >= target;
-            if landing {
-                h = target - t;
-            } else if t + 2.0 * h > target {
-                h = 0.5 * (target - t);
-            }
+            let landing;
+            (h, landing) = land(t, h, target);
             let a = method.attempt(sys, &piece, t, &y, &f, h, opts, &mut stats.n_rhs);
             let err = a.err;
             // A trial state outside the model's domain is a rejection; if the step size then
-            // underflows, the domain is the reason.
-            if let Err(reason) = sys.check(t + h, &a.y_new) {
-                stats.n_rejected += 1;
+            // underflows, the domain is the reason. A non-finite trial state: shrink hard and
+            // retry; underflow reports it.
+            let rejected = match sys.check(t + h, &a.y_new) {
+                Err(reason) => Some(win.retry(&mut stats, h, 0.5, || IntegrateError::Model { t, reason })),
+                Ok(()) if !err.is_finite() => Some(win.retry(&mut stats, h, 0.1, || IntegrateError::NonFinite { t })),
+                Ok(()) => None,
+            };
+            if let Some(retry) = rejected {
                 last_rejected = true;
-                h *= 0.5;
-                if 0.1 * h <= scale_t * f64::EPSILON {
-                    return (Err(IntegrateError::Model { t, reason }), stats);
-                }
-                continue;
-            }
-            if !err.is_finite() {
-                // A non-finite trial state: shrink hard and retry; underflow reports it.
-                stats.n_rejected += 1;
-                last_rejected = true;
-                h *= 0.1;
-                if 0.1 * h <= scale_t * f64::EPSILON {
-                    return (Err(IntegrateError::NonFinite { t }), stats);
+                match retry {
+                    Ok(h_next) => h = h_next,
+                    Err(e) => return (Err(e), stats),
                 }
                 continue;
             }
@@ -521,6 +483,7 @@ where
                 h /= (fac11 / 0.9).min(1.0 / M::FAC_MIN);
             }
         }
+        window = Window::enter(sys, t_points, win.w + 1, &y, &mut stats.n_rhs);
     }
     (Ok(y), stats)
 }

@@ -30,11 +30,11 @@
 //! Statistics: `n_rhs` counts right-hand-side evaluations (one at each step end, for the slopes
 //! the observer sees, and one at each piece's start) plus one per expansion.
 
-use super::{events, IntegrateError, OdeSystem, Options, StepData, Stats};
+use super::walk::{land, Window};
+use super::{events, IntegrateError, OdeSystem, Options, Outcome, StepData, Stats};
 
 /// The order K of the series: terms c_0 … c_K.
 pub const ORDER: usize = 22;
-
 
 /// The terms c_0 … c_K of the expansion of every component: `series[k][i]` = y_i^(k)(t)/k!.
 pub type Series<const N: usize> = [[f64; N]; ORDER + 1];
@@ -322,12 +322,9 @@ pub struct TaylorRun<P, const N: usize> {
     pub y: [f64; N],
     /// f(t, y) on the current piece.
     f: [f64; N],
-    /// The current window is `t_points[w]..t_points[w + 1]`.
-    w: usize,
-    tb: f64,
-    /// The smooth piece of the current window.
-    pub piece: P,
-    scale_t: f64,
+    /// The current window of the breakpoints, and its piece.
+    win: Window<P>,
+    /// The largest step on the window: `Options::h_max` and the window's length.
     h_cap: f64,
     /// The statistics so far.
     pub stats: Stats,
@@ -338,36 +335,15 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
     /// breakpoints span no time (the result is then `y0`, with no work).
     #[inline(always)]
     pub fn new<S: TaylorSystem<N, Piece = P>>(sys: &S, y0: [f64; N], t_points: &[f64], opts: &Options<N>) -> Option<Self> {
-        let t0 = t_points.first().copied()?;
-        let mut run = TaylorRun { t: t0, y: y0, f: y0, w: 0, tb: t0, piece: sys.piece(t0, t0), scale_t: 1.0, h_cap: 0.0, stats: Stats::default() };
-        if run.enter(sys, t_points, opts, 0) {
-            Some(run)
-        } else {
-            None
-        }
+        let mut stats = Stats::default();
+        let (win, f) = Window::enter(sys, t_points, 0, &y0, &mut stats.n_rhs)?;
+        Some(TaylorRun { t: win.ta, y: y0, f, win, h_cap: opts.h_max.min(win.tb - win.ta), stats })
     }
 
-    /// Enter the first non-empty window from `t_points[w]` on: its piece, and f at its start.
-    /// `false` when none is left.
+    /// The smooth piece of the current window.
     #[inline(always)]
-    fn enter<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, t_points: &[f64], opts: &Options<N>, mut w: usize) -> bool {
-        let t_first = t_points.first().copied().unwrap_or(0.0);
-        while w + 1 < t_points.len() {
-            let (ta, tb) = (t_points[w], t_points[w + 1]);
-            if tb > ta {
-                self.w = w;
-                self.tb = tb;
-                self.piece = sys.piece(ta, tb);
-                self.t = ta;
-                self.f = sys.rhs(&self.piece, ta, &self.y);
-                self.stats.n_rhs += 1;
-                self.scale_t = tb.abs().max(ta.abs()).max(t_first.abs()).max(1.0);
-                self.h_cap = opts.h_max.min(tb - ta);
-                return true;
-            }
-            w += 1;
-        }
-        false
+    pub fn piece(&self) -> P {
+        self.win.piece
     }
 
     /// One accepted step from (`t`, `y`) with `series`, the expansion there
@@ -400,7 +376,7 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
             }
         };
         let data = self.accept(sys, h, t_new, y_new);
-        let mut view = TaylorStep { data: &data, piece: &self.piece, series, sys };
+        let mut view = TaylorStep { data: &data, piece: &self.win.piece, series, sys };
         if let Err(reason) = observe(&mut view) {
             return Some(Err(IntegrateError::Model { t: t_new, reason }));
         }
@@ -422,26 +398,9 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
     /// The guards of an attempt with step `h` (max steps, step-size underflow), and the step
     /// landed on the breakpoint or split before it: (the step to take, whether it lands).
     #[inline(always)]
-    pub fn attempt<S: TaylorSystem<N, Piece = P>>(&self, sys: &S, opts: &Options<N>, mut h: f64) -> Result<(f64, bool), IntegrateError> {
-        let (t, tb) = (self.t, self.tb);
-        if self.stats.n_steps + self.stats.n_rejected >= opts.max_steps {
-            return Err(IntegrateError::MaxSteps { t, max_steps: opts.max_steps });
-        }
-        if 0.1 * h <= self.scale_t * f64::EPSILON {
-            return Err(match sys.diagnose(&self.y) {
-                Some(reason) => IntegrateError::Model { t, reason },
-                None => IntegrateError::StepSizeUnderflow { t, h },
-            });
-        }
-        // Land exactly on the breakpoint; a remainder between one and two steps is split into
-        // two equal steps (no sliver).
-        let landing = t + 1.01 * h >= tb;
-        if landing {
-            h = tb - t;
-        } else if t + 2.0 * h > tb {
-            h = 0.5 * (tb - t);
-        }
-        Ok((h, landing))
+    pub fn attempt<S: TaylorSystem<N, Piece = P>>(&self, sys: &S, opts: &Options<N>, h: f64) -> Result<(f64, bool), IntegrateError> {
+        self.win.guard(sys, &self.stats, opts, self.t, &self.y, h)?;
+        Ok(land(self.t, h, self.win.tb))
     }
 
     /// The state `y_new` = the series at `h` (from [`TaylorRun::attempt`]): accepted (at its
@@ -451,21 +410,11 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
     pub fn judge<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, h: f64, landing: bool, y_new: &[f64; N]) -> Judged {
         let t = self.t;
         if !y_new.iter().all(|v| v.is_finite()) {
-            self.stats.n_rejected += 1;
-            let h = h * 0.1;
-            if 0.1 * h <= self.scale_t * f64::EPSILON {
-                return Judged::Fail(IntegrateError::NonFinite { t });
-            }
-            return Judged::Retry(h);
+            return Judged::retry(self.win.retry(&mut self.stats, h, 0.1, || IntegrateError::NonFinite { t }));
         }
-        let t_new = if landing { self.tb } else { t + h };
+        let t_new = if landing { self.win.tb } else { t + h };
         if let Err(reason) = sys.check(t_new, y_new) {
-            self.stats.n_rejected += 1;
-            let h = h * 0.5;
-            if 0.1 * h <= self.scale_t * f64::EPSILON {
-                return Judged::Fail(IntegrateError::Model { t, reason });
-            }
-            return Judged::Retry(h);
+            return Judged::retry(self.win.retry(&mut self.stats, h, 0.5, || IntegrateError::Model { t, reason }));
         }
         Judged::Accept(t_new)
     }
@@ -474,7 +423,7 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
     /// end, counted.
     #[inline(always)]
     pub fn accept<S: TaylorSystem<N, Piece = P>>(&mut self, sys: &S, h: f64, t_new: f64, y_new: [f64; N]) -> StepData<N> {
-        let f_new = sys.rhs(&self.piece, t_new, &y_new);
+        let f_new = sys.rhs(&self.win.piece, t_new, &y_new);
         self.stats.n_rhs += 1;
         self.stats.n_steps += 1;
         StepData { t0: self.t, t1: t_new, h, y0: self.y, y1: y_new, f0: self.f, f1: f_new }
@@ -487,8 +436,11 @@ impl<P: Copy, const N: usize> TaylorRun<P, N> {
         self.y = data.y1;
         self.f = data.f1;
         self.t = data.t1;
-        if data.t1 == self.tb && !self.enter(sys, t_points, opts, self.w + 1) {
-            return Some(Ok(data.y1));
+        if data.t1 == self.win.tb {
+            let Some((win, f)) = Window::enter(sys, t_points, self.win.w + 1, &self.y, &mut self.stats.n_rhs) else {
+                return Some(Ok(data.y1));
+            };
+            (self.t, self.f, self.win, self.h_cap) = (win.ta, f, win, opts.h_max.min(win.tb - win.ta));
         }
         None
     }
@@ -505,17 +457,22 @@ pub enum Judged {
     Fail(IntegrateError),
 }
 
+impl Judged {
+    /// A retry with the step of [`Window::retry`], or the end of the run when it underflows.
+    #[inline(always)]
+    fn retry(r: Result<f64, IntegrateError>) -> Judged {
+        match r {
+            Ok(h) => Judged::Retry(h),
+            Err(e) => Judged::Fail(e),
+        }
+    }
+}
+
 /// Integrate `sys` over the breakpoints `t_points` (as [`super::integrate`]) with the Taylor
 /// series of order [`ORDER`]; `observe` sees every accepted step. The statistics are returned
 /// whether or not the integration reached the end. ([`TaylorRun`] step by step.)
 #[inline(always)]
-pub fn integrate_taylor<S, O, const N: usize>(
-    sys: &S,
-    y0: [f64; N],
-    t_points: &[f64],
-    opts: &Options<N>,
-    observe: &mut O,
-) -> (Result<[f64; N], IntegrateError>, Stats)
+pub fn integrate_taylor<S, O, const N: usize>(sys: &S, y0: [f64; N], t_points: &[f64], opts: &Options<N>, observe: &mut O) -> Outcome<N>
 where
     S: TaylorSystem<N>,
     O: FnMut(&mut TaylorStep<'_, S, N>) -> Result<(), &'static str>,
@@ -525,7 +482,7 @@ where
     };
     let mut series: Series<N> = [[0.0; N]; ORDER + 1];
     loop {
-        let h_sys = sys.series(&run.piece, run.t, &run.y, &mut series);
+        let h_sys = sys.series(&run.win.piece, run.t, &run.y, &mut series);
         if let Some(end) = run.step(sys, t_points, opts, &series, h_sys, observe) {
             return (end, run.stats);
         }

@@ -92,8 +92,8 @@ pub(super) fn taylor_lanes<const L: usize>(cyls: &[&Cylinder], settings: &Solver
                 for q in 0..N_STATE {
                     y[q].0[l] = s.run.y[q];
                 }
-                u[l] = s.run.piece.at(s.run.t);
-                du[l] = s.run.piece.slope;
+                u[l] = s.run.piece().at(s.run.t);
+                du[l] = s.run.piece().slope;
             }
         }
         let w2 = physics::taylor::series_at(&coeffs, Lanes(u), Lanes(du), y, &mut series);

@@ -192,7 +192,7 @@ pub(super) fn lane_events<const L: usize>(slots: &mut [Option<Slot<'_>>; L], ext
         }
         let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
         let (dl, tr) = (&d[l], &mut slot.tracker);
-        (pieces[l], t0[l], h[l]) = (slot.run.piece, dl.t0, dl.h);
+        (pieces[l], t0[l], h[l]) = (slot.run.piece(), dl.t0, dl.h);
         tr.begin(dl.t0, dl.t1, &dl.y1, dl.y0[V]);
         let (v0, v1) = (dl.y0[V], dl.y1[V]);
         if dl.t0 >= tr.t_move {

@@ -363,8 +363,8 @@ pub type Outcome<const N: usize> = (Result<[f64; N], IntegrateError>, Stats);
 /// `t_points` is the sorted list of breakpoints, the end point included; the integrator lands
 /// exactly on each. `observe` sees every accepted step and may stop the run with a reason.
 /// The statistics are returned whether or not the integration reached the end. The walk over
-/// the breakpoints, the guards, the landing and the retries are [`walk`]'s, as for the Taylor
-/// series ([`taylor::TaylorRun`]); the step-size control (Hairer's PI controller, HINIT at
+/// the breakpoints, the guards, the landing and the retries are those of `ode/walk.rs`, as for
+/// the Taylor series ([`taylor::TaylorRun`]); the step-size control (Hairer's PI controller, HINIT at
 /// every breakpoint) and the state events are this loop's own.
 pub fn integrate<S, M, O, const N: usize>(sys: &S, y0: [f64; N], t_points: &[f64], opts: &Options<N>, observe: &mut O) -> Outcome<N>
 where

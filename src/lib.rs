@@ -58,7 +58,9 @@ pub mod dataset;
 pub mod envelope;
 pub mod error;
 pub mod model;
-pub mod ode;
+/// The integrators (DOP853, DOPRI5, the Taylor-series step, events): the workspace crate
+/// `hydrosweep-ode` (`crates/ode`), which imports nothing of the engine.
+pub use hydrosweep_ode as ode;
 pub mod runner;
 /// Sensitivity math (designs, estimators, distributions, PCE): the workspace crate
 /// `hydrosweep-sensitivity` (`crates/sensitivity`), which imports nothing of the engine.

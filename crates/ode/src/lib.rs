@@ -22,6 +22,11 @@
 //! The design keeps everything a step does in straight-line array arithmetic over `N` lanes, with
 //! the control logic outside: a later batched variant can run several transients through SIMD
 //! lanes by swapping the element type without touching the tableaux.
+//!
+//! This is the workspace crate `hydrosweep-ode` (`crates/ode`): it imports nothing of the engine,
+//! so it builds and tests without arrow; the engine re-exports it as `hydrosweep::ode`.
+
+#![warn(missing_docs)]
 
 mod dop853;
 mod dopri5;
@@ -90,7 +95,7 @@ pub trait OdeSystem<const N: usize> {
     /// smaller wins). For a system that oscillates at a known angular frequency ω: ν/ω, so that
     /// every period takes at least 2π/ν steps whatever the tolerances see, and the step stays
     /// steady through the phases of the swing (for the cylinder:
-    /// [`crate::model::MAX_OMEGA_H_HOLD`]). `f64::INFINITY`, the default, for none.
+    /// `hydrosweep::model::MAX_OMEGA_H_HOLD`). `f64::INFINITY`, the default, for none.
     #[inline]
     fn max_step(&self, _piece: &Self::Piece) -> f64 {
         f64::INFINITY

@@ -76,7 +76,7 @@ pub fn find_root(mut a: f64, mut b: f64, mut fa: f64, mut fb: f64, mut f: impl F
 /// secant guess ([`secant_start`]), quadratic convergence, and a step that leaves the bracket
 /// bisects it instead ([`newton_update`]). Stops when the correction is below 1e-13 or g hits
 /// 0; returns θ (for DOP853's continuous output; the Taylor series' roots run the same
-/// iteration, `crate::ode::taylor::TaylorStep::dense_root`).
+/// iteration, `crate::taylor::TaylorStep::dense_root`).
 #[inline(always)]
 pub fn newton_in_step(g0: f64, g1: f64, mut eval: impl FnMut(f64) -> (f64, f64)) -> f64 {
     let (mut a, mut b) = (0.0_f64, 1.0_f64);

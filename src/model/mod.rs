@@ -67,21 +67,50 @@ pub const P_SCALE_FACTOR: f64 = 4.0;
 /// (and of the roots on it) stays below 1e-3 of ζ above it.
 pub const ZETA_FULL_THETA: f64 = 1e-8;
 
+/// Below this damping ratio of the linearized hold the Taylor method's relative tolerance
+/// shrinks in proportion ([`taylor_rtol_scale`]): the numerical damping the error control lets
+/// through is about proportional to rtol, so its share of ζ stays where it is at this ζ. Every
+/// default dataset's holds are above it (the bench workload's smallest ζ_lin is 4.4e-7), so
+/// their steps are unchanged.
+pub const ZETA_FULL_RTOL: f64 = 3e-7;
+
+/// The smallest factor [`taylor_rtol_scale`] applies to rtol (2e-12 at the default 2e-8): far
+/// above rounding, and the series' step grows as tol^(1/22), so a tighter tolerance costs
+/// little.
+pub const MIN_RTOL_SCALE: f64 = 1e-4;
+
+/// ζ = (c + f_v) / (2√(k_hyd m)) of the linearized hold at x_nom (the closed form of MODEL.md,
+/// Eq. 7 and 13, c with seal viscous friction added), known before the run.
+fn hold_zeta(p: &Inputs, d: &Derived) -> f64 {
+    let x = d.x_nominal;
+    let (vl, vu) = (d.area_lower * (x + p.dead_length), d.area_upper * (p.stroke - x + p.dead_length));
+    let k_hyd = p.bulk_modulus * (d.area_lower * d.area_lower / vl + d.area_upper * d.area_upper / vu);
+    (d.damping_c + p.friction_viscous) / (2.0 * (k_hyd * p.mass).sqrt())
+}
+
 /// The Taylor step angle of a case, known before the run: with ζ = c / (2√(k_hyd m)) of the
-/// linearized hold (the closed form of MODEL.md, c with seal viscous friction added),
+/// linearized hold ([`hold_zeta`]),
 /// θ = [`MAX_OMEGA_H_TAYLOR`] · min(1, (ζ / [`ZETA_FULL_THETA`])^(1/22)) and at least 1
 /// (0.4 steps per radian: the truncation per step falls as θ^23, the numerical damping per
 /// radian as θ^22, so ζ_num / ζ stays where it is at ζ = [`ZETA_FULL_THETA`]).
 pub fn taylor_theta(p: &Inputs, d: &Derived) -> f64 {
     let zref = ZETA_FULL_THETA;
-    let x = d.x_nominal;
-    let (vl, vu) = (d.area_lower * (x + p.dead_length), d.area_upper * (p.stroke - x + p.dead_length));
-    let k_hyd = p.bulk_modulus * (d.area_lower * d.area_lower / vl + d.area_upper * d.area_upper / vu);
-    let zeta = (d.damping_c + p.friction_viscous) / (2.0 * (k_hyd * p.mass).sqrt());
+    let zeta = hold_zeta(p, d);
     if !(zeta < zref) {
         return MAX_OMEGA_H_TAYLOR;
     }
     (MAX_OMEGA_H_TAYLOR * (zeta / zref).powf(1.0 / 22.0)).max(1.0)
+}
+
+/// The factor on the Taylor method's rtol of a case, known before the run (MODEL.md, Solver:
+/// tolerances that follow the damping): min(1, ζ / [`ZETA_FULL_RTOL`]), at least
+/// [`MIN_RTOL_SCALE`], with ζ of [`hold_zeta`]; exactly 1 at and above [`ZETA_FULL_RTOL`].
+pub fn taylor_rtol_scale(p: &Inputs, d: &Derived) -> f64 {
+    let zeta = hold_zeta(p, d);
+    if !(zeta < ZETA_FULL_RTOL) {
+        return 1.0;
+    }
+    (zeta / ZETA_FULL_RTOL).max(MIN_RTOL_SCALE)
 }
 
 /// The four states y = (x, v, p_L, p_U).
@@ -132,6 +161,9 @@ pub struct Cylinder {
     /// The Taylor method's step angle θ (ω·h ≤ θ, [`taylor_theta`]): [`MAX_OMEGA_H_TAYLOR`],
     /// less for a nearly undamped hold.
     pub taylor_theta: f64,
+    /// The factor on the Taylor method's rtol ([`taylor_rtol_scale`]): 1, less for a nearly
+    /// undamped hold.
+    pub taylor_rtol_scale: f64,
     /// The pressure scale of the Taylor method's tolerances, Pa: [`P_SCALE_FACTOR`] times the
     /// larger static chamber pressure of the initial state, max((m g + p_b A_U)/A_L, |p_b|).
     pub p_scale: f64,
@@ -199,8 +231,9 @@ impl Cylinder {
             stop_damping: p.stop_damping,
         };
         let theta = taylor_theta(&inputs, &derived);
+        let rtol_scale = taylor_rtol_scale(&inputs, &derived);
         let p_scale = P_SCALE_FACTOR * ((inputs.mass * inputs.g + inputs.p_back * area_upper) / area_lower).abs().max(inputs.p_back.abs());
-        Cylinder { inputs, derived, coeffs, taylor_theta: theta, p_scale }
+        Cylinder { inputs, derived, coeffs, taylor_theta: theta, taylor_rtol_scale: rtol_scale, p_scale }
     }
 
     /// Lower-chamber volume V_L(x) = A_L (x + L0), m³.
@@ -296,11 +329,13 @@ impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
     #[inline(always)]
     fn tolerance(&self, y: &[f64; N_STATE], opts: &crate::ode::Options<N_STATE>) -> [f64; N_STATE] {
         let ps = self.p_scale;
+        // × 1.0 (every hold with ζ ≥ ZETA_FULL_RTOL) leaves rtol as it is, bit for bit.
+        let rtol = opts.rtol * self.taylor_rtol_scale;
         [
-            opts.atol[X] + opts.rtol * y[X].abs(),
-            opts.atol[V] + opts.rtol * y[V].abs(),
-            opts.atol[PL] + opts.rtol * y[PL].abs().min(ps),
-            opts.atol[PU] + opts.rtol * y[PU].abs().min(ps),
+            opts.atol[X] + rtol * y[X].abs(),
+            opts.atol[V] + rtol * y[V].abs(),
+            opts.atol[PL] + rtol * y[PL].abs().min(ps),
+            opts.atol[PU] + rtol * y[PU].abs().min(ps),
         ]
     }
 }

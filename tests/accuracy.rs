@@ -19,8 +19,11 @@
 //! - The Taylor cases near the swing's null and with ramps, and DOP853 everywhere, do not move
 //!   with rtol (identical at 10x, 100x and 1000x for the former, within 1.6x for DOP853): their
 //!   step is the step cap (ω·h ≤ θ, MODEL.md, Solver), and so is their error. Their bounds
-//!   catch a change of the cap or of the series/controller instead (with `MAX_OMEGA_H_TAYLOR`
-//!   2.8 → 3.0 and DOP853's caps 0.75/0.55 → 0.9/0.66, see the commit message).
+//!   catch a change of the cap or of the series/controller instead: with `MAX_OMEGA_H_TAYLOR`
+//!   2.8 → 3.0 and DOP853's `MAX_OMEGA_H_HOLD`/`_MOVING` 0.75/0.55 → 0.9/0.66 (a temporary
+//!   edit, not kept) every check but DOPRI5's failed: the spread's Taylor f_sim and
+//!   x_amplitude (2.4x), near the null Taylor x_amplitude 26x, with ramps the pressures 9x,
+//!   DOP853's f_sim, x_amplitude, x_center, pressures and v_max 1.2-4x.
 
 use hydrosweep::bench::{accuracy, accuracy_batched, workload_cases, Accuracy};
 use hydrosweep::simulate::{simulate, MethodKind, SolverSettings};

@@ -341,6 +341,17 @@ fn check(name: &str, cyl: &Cylinder, s: &SolverSettings, r: &Metrics) -> [f64; 6
     e
 }
 
+/// A fixed-seed generator (Knuth's 64-bit LCG, the top 53 bits), so every run of a random test
+/// sees the same cases.
+struct Lcg(u64);
+
+impl Lcg {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
 /// (a) A strongly nonlinear hold near a stroke end: the swing (2.4 mm) larger than the dead
 /// length (2 mm), at 134 Hz (f_d_lin 151 Hz): the issue's case, f_sim was 3.3x its bound.
 #[test]
@@ -358,11 +369,8 @@ fn nonlinear_hold_near_a_stroke_end_meets_the_bounds() {
 /// DOP853 at rtol 1e-12; measured here: the largest error 0.23 of the f_sim bound).
 #[test]
 fn nonlinear_holds_at_random_meet_the_bounds() {
-    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut uniform = |lo: f64, hi: f64| {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
-    };
+    let mut rng = Lcg(0x9e37_79b9_7f4a_7c15);
+    let mut uniform = |lo: f64, hi: f64| rng.uniform(lo, hi);
     for _ in 0..4 {
         let l0 = if uniform(0.0, 1.0) < 0.5 { 0.001 } else { 0.002 };
         let (speed, tm) = (uniform(1.0, 2.0), uniform(1.0, 2.5));
@@ -467,4 +475,90 @@ fn an_extremum_at_t_end_is_counted_by_no_method() {
             assert!(f_err < 1e-5, "{m:?}, t_end = last max {dt:+e}: f_sim {} vs reference {}", o.f_sim, r.f_sim);
         }
     }
+}
+
+/// The largest local angular frequency of the oil springs (ω² = E (A_L/(x + L0) + A_U/(S − x +
+/// L0))/m, MODEL.md, Solver) over the travel from H to x_nom, where it is largest at an end.
+fn omega_max(cyl: &Cylinder) -> f64 {
+    let md = Model::new(cyl);
+    let p = &cyl.inputs;
+    let sign = if p.direction == Direction::Hoist { 1.0 } else { -1.0 };
+    let w2 = |x: f64| md.e * (md.al / (x + md.l0) + md.au / (md.s - x + md.l0)) / md.m;
+    let x_nom = p.h + sign * p.speed * p.t_move;
+    w2(p.h).max(w2(x_nom)).sqrt()
+}
+
+/// (b) Very low physical damping over random cases (issue 19 part 2(b): "with k_delta scaled by
+/// 0.005 over random cases, 10 of 160 single runs fail"): 160 cases uniform over the bench
+/// workload's ranges (H 0.2-9.8 m, bore 0.25-0.35 m, k_delta (2e3-4e4) × 0.005, k_l 0.5-1.5,
+/// either direction, each built-in oil; zeta_lin 1.7e-9 to 1.6e-6), and 12 more with k_l =
+/// 0.01, viscosity 0.1 cSt and k_delta set for zeta_lin log-uniform in 1e-10 to 1e-9. Each
+/// against the RK4 reference (converged: h and h/2 within 1 % of every bound, ω_max·h ≤
+/// 2.5e-3), every default output within its MODEL.md bound. All failing cases are listed
+/// before the test fails.
+///
+/// Measured 2026-12-17 (`cargo test --release --features fault-injection --test hard_regimes
+/// very_low_damping_at_random -- --nocapture`, 44 s on the loaded 2-core machine): 171 of 172
+/// meet every bound, the largest errors 0.81 of the zeta_sim bound (#142: lower from H = 1.239
+/// m, Skydrol LD-4, bore 0.2717, k_delta 26.43, k_l 0.6913, zeta_lin 2.9e-8), then 0.29 and
+/// 0.25 (#163, #171: zeta_lin near 1e-9 and 7.5e-10); one does not, listed in
+/// [`KNOWN_LOW_DAMPING_FAILURES`].
+/// Cases of `very_low_damping_at_random_meets_the_bounds` outside a bound, open (reported to
+/// the lead, issue 19 part 2(b)); not a loosened bound: each must still fail, so that the test
+/// says when a fix lets it be removed. #12: lower from H = 0.26988 m, Skydrol LD-4, bore
+/// 0.25200 m, k_delta 127.77, k_l 0.54247 (zeta_lin 4.1702e-8, 14.36 Hz, the stop at x_nom =
+/// 0.103 m near the lower end): zeta_sim 4.1109e-8 against the reference's 4.1702e-8 (DOP853
+/// at rtol 1e-12: 4.17018e-8), 1.42x its 1e-2 bound; every other output within 2e-3 of its
+/// bound. At rtol 1e-9 the Taylor series gives 4.1696e-8 (1.4e-4 relative); DOP853 at the
+/// default tolerances 4.2798e-8 (2.6x the bound).
+const KNOWN_LOW_DAMPING_FAILURES: &[usize] = &[12];
+
+#[test]
+fn very_low_damping_at_random_meets_the_bounds() {
+    let oils = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"];
+    let mut rng = Lcg(0x2545_f491_4f6c_dd1d);
+    let mut failures = Vec::new();
+    let (mut zmin, mut zmax, mut worst) = (f64::INFINITY, 0.0_f64, 0.0_f64);
+    for k in 0..172 {
+        let h = rng.uniform(0.2, 9.8);
+        let dir = if rng.uniform(0.0, 1.0) < 0.5 { Direction::Hoist } else { Direction::Lower };
+        let oil = oils[(rng.uniform(0.0, 3.0) as usize).min(2)];
+        let bore = rng.uniform(0.25, 0.35);
+        let mut set = vec![("oil", oil.to_string()), ("bore", bore.to_string())];
+        if k < 160 {
+            set.push(("k_delta", (0.005 * rng.uniform(2e3, 4e4)).to_string()));
+            set.push(("k_l", rng.uniform(0.5, 1.5).to_string()));
+        } else {
+            // zeta_lin ∝ k_delta: scale a first guess to the target.
+            let target = 10f64.powf(rng.uniform(-10.0, -9.0));
+            let base = [("oil", oil), ("bore", &*bore.to_string()), ("k_delta", "1"), ("k_l", "0.01"), ("viscosity_cst", "0.1")];
+            let z1 = hydrosweep::model::linear::analyse(&case(h, dir, &base)).unwrap().zeta_lin;
+            set.push(("k_delta", (target / z1).to_string()));
+            set.push(("k_l", "0.01".into()));
+            set.push(("viscosity_cst", "0.1".into()));
+        }
+        let set_ref: Vec<(&str, &str)> = set.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        let cyl = case(h, dir, &set_ref);
+        let zl = hydrosweep::model::linear::analyse(&cyl).unwrap().zeta_lin;
+        zmin = zmin.min(zl);
+        zmax = zmax.max(zl);
+        let name = format!("#{k}: H {h} {dir} {set:?} (zeta_lin {zl:.3e})");
+        let r = converged_reference(&cyl, (2.5e-3 / omega_max(&cyl)).min(1e-4));
+        let e = check(&name, &cyl, &SolverSettings::default(), &r);
+        let meets = e.iter().all(|&x| x <= 1.0);
+        if KNOWN_LOW_DAMPING_FAILURES.contains(&k) {
+            println!("known failure #{k} (KNOWN_LOW_DAMPING_FAILURES): {}", show(&e));
+            if meets {
+                failures.push(format!("{name} now meets every bound: remove it from KNOWN_LOW_DAMPING_FAILURES"));
+            }
+            continue;
+        }
+        worst = e.iter().copied().fold(worst, f64::max);
+        if !meets {
+            failures.push(format!("{name}: errors in units of the bounds (f, zeta, amp, center, v_max, p) {}", show(&e)));
+        }
+    }
+    println!("zeta_lin {zmin:.2e} to {zmax:.2e}; the largest error {worst:.3e} of its bound (the known failures left out)");
+    assert!(zmin < 1.5e-10 && zmax > 1e-6, "zeta_lin {zmin:e} to {zmax:e}");
+    assert!(failures.is_empty(), "{} of 172 cases:\n{}", failures.len(), failures.join("\n"));
 }

@@ -1,6 +1,7 @@
 """analysis/work_precision.py: the numpy paper model against hydrosweep's reference (a
 cross-check of both implementations of docs/MODEL.md), the metrics on known extrema, and the
-figure from a small study (10 cases, 2 tolerances per solver, 1 for Radau: it is the slow one)."""
+figure from a small study (10 cases, 2 tolerances per solver, 1 for Radau: it is the slow one;
+scipy's DOP853 at rtol 1e-12, the tight cross-check)."""
 
 from __future__ import annotations
 
@@ -86,7 +87,7 @@ def test_small_study_figure_and_agreement(tmp_path):
     out = tmp_path / "wp.png"
     proc = run_script("work_precision.py", "--cases", "10", "--example-bin", exe, "--out", out,
                       "--hs-rtols", "1e-6,1e-9", "--repeat", "1",
-                      "--dop853-rtols", "1e-6,1e-10", "--lsoda-rtols", "1e-6,1e-8", "--radau-rtols", "1e-3",
+                      "--dop853-rtols", "1e-6,1e-12", "--lsoda-rtols", "1e-6,1e-8", "--radau-rtols", "1e-3",
                       "--jobs", "2", "--check")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "agrees with the reference" in proc.stderr
@@ -102,23 +103,30 @@ def test_small_study_figure_and_agreement(tmp_path):
         for m in wp.METRICS:
             assert int(r[f"{m}_nonfinite"]) == 0, (m, r)
     by = {(r["label"], float(r["rtol"])): r for r in rows}
-    # The cross-check: scipy's DOP853 on this file's model, tight, reproduces hydrosweep's
-    # reference (hydrosweep's own model and DOP853 at rtol 1e-12).
-    tight = by[("scipy DOP853", 1e-10)]
-    assert float(tight["f_sim_max"]) <= 1e-6 and float(tight["x_amplitude_max"]) <= 1e-4, tight
-    assert float(tight["zeta_sim_max"]) <= 1e-2, tight
+    # Measured 2026-12-17 on these 10 cases (scipy 1.17.1, numpy 2, model version 7; the
+    # command of this test, `--cases 10 ... --dop853-rtols 1e-6,1e-12 --check`, prints the
+    # table). Each bound below is 2.5-3x the measured value, so that a 3x regression of either
+    # implementation fails here; `--check` itself keeps the looser MODEL.md bounds.
+    # The cross-check: scipy's DOP853 on this file's model at rtol 1e-12 reproduces hydrosweep's
+    # reference (hydrosweep's own model and DOP853 at rtol 1e-12) to rounding in f_sim.
+    # Measured maxima: f_sim 8.9e-15, zeta_sim 1.6e-9, x_amplitude 8.5e-12.
+    tight = by[("scipy DOP853", 1e-12)]
+    assert float(tight["f_sim_max"]) <= 2.5e-14, tight
+    assert float(tight["zeta_sim_max"]) <= 4e-9, tight
+    assert float(tight["x_amplitude_max"]) <= 2.5e-11, tight
     # The same method (Hairer's DOP853) and tolerances on the same model: hydrosweep's steps are
     # scipy's, further capped by the hold frequency (omega*h <= 0.75, docs/MODEL.md, Solver), so at
-    # rtol 1e-6 its errors are never more than 2x scipy's (before the cap they agreed within 2x;
-    # with it they are 1-20x smaller).
-    for m in wp.METRICS:
+    # rtol 1e-6 its median errors are far smaller (before the cap they agreed within 2x).
+    # Measured ratios hydrosweep / scipy: f_sim 0.047, zeta_sim 0.028, x_amplitude 0.0014.
+    for m, most in {"f_sim": 0.14, "zeta_sim": 0.08, "x_amplitude": 0.004}.items():
         a, b = float(by[("scipy DOP853", 1e-6)][f"{m}_median"]), float(by[("hydrosweep DOP853", 1e-6)][f"{m}_median"])
-        assert b < 2.0 * a, (m, a, b)
-    # The default method (the Taylor series of order 22) at the default-scaled tolerances is at
-    # least as accurate as scipy's DOP853 at the same rtol on every metric, here at 1e-6.
-    for m in wp.METRICS:
+        assert b <= most * a, (m, a, b, b / a)
+    # The default method (the Taylor series of order 22) at the default-scaled tolerances, here
+    # at rtol 1e-6, against scipy's DOP853 at the same rtol. Measured ratios: f_sim 7.4e-5,
+    # zeta_sim 1.8e-5, x_amplitude 2.2e-4.
+    for m, most in {"f_sim": 2.2e-4, "zeta_sim": 5.4e-5, "x_amplitude": 6.6e-4}.items():
         a, b = float(by[("scipy DOP853", 1e-6)][f"{m}_median"]), float(by[("hydrosweep Taylor", 1e-6)][f"{m}_median"])
-        assert b <= a, (m, a, b)
+        assert b <= most * a, (m, a, b, b / a)
     # Tighter is more accurate, for every solver.
     for lab, (lo, hi) in {"hydrosweep DOP853": (1e-9, 1e-6), "hydrosweep DOPRI5": (1e-9, 1e-6),
                           "scipy LSODA": (1e-8, 1e-6)}.items():

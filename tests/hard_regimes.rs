@@ -498,21 +498,15 @@ fn omega_max(cyl: &Cylinder) -> f64 {
 /// before the test fails.
 ///
 /// Measured 2026-12-17 (`cargo test --release --features fault-injection --test hard_regimes
-/// very_low_damping_at_random -- --nocapture`, 44 s on the loaded 2-core machine): 171 of 172
-/// meet every bound, the largest errors 0.81 of the zeta_sim bound (#142: lower from H = 1.239
-/// m, Skydrol LD-4, bore 0.2717, k_delta 26.43, k_l 0.6913, zeta_lin 2.9e-8), then 0.29 and
-/// 0.25 (#163, #171: zeta_lin near 1e-9 and 7.5e-10); one does not, listed in
-/// [`KNOWN_LOW_DAMPING_FAILURES`].
-/// Cases of `very_low_damping_at_random_meets_the_bounds` outside a bound, open (reported to
-/// the lead, issue 19 part 2(b)); not a loosened bound: each must still fail, so that the test
-/// says when a fix lets it be removed. #12: lower from H = 0.26988 m, Skydrol LD-4, bore
-/// 0.25200 m, k_delta 127.77, k_l 0.54247 (zeta_lin 4.1702e-8, 14.36 Hz, the stop at x_nom =
-/// 0.103 m near the lower end): zeta_sim 4.1109e-8 against the reference's 4.1702e-8 (DOP853
-/// at rtol 1e-12: 4.17018e-8), 1.42x its 1e-2 bound; every other output within 2e-3 of its
-/// bound. At rtol 1e-9 the Taylor series gives 4.1696e-8 (1.4e-4 relative); DOP853 at the
-/// default tolerances 4.2798e-8 (2.6x the bound).
-const KNOWN_LOW_DAMPING_FAILURES: &[usize] = &[12];
-
+/// very_low_damping_at_random -- --nocapture`, 17 s): all 172 meet every bound, the largest
+/// errors 0.29 and 0.25 of the zeta_sim bound (#163, #171: zeta_lin 4.0e-10 and 7.5e-10),
+/// then 0.22 (#126, zeta_lin 1.4e-7). #12 (lower from H = 0.26988 m, Skydrol LD-4, bore
+/// 0.25200 m, k_delta 127.77, k_l 0.54247, zeta_lin 4.1702e-8, the stop at x_nom = 0.103 m near
+/// the lower end) was outside before model version 8: zeta_sim 4.1109e-8, 1.42x its 1e-2 bound,
+/// the step set by the series' error bound; the Taylor method's rtol now follows the known
+/// damping for 1e-8 <= zeta < 3e-7 (docs/MODEL.md, Solver), and its error is 4.5e-3 of the
+/// bound. Scaling rtol below zeta = 1e-8 too made #163 and #170 fail (2-5x): there the step
+/// angle does the work.
 #[test]
 fn very_low_damping_at_random_meets_the_bounds() {
     let oils = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"];
@@ -546,19 +540,12 @@ fn very_low_damping_at_random_meets_the_bounds() {
         let r = converged_reference(&cyl, (2.5e-3 / omega_max(&cyl)).min(1e-4));
         let e = check(&name, &cyl, &SolverSettings::default(), &r);
         let meets = e.iter().all(|&x| x <= 1.0);
-        if KNOWN_LOW_DAMPING_FAILURES.contains(&k) {
-            println!("known failure #{k} (KNOWN_LOW_DAMPING_FAILURES): {}", show(&e));
-            if meets {
-                failures.push(format!("{name} now meets every bound: remove it from KNOWN_LOW_DAMPING_FAILURES"));
-            }
-            continue;
-        }
         worst = e.iter().copied().fold(worst, f64::max);
         if !meets {
             failures.push(format!("{name}: errors in units of the bounds (f, zeta, amp, center, v_max, p) {}", show(&e)));
         }
     }
-    println!("zeta_lin {zmin:.2e} to {zmax:.2e}; the largest error {worst:.3e} of its bound (the known failures left out)");
+    println!("zeta_lin {zmin:.2e} to {zmax:.2e}; the largest error {worst:.3e} of its bound");
     assert!(zmin < 1.5e-10 && zmax > 1e-6, "zeta_lin {zmin:e} to {zmax:e}");
     assert!(failures.is_empty(), "{} of 172 cases:\n{}", failures.len(), failures.join("\n"));
 }

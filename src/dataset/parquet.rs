@@ -40,7 +40,7 @@ use std::sync::Arc;
 /// noise floor), the Taylor method's pressure tolerances relative to the static pressure and
 /// its step angle from the known damping below ζ = 1e-8, the end stops' release located as a
 /// state event; the paper model's and the bench's values unchanged.
-/// "8": the Taylor method's rtol scaled by ζ/3e-7 below ζ = 3e-7 of the linearized hold
+/// "8": the Taylor method's rtol scaled by ζ/3e-7 for 1e-8 ≤ ζ < 3e-7 of the linearized hold
 /// (MODEL.md, Solver: tolerance from the known damping); every default dataset unchanged.
 pub const MODEL_VERSION: &str = "8";
 

@@ -74,11 +74,6 @@ pub const ZETA_FULL_THETA: f64 = 1e-8;
 /// their steps are unchanged.
 pub const ZETA_FULL_RTOL: f64 = 3e-7;
 
-/// The smallest factor [`taylor_rtol_scale`] applies to rtol (2e-12 at the default 2e-8): far
-/// above rounding, and the series' step grows as tol^(1/22), so a tighter tolerance costs
-/// little.
-pub const MIN_RTOL_SCALE: f64 = 1e-4;
-
 /// ζ = (c + f_v) / (2√(k_hyd m)) of the linearized hold at x_nom (the closed form of MODEL.md,
 /// Eq. 7 and 13, c with seal viscous friction added), known before the run.
 fn hold_zeta(p: &Inputs, d: &Derived) -> f64 {
@@ -103,14 +98,18 @@ pub fn taylor_theta(p: &Inputs, d: &Derived) -> f64 {
 }
 
 /// The factor on the Taylor method's rtol of a case, known before the run (MODEL.md, Solver:
-/// tolerances that follow the damping): min(1, ζ / [`ZETA_FULL_RTOL`]), at least
-/// [`MIN_RTOL_SCALE`], with ζ of [`hold_zeta`]; exactly 1 at and above [`ZETA_FULL_RTOL`].
+/// tolerance from the known damping): ζ / [`ZETA_FULL_RTOL`] for [`ZETA_FULL_THETA`] ≤ ζ <
+/// [`ZETA_FULL_RTOL`] (so at least 1/30), with ζ of [`hold_zeta`]; exactly 1 elsewhere. Below
+/// [`ZETA_FULL_THETA`] the smaller step angle ([`taylor_theta`]) keeps the numerical damping
+/// down, and a tighter rtol there measured worse (the steps leave the cap: zeta_sim 2-5× its
+/// bound at ζ_lin 4e-10 in `tests/hard_regimes.rs`, against 0.3× without).
 pub fn taylor_rtol_scale(p: &Inputs, d: &Derived) -> f64 {
     let zeta = hold_zeta(p, d);
-    if !(zeta < ZETA_FULL_RTOL) {
-        return 1.0;
+    if zeta >= ZETA_FULL_THETA && zeta < ZETA_FULL_RTOL {
+        zeta / ZETA_FULL_RTOL
+    } else {
+        1.0
     }
-    (zeta / ZETA_FULL_RTOL).max(MIN_RTOL_SCALE)
 }
 
 /// The four states y = (x, v, p_L, p_U).

@@ -116,25 +116,9 @@ fn ishigami_through_the_whole_pipeline() {
 
 /// A cylinder Sobol' study where some runs fail (the step limit is low for the stiffest
 /// designs), in parts of 64 runs.
-const CYLINDER_FAILING: &str = r#"
-name = "cylinder-failing"
-
-[base]
-direction = "hoist"
-t_end = 8.0
-
-[sensitivity]
-method = "sobol"
-n = 64
-second_order = false
-seed = 11
-
-[factors]
-H = { uniform = [0.5, 9.5] }
-bore = { uniform = [0.25, 0.35] }
-k_delta = { loguniform = [2e3, 4e4] }
-bulk_modulus = { normal = [1.25e9, 5e7], truncate = [1.0e9, 1.5e9] }
-
+const CYLINDER_FAILING: &str = concat!(
+    sobol_cylinder_64!("cylinder-failing"),
+    r#"
 [solver]
 # DOP853, whose step counts the max-steps guard below was set against (some runs fail).
 method = "dop853"
@@ -142,7 +126,8 @@ max_steps = MAX_STEPS
 
 [output]
 chunk_runs = 64
-"#;
+"#
+);
 
 #[test]
 fn cylinder_with_failed_runs_reports_dropped_points() {

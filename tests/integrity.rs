@@ -35,24 +35,7 @@ const LONG: &str = GRID_9600;
 const TS: &str = GRID_TS_12;
 
 /// A Sobol' study of the cylinder: 64 x (4 + 2) = 384 runs in 4 parts of 96.
-const SOBOL: &str = r#"
-name = "integrity-sobol"
-[base]
-direction = "hoist"
-t_end = 8.0
-[sensitivity]
-method = "sobol"
-n = 64
-second_order = false
-seed = 11
-[factors]
-H = { uniform = [0.5, 9.5] }
-bore = { uniform = [0.25, 0.35] }
-k_delta = { loguniform = [2e3, 4e4] }
-bulk_modulus = { normal = [1.25e9, 5e7], truncate = [1.0e9, 1.5e9] }
-[output]
-chunk_runs = 96
-"#;
+const SOBOL: &str = concat!(sobol_cylinder_64!("integrity-sobol"), "[output]\nchunk_runs = 96\n");
 
 /// A clean run of `spec` into `dir/name`.
 fn clean(dir: &Path, spec: &Path, name: &str) -> PathBuf {

@@ -32,19 +32,8 @@ fn lcg(seed: &mut u64) -> u64 {
     *seed >> 33
 }
 
-/// 4,800 runs in 48 chunks of 100: long enough to be killed many times.
-const LONG_SPEC: &str = r#"
-name = "resume-long"
-[base]
-t_end = 8.0
-[[grid]]
-direction = ["hoist", "lower"]
-H = { linspace = [2.0, 8.0, 400] }
-oil = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"]
-k_l = [0.5, 1.5]
-[output]
-chunk_runs = 100
-"#;
+/// 9,600 runs in 96 chunks of 100 (the shared GRID_9600): long enough to be killed many times.
+const LONG_SPEC: &str = GRID_9600;
 
 #[test]
 fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
@@ -56,12 +45,12 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
     let wall_ms = start.elapsed().as_millis() as u64;
     assert!(o.status.success(), "{}", text(&o));
     let want = rows(&reference, "runs");
-    assert_eq!(want.len(), 4800);
+    assert_eq!(want.len(), 9600);
 
     let out = d.path().join("killed");
     let mut seed = 0x5eed_u64;
     let mut kills = 0;
-    // Kills that left a dataset part-way done (0 < parts < 48): without one, every kill may have
+    // Kills that left a dataset part-way done (0 < parts < 96): without one, every kill may have
     // landed before the first part (slow start-up) and the test would be a plain fresh run.
     let mut mid_kills = 0;
     for attempt in 0..60 {
@@ -96,14 +85,14 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
                 kills += 1;
                 // Whatever is visible under runs/ is complete and readable.
                 let partial = rows(&out, "runs");
-                assert!(partial.len() <= 4800);
+                assert!(partial.len() <= 9600);
                 let n = parts(&out, "runs").len();
                 for p in parts(&out, "runs") {
                     let name = p.file_name().unwrap().to_string_lossy().to_string();
                     assert!(name.starts_with("part-"), "{p:?}");
                     assert_eq!(rows_of_file(&p), rows_of_file(&reference.join("runs").join(&name)), "{name} differs from the uninterrupted run's");
                 }
-                if n > 0 && n < 48 {
+                if n > 0 && n < 96 {
                     mid_kills += 1;
                 }
             }
@@ -111,7 +100,7 @@ fn resume_after_sigkill_gives_the_uninterrupted_dataset() {
     }
     assert!(kills >= 2, "the run was never interrupted ({kills} kills): make the sweep longer");
     println!("{kills} kills, {mid_kills} of them part-way");
-    assert!(mid_kills >= 1, "no kill left a part-way dataset (0 < parts < 48) in {kills} kills: the resume was never exercised");
+    assert!(mid_kills >= 1, "no kill left a part-way dataset (0 < parts < 96) in {kills} kills: the resume was never exercised");
     // One more --resume on a complete dataset does nothing and succeeds.
     let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--resume"]);
     assert!(o.status.success(), "{}", text(&o));

@@ -115,6 +115,33 @@ k_l = [0.5, 1.5]
 chunk_runs = 100
 "#;
 
+/// The factors of the shared 64-point Sobol' study of the cylinder (4 factors, no S2: 384 runs,
+/// 5 of them depending on a max-steps guard, see tests/analyze.rs), without `[solver]` and
+/// `[output]`: a string literal, so a test adds its own tables with `concat!`.
+#[macro_export]
+macro_rules! sobol_cylinder_64 {
+    ($name:literal) => {
+        concat!(
+            "name = \"", $name, "\"\n",
+            r#"
+[base]
+direction = "hoist"
+t_end = 8.0
+[sensitivity]
+method = "sobol"
+n = 64
+second_order = false
+seed = 11
+[factors]
+H = { uniform = [0.5, 9.5] }
+bore = { uniform = [0.25, 0.35] }
+k_delta = { loguniform = [2e3, 4e4] }
+bulk_modulus = { normal = [1.25e9, 5e7], truncate = [1.0e9, 1.5e9] }
+"#
+        )
+    };
+}
+
 /// 12 runs with time series in 6 parts of 2 (a few hundred kB each): the shared small
 /// time-series grid of the sweep and integrity tests.
 pub const GRID_TS_12: &str = r#"

@@ -31,10 +31,11 @@ use rayon::prelude::*;
 use std::borrow::Borrow;
 use tracker::Tracker;
 
-/// Runs per parallel work item: the lanes of the batched path stream through them (a lane that
-/// finishes its run takes the next; at a group's end lanes idle, about 1.5 runs' time per
-/// group of 4 lanes, 2 % of 256). A run's outputs do not depend on its group, its lane mates
-/// or the number of threads (each lane is a run of its own, `batch`).
+/// Runs per parallel work item: the lanes of the batched path take them 4 (or 8) at a time,
+/// like cases together (`batch`: sorted by their step frequency, then all lanes start at once,
+/// so that mates step alike; a lane whose run ends first idles until its mates' end, about 1 %
+/// of the batch steps on the bench and Sobol' workloads). A run's outputs do not depend on its
+/// group, its lane mates or the number of threads (each lane is a run of its own, `batch`).
 pub const GROUP: usize = 256;
 
 /// Simulate `items` on the current rayon pool, in order: each item becomes a case (`case`), the

@@ -30,9 +30,9 @@ pub(super) struct Slot<'a> {
 /// the new states of all lanes (Horner side by side, each at its own step); each lane's checks
 /// and retries ([`TaylorRun::judge`]: a retry evaluates that lane's series alone, the same
 /// operations) and its slope at the end ([`TaylorRun::accept`]); the events
-/// ([`lane_events`]); the move to the step's end ([`TaylorRun::commit`]). A lane whose run ends
-/// takes the next case. With a sampler (one case, one lane) the time series is read from the
-/// series of every step.
+/// ([`lane_events`]); the move to the step's end ([`TaylorRun::commit`]). When every lane's run
+/// has ended, the lanes take the next cases together. With a sampler (one case, one lane) the
+/// time series is read from the series of every step.
 #[inline(always)]
 pub(super) fn taylor_lanes<const L: usize>(cyls: &[&Cylinder], settings: &SolverSettings, ext: &mut [Vec<Extremum>], out: &mut [Option<RunOutput>], mut sampler: Option<Sampler<'_>>) {
     assert!(ext.len() >= L && out.len() == cyls.len());
@@ -60,10 +60,13 @@ pub(super) fn taylor_lanes<const L: usize>(cyls: &[&Cylinder], settings: &Solver
     let mut data = [blank; L];
     let mut ended: [Option<Result<(), IntegrateError>>; L] = std::array::from_fn(|_| None);
     loop {
-        // Idle lanes take the next cases.
+        // When every lane is idle, the lanes take the next cases together: like mates (the
+        // group's order, `mate_key`) that start together step alike, and meet their events in
+        // the same batch steps (one root pass for all of them).
         let mut changed = false;
+        let refill = slots.iter().all(Option::is_none);
         for l in 0..L {
-            while slots[l].is_none() && next < n {
+            while refill && slots[l].is_none() && next < n {
                 let (k, cyl) = (next, cyls[next]);
                 next += 1;
                 let y0 = cyl.initial_state();

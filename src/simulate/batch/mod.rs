@@ -6,7 +6,9 @@
 //! own piece, are computed together ([`series_at`](crate::model::physics::taylor::series_at) on `Lanes<L>`: one vector
 //! division for all lanes, the bulk of a step's work); then each lane takes its own step from
 //! its own series, exactly as [`integrate_taylor`](crate::ode::taylor::integrate_taylor) does
-//! for a single run, and a lane whose run ends (or fails) takes the next case of the group.
+//! for a single run. When every lane's run has ended (or failed), the lanes take the next cases
+//! of the group together, in the order of `mate_key` (like cases side by side): mates that
+//! start together and are alike step alike, so they meet their events in the same batch steps.
 //! The series of a lane has the bits of the scalar series (element-wise IEEE operations), so a
 //! run's outputs, statistics included, are those of `hydrosweep case` for its inputs and
 //! settings, whatever its lane mates, its position, the lane count, the thread count or the
@@ -60,6 +62,23 @@ fn in_lanes(c: &Cylinder, settings: &SolverSettings) -> bool {
     settings.method == MethodKind::Taylor && !c.coeffs.extended
 }
 
+/// The order in which the cases of a group enter the lanes ([`simulate_group_in`] sorts by it,
+/// stably): by direction, duration of the move, end time, ω² of the oil springs at the nominal
+/// stop position (E (A_L/(x + L0) + A_U/(S − x + L0)) / m, the square of the frequency that caps
+/// the Taylor step after the stop) and the damping coefficient c.
+///
+/// Lane mates that start together (the lanes take new cases together, `lanes`) and are alike
+/// take alike steps and meet their events (the roots of v and of dv/dt) in the same batch steps,
+/// so one root pass serves them all and their branches agree. A grid's neighbours are alike
+/// already; a Sobol' design's random points are not. This is the schedule only: a run's
+/// outputs do not depend on its lane mates or their order.
+fn mate_key(c: &Cylinder) -> [f64; 5] {
+    let k = &c.coeffs;
+    let x = c.derived.x_nominal;
+    let w2 = k.bulk * k.inv_mass * (k.area_lower / (x + k.dead) + k.area_upper / (k.stroke - x + k.dead));
+    [k.sign, c.inputs.t_move, c.inputs.t_end, w2, k.damping]
+}
+
 /// Simulate `cyls`, in order: the Taylor-series runs of the paper model through the lanes of
 /// the current SIMD path ([`SimdPath::current`], [`SimdPath::lanes`]), the others singly. Each
 /// output is the single run's of its case ([`simulate_with`]), bit for bit.
@@ -77,7 +96,9 @@ pub fn simulate_group_in(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut
     }
     let run = lanes_fn(path, lanes).ok_or_else(|| format!("{lanes} lanes: the batched loop has 1, 2, 4 or 8"))?;
     let mut out: Vec<Option<RunOutput>> = (0..cyls.len()).map(|_| None).collect();
-    let batched: Vec<usize> = (0..cyls.len()).filter(|&k| in_lanes(cyls[k], settings)).collect();
+    let mut batched: Vec<usize> = (0..cyls.len()).filter(|&k| in_lanes(cyls[k], settings)).collect();
+    let keys: Vec<[f64; 5]> = cyls.iter().map(|c| mate_key(c)).collect();
+    batched.sort_by(|&i, &j| keys[i].iter().zip(&keys[j]).map(|(a, b)| a.total_cmp(b)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
     if !batched.is_empty() {
         if ws.extrema.len() < lanes {
             ws.extrema.resize_with(lanes, Vec::new);

@@ -150,6 +150,10 @@ fn lane_states<const L: usize>(series: &LaneSeries<L>, d: &[StepData<N_STATE>; L
             y[q] = y[q] * tau + series[k][q];
         }
     }
+    // The lanes' states as vectors first: without this barrier the compiler may evaluate the
+    // Horner lane by lane over the four components instead (gathering every coefficient), the
+    // same bits at several times the cost.
+    let y = std::hint::black_box(y);
     let mut out = [[0.0; N_STATE]; L];
     for l in 0..L {
         out[l] = if t[l] == d[l].t0 {

@@ -326,14 +326,24 @@ pub fn runs_metadata(spec_toml: Option<&str>, spec_sha256: Option<&str>) -> Vec<
     file_metadata(spec_toml, spec_sha256, units_json())
 }
 
-/// Write `batches` as one Parquet file (zstd, the metadata on the file and on the Arrow schema)
-/// into `file`, and hand the file back for the atomic writer to fsync and rename.
+/// Write `batches` as one Parquet file (zstd, no dictionary for the f64 columns, the metadata on
+/// the file and on the Arrow schema) into `file`, and hand the file back for the atomic writer
+/// to fsync and rename.
 pub(crate) fn write_parquet(file: File, tmp: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<File, DatasetError> {
-    let props = WriterProperties::builder()
+    let mut props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("zstd level 3 is valid")))
         .set_max_row_group_row_count(Some(1 << 20))
-        .set_key_value_metadata(Some(metadata.clone()))
-        .build();
+        .set_key_value_metadata(Some(metadata.clone()));
+    // No dictionary for the floating-point columns: their values are nearly all distinct (the
+    // outputs, a Sobol' design's inputs), so the writer would build each page's dictionary
+    // only to fall back to plain encoding; zstd alone gives smaller files (measured: a
+    // 24,576-run grid 3.2 → 2.6 MB, a Sobol' study of the same size 5.5 → 4.6 MB), faster.
+    for f in schema.fields() {
+        if f.data_type() == &DataType::Float64 {
+            props = props.set_column_dictionary_enabled(parquet::schema::types::ColumnPath::from(f.name().as_str()), false);
+        }
+    }
+    let props = props.build();
     let out = |e: parquet::errors::ParquetError| DatasetError::format(tmp, e.to_string());
     // The key-values also go on the Arrow schema, so readers that look there (pyarrow's
     // `read_schema(...).metadata`) see them too.

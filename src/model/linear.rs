@@ -152,6 +152,7 @@ pub fn hold_system<R: Real>(cyl: &Cylinder, q: &HoldInputs<R>) -> HoldSystem<R> 
         inv_mass: k(1.0) / q.mass,
         terms,
         extended: c0.extended,
+        stribeck: c0.stribeck,
         air_fraction: q.air_fraction,
         inv_polytropic: k(1.0) / q.polytropic_index,
         p_atm: q.p_atm,

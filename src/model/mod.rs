@@ -198,6 +198,7 @@ impl Cylinder {
             friction: p.friction_coulomb > 0.0 || p.friction_pressure > 0.0 || p.friction_viscous > 0.0,
             stops: p.stop_stiffness > 0.0,
         };
+        let stribeck_gain = (2.0 * std::f64::consts::E).sqrt() * (p.friction_breakaway_ratio - 1.0);
         let coeffs = Coeffs {
             sign,
             speed: p.speed,
@@ -211,6 +212,7 @@ impl Cylinder {
             inv_mass: derived.inv_mass,
             terms,
             extended: terms.any(),
+            stribeck: terms.friction && stribeck_gain != 0.0,
             air_fraction: p.air_fraction,
             inv_polytropic: 1.0 / p.polytropic_index,
             p_atm: p.p_atm,
@@ -222,7 +224,7 @@ impl Cylinder {
             p_tank: p.p_tank,
             friction_coulomb: p.friction_coulomb,
             friction_pressure: p.friction_pressure,
-            stribeck_gain: (2.0 * std::f64::consts::E).sqrt() * (p.friction_breakaway_ratio - 1.0),
+            stribeck_gain,
             inv_v_stribeck: 1.0 / (std::f64::consts::SQRT_2 * p.friction_v_breakaway),
             inv_v_coulomb: 10.0 / p.friction_v_breakaway,
             friction_viscous: p.friction_viscous,

@@ -8,6 +8,9 @@
 //! ```
 //!
 //! The code evaluates F_f = F_C [√(2e)(r_b − 1) exp(−w²) w + tanh(v/v_Coul)] + f_v v, w = v/v_St.
+//! With r_b = 1 (the default) the Stribeck part is the product +0·exp(−w²)·w, a zero with the
+//! sign of v, and adding it to tanh(v/v_Coul) (non-zero, or a zero of that same sign) changes
+//! no bit: it is skipped ([`Coeffs::stribeck`]), and with it the exp.
 
 use super::{Coeffs, Real};
 
@@ -22,7 +25,12 @@ pub fn coulomb_level<R: Real>(c: &Coeffs<R>, pl: R, pu: R) -> R {
 #[inline(always)]
 pub fn force<R: Real>(c: &Coeffs<R>, v: R, pl: R, pu: R) -> R {
     let fc = coulomb_level(c, pl, pu);
-    let w = v * c.inv_v_stribeck;
-    let shape = c.stribeck_gain * (-(w * w)).exp() * w + (v * c.inv_v_coulomb).tanh();
+    let coulomb = (v * c.inv_v_coulomb).tanh();
+    let shape = if c.stribeck {
+        let w = v * c.inv_v_stribeck;
+        c.stribeck_gain * (-(w * w)).exp() * w + coulomb
+    } else {
+        coulomb
+    };
     fc * shape + c.friction_viscous * v
 }

@@ -115,6 +115,9 @@ pub struct Coeffs<R> {
     pub terms: Terms,
     /// `terms.any()`, cached: the one test the paper model's hot path makes per evaluation.
     pub extended: bool,
+    /// The Stribeck peak of seal friction is on: `stribeck_gain` ≠ 0, i.e. r_b ≠ 1 (for lanes:
+    /// in any lane). Off, [`friction::force`] skips its exp(−w²), whose term is then ±0.
+    pub stribeck: bool,
     /// α, undissolved air per liquid volume at p_a.
     pub air_fraction: R,
     /// 1/n, the inverse polytropic index.
@@ -169,6 +172,7 @@ impl Coeffs<f64> {
             inv_mass: k(self.inv_mass),
             terms: self.terms,
             extended: self.extended,
+            stribeck: self.stribeck,
             air_fraction: k(self.air_fraction),
             inv_polytropic: k(self.inv_polytropic),
             p_atm: k(self.p_atm),
@@ -209,6 +213,7 @@ impl<const L: usize> Coeffs<Lanes<L>> {
             inv_mass: g(|c| c.inv_mass),
             terms: cases[0].terms,
             extended: cases[0].extended,
+            stribeck: cases.iter().any(|c| c.stribeck),
             air_fraction: g(|c| c.air_fraction),
             inv_polytropic: g(|c| c.inv_polytropic),
             p_atm: g(|c| c.p_atm),

@@ -68,7 +68,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn tanh(self) -> Self {
-        f64::tanh(self)
+        tanh(self)
     }
     #[inline(always)]
     fn powf(self, e: f64) -> Self {
@@ -106,6 +106,46 @@ fn pow1(x: f64, e: f64) -> f64 {
         powf_call(x, e)
     }
 }
+
+/// tanh(x) by the algorithm of glibc's `tanh` (fdlibm's `s_tanh.c`), inline around libm's
+/// `expm1`: the same operations in the same order, so the same bits as [`f64::tanh`] on glibc
+/// (`tests::tanh_is_libm_tanh`), without the call into libm's wrapper, and without any call
+/// where tanh is ±1 (|x| ≥ 22; seal friction's tanh(v/v_Coul) away from v = 0).
+///
+/// ```text
+///     |x| < 2^-55:      x               (fdlibm: x·(1 + x), with 1 + x = 1 exactly)
+///     |x| < 1:          t = expm1(−2|x|),  −t/(t + 2)
+///     |x| < 22:         t = expm1(2|x|),   1 − 2/(t + 2)
+///     |x| ≥ 22:         1                (fdlibm: 1 − 10^-300)
+/// ```
+///
+/// with the sign of x; NaN and ±∞ go to libm.
+#[inline(always)]
+fn tanh(x: f64) -> f64 {
+    let a = x.abs();
+    let z = if a < 1.0 {
+        if a < TANH_TINY {
+            return x;
+        }
+        let t = (a * -2.0).exp_m1();
+        -t / (t + 2.0)
+    } else if a < 22.0 {
+        let t = (a + a).exp_m1();
+        1.0 - 2.0 / (t + 2.0)
+    } else if a.is_finite() {
+        1.0
+    } else {
+        return x.tanh();
+    };
+    if x.is_sign_negative() {
+        -z
+    } else {
+        z
+    }
+}
+
+/// 2^-55: below it fdlibm's tanh returns x.
+const TANH_TINY: f64 = 1.0 / (1u64 << 55) as f64;
 
 /// `powf` behind a call LLVM cannot see through: inline, it would be speculated (called
 /// whatever e is, then selected), which is what [`pow1`] is there to avoid.
@@ -190,7 +230,7 @@ impl<const L: usize> Real for Lanes<L> {
     }
     #[inline(always)]
     fn tanh(self) -> Self {
-        self.map(f64::tanh)
+        self.map(tanh)
     }
     #[inline(always)]
     fn powf(self, e: f64) -> Self {
@@ -211,5 +251,38 @@ impl<const L: usize> Real for Lanes<L> {
     #[inline(always)]
     fn select(m: [bool; L], a: Self, b: Self) -> Self {
         Lanes(std::array::from_fn(|i| if m[i] { a.0[i] } else { b.0[i] }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`tanh`] gives the bits of libm's tanh (on glibc, whose algorithm it follows): at the
+    /// ends of its ranges, and at a million arguments spread over the exponents of [1e-20, 40]
+    /// of either sign.
+    #[cfg(target_env = "gnu")]
+    #[test]
+    fn tanh_is_libm_tanh() {
+        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
+        let down = |x: f64| f64::from_bits(x.to_bits() - 1);
+        let mut xs = vec![0.0, f64::MIN_POSITIVE, 5e-324, f64::MAX, f64::INFINITY, 0.5, 1e-3, 3.0];
+        for e in [TANH_TINY, 1.0, 22.0] {
+            xs.extend([down(e), e, up(e)]);
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..1_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            xs.push(10f64.powf(-20.0 + u * 21.7));
+        }
+        for &x in &xs {
+            for x in [x, -x] {
+                assert_eq!(tanh(x).to_bits(), x.tanh().to_bits(), "tanh({x:e})");
+            }
+        }
+        assert!(tanh(f64::NAN).is_nan());
     }
 }

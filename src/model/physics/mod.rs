@@ -263,9 +263,11 @@ pub fn rhs_paper<R: Real>(c: &Coeffs<R>, u: f64, y: [R; 4]) -> [R; 4] {
     ]
 }
 
-/// dy/dt of docs/MODEL.md's (Model extensions) state equations, each term only if it is on. Not inlined,
-/// so that the paper model's hot loop stays as small as it was.
-#[inline(never)]
+/// dy/dt of docs/MODEL.md's (Model extensions) state equations, each term only if it is on.
+/// Inlined into the integrator's stages like the paper's: as a call (spilling the stage state,
+/// the result returned through memory) it cost the realistic bench workload 1/6 of its time,
+/// and inlining it did not slow the paper model's DOP853 loop (docs/PERFORMANCE.md).
+#[inline(always)]
 pub fn rhs_extended<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
     let [x, v, pl, pu] = y;
     let q = valve::commanded_speed(c, u);

@@ -115,6 +115,9 @@ pub struct Coeffs<R> {
     pub terms: Terms,
     /// `terms.any()`, cached: the one test the paper model's hot path makes per evaluation.
     pub extended: bool,
+    /// The Stribeck peak of seal friction is on: `stribeck_gain` ≠ 0, i.e. r_b ≠ 1 (for lanes:
+    /// in any lane). Off, [`friction::force`] skips its exp(−w²), whose term is then ±0.
+    pub stribeck: bool,
     /// α, undissolved air per liquid volume at p_a.
     pub air_fraction: R,
     /// 1/n, the inverse polytropic index.
@@ -169,6 +172,7 @@ impl Coeffs<f64> {
             inv_mass: k(self.inv_mass),
             terms: self.terms,
             extended: self.extended,
+            stribeck: self.stribeck,
             air_fraction: k(self.air_fraction),
             inv_polytropic: k(self.inv_polytropic),
             p_atm: k(self.p_atm),
@@ -209,6 +213,7 @@ impl<const L: usize> Coeffs<Lanes<L>> {
             inv_mass: g(|c| c.inv_mass),
             terms: cases[0].terms,
             extended: cases[0].extended,
+            stribeck: cases.iter().any(|c| c.stribeck),
             air_fraction: g(|c| c.air_fraction),
             inv_polytropic: g(|c| c.inv_polytropic),
             p_atm: g(|c| c.p_atm),
@@ -258,9 +263,11 @@ pub fn rhs_paper<R: Real>(c: &Coeffs<R>, u: f64, y: [R; 4]) -> [R; 4] {
     ]
 }
 
-/// dy/dt of docs/MODEL.md's (Model extensions) state equations, each term only if it is on. Not inlined,
-/// so that the paper model's hot loop stays as small as it was.
-#[inline(never)]
+/// dy/dt of docs/MODEL.md's (Model extensions) state equations, each term only if it is on.
+/// Inlined into the integrator's stages like the paper's: as a call (spilling the stage state,
+/// the result returned through memory) it cost the realistic bench workload 1/6 of its time,
+/// and inlining it did not slow the paper model's DOP853 loop (docs/PERFORMANCE.md).
+#[inline(always)]
 pub fn rhs_extended<R: Real>(c: &Coeffs<R>, u: f64, held: bool, y: [R; 4]) -> [R; 4] {
     let [x, v, pl, pu] = y;
     let q = valve::commanded_speed(c, u);

@@ -32,7 +32,7 @@ pub use simd::{force_simd, SimdPath};
 
 use super::tracker::Extremum;
 use super::{simulate_with, MethodKind, RunOutput, Sampler, SolverSettings, Workspace};
-use crate::model::Cylinder;
+use crate::model::{linear, Cylinder};
 use simd::lanes_fn;
 
 /// Lanes per batch on the generic and the AVX2 paths (8 on AVX-512: [`SimdPath::lanes`]).
@@ -63,8 +63,8 @@ fn in_lanes(c: &Cylinder, settings: &SolverSettings) -> bool {
 }
 
 /// The order in which the cases of a group enter the lanes ([`simulate_group_in`] sorts by it,
-/// stably): by direction, duration of the move, end time, ω² of the oil springs at the nominal
-/// stop position (E (A_L/(x + L0) + A_U/(S − x + L0)) / m, the square of the frequency that caps
+/// stably): by direction, duration of the move, end time, ω² = k_hyd/m of the oil springs at the
+/// nominal stop position ([`linear::hydraulic_stiffness`], the square of the frequency that caps
 /// the Taylor step after the stop) and the damping coefficient c.
 ///
 /// Lane mates that start together (the lanes take new cases together, `lanes`) and are alike
@@ -73,10 +73,8 @@ fn in_lanes(c: &Cylinder, settings: &SolverSettings) -> bool {
 /// already; a Sobol' design's random points are not. This is the schedule only: a run's
 /// outputs do not depend on its lane mates or their order.
 fn mate_key(c: &Cylinder) -> [f64; 5] {
-    let k = &c.coeffs;
-    let x = c.derived.x_nominal;
-    let w2 = k.bulk * k.inv_mass * (k.area_lower / (x + k.dead) + k.area_upper / (k.stroke - x + k.dead));
-    [k.sign, c.inputs.t_move, c.inputs.t_end, w2, k.damping]
+    let w2 = linear::hydraulic_stiffness(c) * c.derived.inv_mass;
+    [c.coeffs.sign, c.inputs.t_move, c.inputs.t_end, w2, c.coeffs.damping]
 }
 
 /// Simulate `cyls`, in order: the Taylor-series runs of the paper model through the lanes of
@@ -97,8 +95,9 @@ pub fn simulate_group_in(cyls: &[&Cylinder], settings: &SolverSettings, ws: &mut
     let run = lanes_fn(path, lanes).ok_or_else(|| format!("{lanes} lanes: the batched loop has 1, 2, 4 or 8"))?;
     let mut out: Vec<Option<RunOutput>> = (0..cyls.len()).map(|_| None).collect();
     let mut batched: Vec<usize> = (0..cyls.len()).filter(|&k| in_lanes(cyls[k], settings)).collect();
-    let keys: Vec<[f64; 5]> = cyls.iter().map(|c| mate_key(c)).collect();
-    batched.sort_by(|&i, &j| keys[i].iter().zip(&keys[j]).map(|(a, b)| a.total_cmp(b)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+    let mut keyed: Vec<([f64; 5], usize)> = batched.iter().map(|&k| (mate_key(cyls[k]), k)).collect();
+    keyed.sort_by(|(a, _), (b, _)| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+    batched = keyed.into_iter().map(|(_, k)| k).collect();
     if !batched.is_empty() {
         if ws.extrema.len() < lanes {
             ws.extrema.resize_with(lanes, Vec::new);

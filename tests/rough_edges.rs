@@ -42,6 +42,11 @@ fn unit_slips_are_refused_with_a_hint() {
     let o = run(&["plan", spec.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(err(&o).contains("mhz.toml:6: key `resonance.bands`") && err(&o).contains("did you mean mHz? (give Hz: [3000, 4500] mHz = [3, 4.5] Hz)"), "{}", err(&o));
+    // A list over several lines: the error is at the implausible band's own line, not at `bands`.
+    let spec = write_spec(tmp.path(), "mhz2.toml", "name = \"mhz2\"\n[[grid]]\nH = [5]\ndirection = [\"hoist\"]\n[resonance]\nbands = [\n  [1.0, 2.0],\n  [3000.0, 4500.0],\n]\n");
+    let o = run(&["plan", spec.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(err(&o).contains("mhz2.toml:8: key `resonance.bands`") && err(&o).contains("[3000, 4500] Hz is outside"), "{}", err(&o));
 }
 
 #[test]

@@ -345,6 +345,9 @@ mod tests {
         assert_eq!(quantile_sorted(&s, 0.5), 2.5);
         assert_eq!(quantile_sorted(&s, 0.25), 1.75);
         assert_eq!(quantile_sorted(&s, 1.0), 4.0);
+        assert_eq!(quantile_sorted(&s, 0.0), 1.0);
+        // numpy.quantile([1, 2, 3, 4], 0.025) = 1.075 (the bootstrap's percentile bounds).
+        assert!((quantile_sorted(&s, 0.025) - 1.075).abs() < 1e-15);
         // t(3) 97.5 % = 3.182446305284263; mean 2.5, s = 1.2909944487358056.
         let (m, lo, _) = mean_interval(&s, 0.95);
         assert!((m - lo - 3.182446305284263 * 1.2909944487358056 / 2.0).abs() < 1e-9);

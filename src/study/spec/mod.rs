@@ -253,6 +253,8 @@ pub struct Spec {
     /// `[resonance] bands`: the structure's natural-frequency bands, Hz (empty: no resonance
     /// columns).
     pub resonance: Vec<(f64, f64)>,
+    /// Line of each band, parallel to `resonance`.
+    pub resonance_lines: Vec<usize>,
     /// `[criteria]`: limits on output columns, in spec order (see [`crate::study::criteria`]).
     /// They do not change the plan: [`Spec::canonical`] leaves them out.
     pub criteria: Vec<crate::study::criteria::Criterion>,
@@ -542,9 +544,8 @@ impl Spec {
         }
         // Resonance bands: a hoist's gate and structure have natural frequencies of a fraction of
         // a hertz to some hundreds; thousands are mHz typed for Hz (or a typo).
-        for &(lo, hi) in &self.resonance {
+        for (&(lo, hi), &line) in self.resonance.iter().zip(&self.resonance_lines) {
             if !(lo >= BAND_PLAUSIBLE_HZ.0 && hi <= BAND_PLAUSIBLE_HZ.1) {
-                let line = self.text.lines().position(|l| l.trim_start().starts_with("bands")).map(|i| i + 1).unwrap_or(1);
                 let hint = if hi > BAND_PLAUSIBLE_HZ.1 && hi * 1e-3 <= BAND_PLAUSIBLE_HZ.1 && lo * 1e-3 >= BAND_PLAUSIBLE_HZ.0 {
                     format!(": did you mean mHz? (give Hz: [{lo}, {hi}] mHz = [{}, {}] Hz)", lo * 1e-3, hi * 1e-3)
                 } else {

@@ -55,8 +55,9 @@ struct TopLevel<'a, 'i> {
     model: Option<(String, usize)>,
     sensitivity: Option<(&'a DeTable<'i>, usize)>,
     factors: Option<(&'a DeTable<'i>, usize)>,
-    /// Read as soon as it is met.
+    /// Read as soon as it is met, with the line of each band.
     resonance: Vec<(f64, f64)>,
+    resonance_lines: Vec<usize>,
     criteria: Option<&'a DeTable<'i>>,
     envelope: Option<(&'a DeTable<'i>, usize)>,
 }
@@ -213,6 +214,7 @@ impl<'t> Parser<'t> {
             model,
             sensitivity,
             resonance: top.resonance,
+            resonance_lines: top.resonance_lines,
             criteria,
             allow_implausible: top.allow_implausible,
             envelope: None,
@@ -255,7 +257,7 @@ impl<'t> Parser<'t> {
                 "model" => top.model = Some((self.string(key, v)?, v.span().start)),
                 "sensitivity" => top.sensitivity = Some((self.table(key, v, "write [sensitivity]")?, v.span().start)),
                 "factors" => top.factors = Some((self.table(key, v, "write [factors]")?, v.span().start)),
-                "resonance" => top.resonance = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
+                "resonance" => (top.resonance, top.resonance_lines) = self.resonance(self.table(key, v, "write [resonance] with bands = [[lo, hi], ...]")?, v.span().start)?,
                 "criteria" => top.criteria = Some(self.table(key, v, "write [criteria] with column = { min = ..., max = ... }")?),
                 "envelope" => top.envelope = Some((self.table(key, v, "write [envelope] with design = [\"bore\", \"rod\"]")?, v.span().start)),
                 other => return Err(self.err_at(k.span().start, path_part(other), unknown_key_message(other, TOP_KEYS))),
@@ -752,9 +754,10 @@ impl<'t> Parser<'t> {
         Ok(model)
     }
 
-    /// `[resonance] bands = [[lo, hi], ...]`: the structure's natural-frequency bands, Hz.
-    fn resonance(&self, t: &DeTable<'_>, header: usize) -> Result<Vec<(f64, f64)>, SpecError> {
-        let mut bands = Vec::new();
+    /// `[resonance] bands = [[lo, hi], ...]`: the structure's natural-frequency bands, Hz, and
+    /// the line of each.
+    fn resonance(&self, t: &DeTable<'_>, header: usize) -> Result<(Vec<(f64, f64)>, Vec<usize>), SpecError> {
+        let (mut bands, mut lines) = (Vec::new(), Vec::new());
         for (k, v) in t.iter() {
             let key: &str = k.get_ref();
             if key != "bands" {
@@ -776,12 +779,13 @@ impl<'t> Parser<'t> {
                     return Err(bad(format!("[{lo}, {hi}] is not a band: allowed 0 < lo < hi (Hz)")));
                 }
                 bands.push((lo, hi));
+                lines.push(self.line(item.span().start));
             }
         }
         if bands.is_empty() {
             return Err(self.err_at(header, "resonance.bands".to_string(), "missing or empty: give bands = [[lo, hi], ...] in Hz"));
         }
-        Ok(bands)
+        Ok((bands, lines))
     }
 
     /// A non-negative TOML integer (an integral float such as `1e3` too) in [lo, hi].

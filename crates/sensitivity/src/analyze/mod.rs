@@ -19,6 +19,7 @@
 use serde::Serialize;
 
 use super::dist::norm_ppf;
+use super::distribution::quantile_sorted;
 use super::rng::SplitMix64;
 use super::SensitivityError;
 
@@ -134,28 +135,6 @@ pub fn student_t_ppf(p: f64, dof: f64) -> f64 {
     StudentsT::new(0.0, 1.0, dof).expect("dof > 0").inverse_cdf(p)
 }
 
-/// Quantile `q` of sorted data by linear interpolation (numpy's default method).
-fn quantile_sorted(x: &[f64], q: f64) -> f64 {
-    let h = (x.len() - 1) as f64 * q;
-    let lo = h.floor() as usize;
-    let hi = (lo + 1).min(x.len() - 1);
-    x[lo] + (h - lo as f64) * (x[hi] - x[lo])
-}
-
 fn resample_indices(rng: &mut SplitMix64, m: usize) -> Vec<usize> {
     (0..m).map(|_| rng.below(m as u64) as usize).collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn quantiles_like_numpy() {
-        let x = [1.0, 2.0, 3.0, 4.0];
-        assert_eq!(quantile_sorted(&x, 0.0), 1.0);
-        assert_eq!(quantile_sorted(&x, 1.0), 4.0);
-        assert_eq!(quantile_sorted(&x, 0.5), 2.5);
-        assert!((quantile_sorted(&x, 0.025) - 1.075).abs() < 1e-15);
-    }
 }

@@ -24,152 +24,7 @@ pub(super) fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest,
     let _manifest_lock = writers.manifest()?;
     let (non_empty, foreign) = dir_entries(out)?;
     if non_empty {
-        let existing = read_manifest(out)?;
-        // Parts without a manifest: whose they are is unknown; never adopted.
-        let has_parts = |sub: &str| std::fs::read_dir(out.join(sub)).is_ok_and(|mut rd| rd.next().is_some());
-        if existing.is_none() && (has_parts("runs") || has_parts("timeseries")) {
-            if !opts.force {
-                return Err(Error::flag(
-                    "--out",
-                    format!(
-                        "{} holds part files but no {MANIFEST}: which spec they belong to is unknown, so they are not adopted; \
-                         use another --out, or --force to discard them",
-                        out.display()
-                    ),
-                ));
-            }
-            discard(out)?;
-        }
-        // Other shards are writing: nothing they rely on may change.
-        let others = writers.others();
-        if !others.is_empty() {
-            if let Some(m) = existing.as_ref().filter(|m| m.shards != opts.shard.count) {
-                return Err(Error::flag(
-                    "--shard",
-                    format!(
-                        "{} is being written by shards of a {}-way split ({}); a shard of a {}-way split would change the manifest they rely on: \
-                         wait for them, or use --shard I/{}",
-                        out.display(),
-                        m.shards,
-                        others.join("; "),
-                        opts.shard.count,
-                        m.shards
-                    ),
-                ));
-            }
-        }
-        // The same spec, cut the same way, by the same model: only then may parts be mixed.
-        // The same plan (by its canonical text, so a comment edit is the same plan; by the
-        // spec text for manifests older than that), or a Sobol' design extended to a larger n.
-        let same_plan = |m: &Manifest| {
-            if m.plan_sha256.is_empty() {
-                m.spec_sha256 == job.spec_sha256
-            } else {
-                m.plan_sha256 == manifest.plan_sha256
-            }
-        };
-        let extends = |m: &Manifest| {
-            !m.extend_sha256.is_empty()
-                && m.extend_sha256 == manifest.extend_sha256
-                && matches!((m.sobol_n, manifest.sobol_n), (Some(old), Some(new)) if new > old)
-        };
-        let same_spec = existing.as_ref().map(|m| {
-            (same_plan(m) || extends(m)) && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version
-        });
-        // Extending n: the earlier runs keep their run ids and values; only a last part that
-        // was not full is recomputed (its runs are a prefix of the new, full chunk).
-        if let (Some(m), Some(true)) = (&existing, same_spec) {
-            if extends(m) && opts.resume && m.chunk_runs > 0 && m.runs % m.chunk_runs as u64 != 0 {
-                let last = part_name((m.runs / m.chunk_runs as u64) as usize);
-                for sub in ["runs", "timeseries"] {
-                    let p = out.join(sub).join(&last);
-                    if p.exists() {
-                        std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
-                    }
-                }
-            }
-        }
-        let extension = match &job.extends {
-            extend::Extends::Yes(e) => Some(e),
-            _ => None,
-        };
-        if let (Some(ext), Some(false), true, false) = (extension, same_spec, opts.resume, opts.force) {
-            if opts.shard.count > 1 {
-                return Err(Error::flag(
-                    "--shard",
-                    format!(
-                        "this spec's plan contains the {} runs of the dataset in {} and adds more; extending a dataset \
-                         is done by one process: run it once without --shard (then shards may --resume it)",
-                        ext.carried.len(),
-                        out.display()
-                    ),
-                ));
-            }
-            extend::move_aside(ext, &out.join(".tmp"))?;
-        }
-        match same_spec {
-            Some(false) if extension.is_some() && opts.resume && !opts.force => {}
-            Some(false) if !opts.force => {
-                let m = existing.expect("manifest present");
-                let relation = match &job.extends {
-                    extend::Extends::Yes(e) => format!(
-                        "This spec's plan contains all {} of its runs: --resume keeps them and computes only the new ones. ",
-                        e.carried.len()
-                    ),
-                    extend::Extends::No(why) => format!("It cannot be extended to this plan: {why}. "),
-                    extend::Extends::NotApplicable => String::new(),
-                };
-                return Err(Error::flag(
-                    "--out",
-                    format!(
-                        "{} holds a dataset of a different spec or model ({} with sha256 {}, model version {}, \
-                         {} runs per part); this spec has sha256 {} (model version {}, {} runs per part). \
-                         {relation}Use another --out, or --force to discard the old dataset",
-                        out.display(),
-                        m.spec_name,
-                        m.spec_sha256,
-                        m.model_version,
-                        m.chunk_runs,
-                        job.spec_sha256,
-                        manifest.model_version,
-                        manifest.chunk_runs
-                    ),
-                ));
-            }
-            Some(false) => {
-                if !others.is_empty() {
-                    return Err(Error::flag(
-                        "--force",
-                        format!("{} is being written by other shards ({}); it cannot be discarded under them", out.display(), others.join("; ")),
-                    ));
-                }
-                discard(out)?;
-            }
-            None if foreign && !opts.force => {
-                return Err(Error::flag(
-                    "--out",
-                    format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", out.display()),
-                ));
-            }
-            Some(true) if !opts.resume && !opts.force => {
-                // Joining: a shard may start beside the other shards of the same split (shards
-                // started by hand at once) as long as none of its own parts is there yet.
-                let m = existing.expect("manifest present");
-                let own = done_chunks(out)?.into_iter().filter(|&k| opts.shard.owns(k)).count();
-                let split = m.shards == opts.shard.count;
-                if !(opts.shard.count > 1 && split && own == 0) {
-                    let why = if opts.shard.count > 1 && split {
-                        format!("already holds {own} part(s) of shard {}/{} of this spec", opts.shard.index, opts.shard.count)
-                    } else if opts.shard.count > 1 {
-                        format!("already holds a dataset of this spec split into {} shard(s), not {}", m.shards, opts.shard.count)
-                    } else {
-                        "already holds a dataset of this spec".to_string()
-                    };
-                    return Err(Error::flag("--out", format!("{} {why}; use --resume to continue it", out.display())));
-                }
-            }
-            _ => {}
-        }
+        admit(job, opts, manifest, writers, foreign)?;
     }
     for sub in ["runs", "timeseries"] {
         if sub == "timeseries" && !manifest.timeseries {
@@ -191,6 +46,160 @@ pub(super) fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest,
         atomic::write_bytes(&tmp.path().join(MANIFEST), &out.join(MANIFEST), text.as_bytes())?;
     }
     Ok(tmp)
+}
+
+/// A non-empty `out` ([`prepare_dir`], under the manifest lock): what is there is refused,
+/// discarded (`--force`), joined (a shard beside the others), continued (`--resume`) or
+/// extended, by the rules of [`prepare_dir`]; `foreign`: it holds entries that are not a
+/// dataset's.
+fn admit(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock, foreign: bool) -> Result<(), Error> {
+    let out = &opts.out;
+    let existing = read_manifest(out)?;
+    // Parts without a manifest: whose they are is unknown; never adopted.
+    let has_parts = |sub: &str| std::fs::read_dir(out.join(sub)).is_ok_and(|mut rd| rd.next().is_some());
+    if existing.is_none() && (has_parts("runs") || has_parts("timeseries")) {
+        if !opts.force {
+            return Err(Error::flag(
+                "--out",
+                format!(
+                    "{} holds part files but no {MANIFEST}: which spec they belong to is unknown, so they are not adopted; \
+                     use another --out, or --force to discard them",
+                    out.display()
+                ),
+            ));
+        }
+        discard(out)?;
+    }
+    // Other shards are writing: nothing they rely on may change.
+    let others = writers.others();
+    if !others.is_empty() {
+        if let Some(m) = existing.as_ref().filter(|m| m.shards != opts.shard.count) {
+            return Err(Error::flag(
+                "--shard",
+                format!(
+                    "{} is being written by shards of a {}-way split ({}); a shard of a {}-way split would change the manifest they rely on: \
+                     wait for them, or use --shard I/{}",
+                    out.display(),
+                    m.shards,
+                    others.join("; "),
+                    opts.shard.count,
+                    m.shards
+                ),
+            ));
+        }
+    }
+    // The same spec, cut the same way, by the same model: only then may parts be mixed.
+    let same_spec = existing.as_ref().map(|m| (same_plan(job, manifest, m) || extends(manifest, m)) && m.chunk_runs == manifest.chunk_runs && m.model_version == manifest.model_version);
+    // Extending n: the earlier runs keep their run ids and values; only a last part that
+    // was not full is recomputed (its runs are a prefix of the new, full chunk).
+    if let (Some(m), Some(true)) = (&existing, same_spec) {
+        if extends(manifest, m) && opts.resume && m.chunk_runs > 0 && m.runs % m.chunk_runs as u64 != 0 {
+            let last = part_name((m.runs / m.chunk_runs as u64) as usize);
+            for sub in ["runs", "timeseries"] {
+                let p = out.join(sub).join(&last);
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+                }
+            }
+        }
+    }
+    let extension = match &job.extends {
+        extend::Extends::Yes(e) => Some(e),
+        _ => None,
+    };
+    if let (Some(ext), Some(false), true, false) = (extension, same_spec, opts.resume, opts.force) {
+        if opts.shard.count > 1 {
+            return Err(Error::flag(
+                "--shard",
+                format!(
+                    "this spec's plan contains the {} runs of the dataset in {} and adds more; extending a dataset \
+                     is done by one process: run it once without --shard (then shards may --resume it)",
+                    ext.carried.len(),
+                    out.display()
+                ),
+            ));
+        }
+        extend::move_aside(ext, &out.join(".tmp"))?;
+    }
+    match (same_spec, existing) {
+        (Some(false), _) if extension.is_some() && opts.resume && !opts.force => Ok(()),
+        (Some(false), Some(m)) if !opts.force => Err(different_dataset(job, opts, manifest, &m)),
+        (Some(false), _) => {
+            if !others.is_empty() {
+                return Err(Error::flag(
+                    "--force",
+                    format!("{} is being written by other shards ({}); it cannot be discarded under them", out.display(), others.join("; ")),
+                ));
+            }
+            discard(out)
+        }
+        (None, _) if foreign && !opts.force => {
+            Err(Error::flag("--out", format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", out.display())))
+        }
+        (Some(true), Some(m)) if !opts.resume && !opts.force => join(opts, &m),
+        _ => Ok(()),
+    }
+}
+
+/// Whether the dataset of manifest `m` has this job's plan: by its canonical text (so a comment
+/// edit is the same plan), or by the spec text for manifests older than that.
+fn same_plan(job: &Job<'_>, manifest: &Manifest, m: &Manifest) -> bool {
+    if m.plan_sha256.is_empty() {
+        m.spec_sha256 == job.spec_sha256
+    } else {
+        m.plan_sha256 == manifest.plan_sha256
+    }
+}
+
+/// Whether this job's plan (`manifest`) extends the Sobol' design of manifest `m` to a larger n.
+fn extends(manifest: &Manifest, m: &Manifest) -> bool {
+    !m.extend_sha256.is_empty() && m.extend_sha256 == manifest.extend_sha256 && matches!((m.sobol_n, manifest.sobol_n), (Some(old), Some(new)) if new > old)
+}
+
+/// The refusal of a dataset of another spec or model (manifest `m`) in `--out`, with how this
+/// plan relates to it.
+fn different_dataset(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, m: &Manifest) -> Error {
+    let relation = match &job.extends {
+        extend::Extends::Yes(e) => format!("This spec's plan contains all {} of its runs: --resume keeps them and computes only the new ones. ", e.carried.len()),
+        extend::Extends::No(why) => format!("It cannot be extended to this plan: {why}. "),
+        extend::Extends::NotApplicable => String::new(),
+    };
+    Error::flag(
+        "--out",
+        format!(
+            "{} holds a dataset of a different spec or model ({} with sha256 {}, model version {}, \
+             {} runs per part); this spec has sha256 {} (model version {}, {} runs per part). \
+             {relation}Use another --out, or --force to discard the old dataset",
+            opts.out.display(),
+            m.spec_name,
+            m.spec_sha256,
+            m.model_version,
+            m.chunk_runs,
+            job.spec_sha256,
+            manifest.model_version,
+            manifest.chunk_runs
+        ),
+    )
+}
+
+/// A dataset of this spec (manifest `m`) without `--resume`: a shard may start beside the other
+/// shards of the same split (shards started by hand at once) as long as none of its own parts
+/// is there yet; anything else is refused.
+fn join(opts: &RunOptions, m: &Manifest) -> Result<(), Error> {
+    let out = &opts.out;
+    let own = done_chunks(out)?.into_iter().filter(|&k| opts.shard.owns(k)).count();
+    let split = m.shards == opts.shard.count;
+    if opts.shard.count > 1 && split && own == 0 {
+        return Ok(());
+    }
+    let why = if opts.shard.count > 1 && split {
+        format!("already holds {own} part(s) of shard {}/{} of this spec", opts.shard.index, opts.shard.count)
+    } else if opts.shard.count > 1 {
+        format!("already holds a dataset of this spec split into {} shard(s), not {}", m.shards, opts.shard.count)
+    } else {
+        "already holds a dataset of this spec".to_string()
+    };
+    Err(Error::flag("--out", format!("{} {why}; use --resume to continue it", out.display())))
 }
 
 /// Entries a dataset (or a shard starting beside us) may have; anything else is the user's.

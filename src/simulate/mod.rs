@@ -97,7 +97,8 @@ pub fn simulate_with(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspa
 /// [`simulate_with`] by the Taylor series whatever the terms (`settings.method` is ignored):
 /// a case with extension terms takes the series of the one right-hand side by Taylor-mode AD
 /// (`model::physics::jet`), with its switches. Not what `method = "taylor"` runs for such a
-/// case (DOP853): today the jet costs about 15x DOP853's CPU per transient (docs/MODEL.md).
+/// case (DOP853): the jet costs about 70x DOP853's CPU per transient with air, friction and
+/// leakage (9.8 against 707 transients/s, one run at a time; docs/PERFORMANCE.md, 2026-12-17 (3)).
 pub fn simulate_taylor_all_terms(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> RunOutput {
     simulate_by(cyl, settings, ws, sampler, true)
 }

@@ -252,6 +252,42 @@ fn friction_stops_the_swing_without_creep_extrema() {
     assert!(ext.last().unwrap().0 < c.inputs.t_move + 2.0, "{ext:?}");
 }
 
+/// A piston that sticks (sweeps/realistic.toml's run 310: lowering from H = 4 m, Skydrol LD-4,
+/// bore 0.3 m, with air, seal friction with a breakaway peak, leakage and end stops): its last
+/// maximum of x is where the creep about v = 0 changed sign, 0.34 s after the minimum before it
+/// where the swings' half-period is 0.134 s. Counted, it made f_sim 2.96 Hz against the swing's
+/// 3.74; left out (docs/MODEL.md, "What the simulated columns mean with extension terms"),
+/// f_sim is the swings' frequency: within 1e-3 of f_d_lin (measured 4.1e-4; Coulomb friction
+/// keeps a linear swing's period), and within its 1e-6 bound of DOP853 at rtol 1e-12 (measured
+/// 2e-8), where counting the sticking maximum made it 3.2e-4 off.
+#[test]
+fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
+    let set = [
+        ("t_end", "15"),
+        ("air_fraction", "0.005"),
+        ("friction_coulomb", "5000"),
+        ("friction_breakaway_ratio", "1.3"),
+        ("friction_v_breakaway", "0.003"),
+        ("leak_internal", "3e-13"),
+        ("stop_stiffness", "5e9"),
+        ("stop_damping", "1e6"),
+        ("oil", "Skydrol LD-4"),
+        ("bore", "0.3"),
+    ];
+    let c = case(4.0, Direction::Lower, &set);
+    let (o, ext) = extrema(&c);
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    assert!(o.message.contains("the piston stuck at its last maximum") && o.message.contains("from the 3 maxima before it"), "{}", o.message);
+    let last = ext.last().unwrap();
+    assert!(last.2, "the run ends at a maximum: {ext:?}");
+    let f_d = o.linear.f_d_lin;
+    assert!((o.f_sim / f_d - 1.0).abs() < 1e-3, "f_sim {} against f_d_lin {f_d}", o.f_sim);
+    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
+    let r = simulate_with(&c, &reference, &mut Workspace::default(), None);
+    assert!(r.message.contains("the piston stuck"), "{}", r.message);
+    assert!((o.f_sim / r.f_sim - 1.0).abs() < 1e-6, "f_sim {} against the reference's {}", o.f_sim, r.f_sim);
+}
+
 /// Rod vented with a large conductance: the rod chamber no longer stiffens the hold, and
 /// f_d_lin → √(E_L A_L²/(m V_L))/2π.
 #[test]

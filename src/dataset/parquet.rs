@@ -42,7 +42,10 @@ use std::sync::Arc;
 /// state event; the paper model's and the bench's values unchanged.
 /// "8": the Taylor method's rtol scaled by ζ/3e-7 for 1e-8 ≤ ζ < 3e-7 of the linearized hold
 /// (MODEL.md, Solver: tolerance from the known damping); every default dataset unchanged.
-pub const MODEL_VERSION: &str = "8";
+/// "9": with seal friction, f_sim leaves out the last maximum of x when the piston stuck there
+/// (MODEL.md, "What the simulated columns mean with extension terms"); such runs also say so in
+/// `message`. Every other value, and every value of the paper model, unchanged.
+pub const MODEL_VERSION: &str = "9";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

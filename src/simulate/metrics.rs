@@ -2,7 +2,7 @@
 //! and the running extremes, the output columns.
 
 use super::output::{RunOutput, Status};
-use super::tracker::{Extremum, Tracker};
+use super::tracker::{Extremum, Tracker, CREEP_SPEED};
 use crate::model::linear::Linear;
 use crate::model::Cylinder;
 use crate::ode::Stats;
@@ -36,14 +36,27 @@ impl Tracker {
     /// Turn the extrema into the MODEL.md metrics.
     pub(crate) fn finish(self, cyl: &Cylinder, ext: &[Extremum], stats: Stats, linear: Linear) -> RunOutput {
         let p = &cyl.inputs;
+        let all_ext = ext;
         let (ext, floor_at) = counted_extrema(ext, p.t_end);
         let maxima = || ext.iter().filter(|e| e.is_max);
         let minima = || ext.iter().filter(|e| !e.is_max);
         let n_max = maxima().count();
 
+        // With seal friction, where the piston stuck (MODEL.md, "What the simulated columns mean
+        // with extension terms"): the last kept extremum, when no swing left it (|v| never
+        // again above the creep filter's speed up to t_end). Its x is the rest position, but
+        // its time is where a creep about v = 0 changed sign, neither a swing's turning point
+        // nor well-conditioned; f_sim leaves out such a maximum.
+        let stuck = self.terms.friction
+            && floor_at.is_none()
+            && ext.len() == all_ext.len()
+            && self.v_swing < CREEP_SPEED * 0.1 * p.friction_v_breakaway;
+        let stuck_max = stuck && ext.last().is_some_and(|e| e.is_max);
         // f_sim: (maxima − 1) / (last − first maximum); NaN below 3 maxima.
-        let f_sim = match (maxima().next(), maxima().last()) {
-            (Some(a), Some(b)) if n_max >= 3 => (n_max - 1) as f64 / (b.t - a.t),
+        let swing_maxima = || maxima().take(n_max - usize::from(stuck_max));
+        let n_swing = n_max - usize::from(stuck_max);
+        let f_sim = match (swing_maxima().next(), swing_maxima().last()) {
+            (Some(a), Some(b)) if n_swing >= 3 => (n_swing - 1) as f64 / (b.t - a.t),
             _ => f64::NAN,
         };
 
@@ -83,7 +96,13 @@ impl Tracker {
             (Some(a), Some(b)) => 0.5 * (a.x + b.x),
             _ => f64::NAN,
         };
-        let message = if let (true, Some(k)) = (have_both, floor_at) {
+        let message = if stuck_max && have_both {
+            format!(
+                "the piston stuck at its last maximum of x (t = {:.6} s): f_sim is from the {n_swing} maxima before it{}",
+                ext.last().map_or(f64::NAN, |e| e.t),
+                if f_sim.is_nan() { " (NaN: fewer than 3)" } else { "" }
+            )
+        } else if let (true, Some(k)) = (have_both, floor_at) {
             format!(
                 "the swing fell below the noise floor ({NOISE_FLOOR:e} of the first half-swing) after {k} extrema of x: later sign changes of v are rounding, not counted{}",
                 if f_sim.is_nan() || zeta_sim.is_nan() { "; f_sim or zeta_sim is NaN (too few extrema above it)" } else { "" }

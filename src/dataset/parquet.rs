@@ -43,8 +43,10 @@ use std::sync::Arc;
 /// "8": the Taylor method's rtol scaled by ζ/3e-7 for 1e-8 ≤ ζ < 3e-7 of the linearized hold
 /// (MODEL.md, Solver: tolerance from the known damping); every default dataset unchanged.
 /// "9": with seal friction, f_sim leaves out the last maximum of x when the piston stuck there
-/// (MODEL.md, "What the simulated columns mean with extension terms"); such runs also say so in
-/// `message`. Every other value, and every value of the paper model, unchanged.
+/// (MODEL.md, "What the simulated columns mean with extension terms"), and such runs say so in
+/// `message`; the right-hand side's tanh is the project's own (`model::physics::real`), so the
+/// values of runs with friction move within their integration error. The paper model's values
+/// are unchanged.
 pub const MODEL_VERSION: &str = "9";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {

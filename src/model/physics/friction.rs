@@ -10,7 +10,8 @@
 //! The code evaluates F_f = F_C [√(2e)(r_b − 1) exp(−w²) w + tanh(v/v_Coul)] + f_v v, w = v/v_St.
 //! With r_b = 1 (the default) the Stribeck part is the product +0·exp(−w²)·w, a zero with the
 //! sign of v, and adding it to tanh(v/v_Coul) (non-zero, or a zero of that same sign) changes
-//! no bit: it is skipped ([`Coeffs::stribeck`]), and with it the exp.
+//! no bit: it is skipped ([`Coeffs::stribeck`]), and with it the exp. The tanh is
+//! [`Real::tanh`], for `f64` the project's own (within 2 ulp of libm's, faster: docs/MODEL.md).
 
 use super::{Coeffs, Real};
 

@@ -26,7 +26,7 @@ pub trait Real:
     fn sqrt(self) -> Self;
     /// Lane-wise e^x.
     fn exp(self) -> Self;
-    /// Lane-wise tanh.
+    /// Lane-wise tanh (for `f64` and [`Lanes`] this module's own, within 2 ulp of libm's).
     fn tanh(self) -> Self;
     /// Lane-wise x^e for one exponent.
     fn powf(self, e: f64) -> Self;
@@ -107,35 +107,35 @@ fn pow1(x: f64, e: f64) -> f64 {
     }
 }
 
-/// tanh(x) by the algorithm of glibc's `tanh` (fdlibm's `s_tanh.c`), inline around libm's
-/// `expm1`: the same operations in the same order, so the same bits as [`f64::tanh`] on glibc
-/// (`tests::tanh_is_libm_tanh`), without the call into libm's wrapper, and without any call
-/// where tanh is ±1 (|x| ≥ 22; seal friction's tanh(v/v_Coul) away from v = 0).
+/// tanh(x), inline and without `expm1`: within 2 ulp of libm's tanh (`tests::tanh_within_2_ulp`),
+/// at about half its latency, which lies on the critical path of seal friction's right-hand
+/// side (v → tanh(v/v_Coul) → dv/dt → the next stage). Cephes' `tanh` (S. L. Moshier):
 ///
 /// ```text
-///     |x| < 2^-55:      x               (fdlibm: x·(1 + x), with 1 + x = 1 exactly)
-///     |x| < 1:          t = expm1(−2|x|),  −t/(t + 2)
-///     |x| < 22:         t = expm1(2|x|),   1 − 2/(t + 2)
-///     |x| ≥ 22:         1                (fdlibm: 1 − 10^-300)
+///     |x| < 0.625:   x + x·s·P(s)/Q(s),  s = x², P of degree 2, Q of degree 3 (monic)
+///     |x| < 22:      1 − 2/(e^(2|x|) + 1)
+///     |x| ≥ 22:      1
 /// ```
 ///
-/// with the sign of x; NaN and ±∞ go to libm.
+/// with the sign of x (tanh(±0) = ±0, tanh(NaN) = NaN).
 #[inline(always)]
 fn tanh(x: f64) -> f64 {
     let a = x.abs();
-    let z = if a < 1.0 {
-        if a < TANH_TINY {
-            return x;
+    if a < 0.625 {
+        if a == 0.0 {
+            return x; // −0 + (−0)·(+0·P/Q) would be +0
         }
-        let t = (a * -2.0).exp_m1();
-        -t / (t + 2.0)
-    } else if a < 22.0 {
-        let t = (a + a).exp_m1();
-        1.0 - 2.0 / (t + 2.0)
-    } else if a.is_finite() {
-        1.0
+        let s = x * x;
+        let p = (TANH_P[0] * s + TANH_P[1]) * s + TANH_P[2];
+        let q = ((s + TANH_Q[0]) * s + TANH_Q[1]) * s + TANH_Q[2];
+        return x + x * (s * p / q);
+    }
+    let z = if a < 22.0 {
+        1.0 - 2.0 / ((a + a).exp() + 1.0)
+    } else if a.is_nan() {
+        return x;
     } else {
-        return x.tanh();
+        1.0
     };
     if x.is_sign_negative() {
         -z
@@ -144,8 +144,10 @@ fn tanh(x: f64) -> f64 {
     }
 }
 
-/// 2^-55: below it fdlibm's tanh returns x.
-const TANH_TINY: f64 = 1.0 / (1u64 << 55) as f64;
+/// The numerator P of Cephes' tanh, highest degree first.
+const TANH_P: [f64; 3] = [-9.64399179425052238628e-1, -9.92877231001918586564e1, -1.61468768441708447952e3];
+/// The denominator Q of Cephes' tanh below its leading 1, highest degree first.
+const TANH_Q: [f64; 3] = [1.12811678491632931402e2, 2.23548839060100448583e3, 4.84406305325125486048e3];
 
 /// `powf` behind a call LLVM cannot see through: inline, it would be speculated (called
 /// whatever e is, then selected), which is what [`pow1`] is there to avoid.
@@ -258,16 +260,14 @@ impl<const L: usize> Real for Lanes<L> {
 mod tests {
     use super::*;
 
-    /// [`tanh`] gives the bits of libm's tanh (on glibc, whose algorithm it follows): at the
-    /// ends of its ranges, and at a million arguments spread over the exponents of [1e-20, 40]
-    /// of either sign.
-    #[cfg(target_env = "gnu")]
+    /// [`tanh`] is within 2 ulp of libm's tanh: at the ends of its ranges, and at a million
+    /// arguments spread over the exponents of [1e-20, 40] of either sign; ±0, ±∞ and NaN exact.
     #[test]
-    fn tanh_is_libm_tanh() {
+    fn tanh_within_2_ulp() {
         let up = |x: f64| f64::from_bits(x.to_bits() + 1);
         let down = |x: f64| f64::from_bits(x.to_bits() - 1);
-        let mut xs = vec![0.0, f64::MIN_POSITIVE, 5e-324, f64::MAX, f64::INFINITY, 0.5, 1e-3, 3.0];
-        for e in [TANH_TINY, 1.0, 22.0] {
+        let mut xs = vec![f64::MIN_POSITIVE, 5e-324, f64::MAX, 0.5, 1e-3, 3.0];
+        for e in [0.625, 1.0, 22.0] {
             xs.extend([down(e), e, up(e)]);
         }
         let mut state = 0x9e37_79b9_7f4a_7c15_u64;
@@ -280,8 +280,12 @@ mod tests {
         }
         for &x in &xs {
             for x in [x, -x] {
-                assert_eq!(tanh(x).to_bits(), x.tanh().to_bits(), "tanh({x:e})");
+                let ulps = (tanh(x).to_bits() as i64 - x.tanh().to_bits() as i64).abs();
+                assert!(ulps <= 2, "tanh({x:e}) = {:e}, libm {:e}: {ulps} ulp", tanh(x), x.tanh());
             }
+        }
+        for x in [0.0, -0.0, f64::INFINITY, -f64::INFINITY] {
+            assert_eq!(tanh(x).to_bits(), x.tanh().to_bits(), "tanh({x})");
         }
         assert!(tanh(f64::NAN).is_nan());
     }

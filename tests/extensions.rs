@@ -277,7 +277,7 @@ fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
     let c = case(4.0, Direction::Lower, &set);
     let (o, ext) = extrema(&c);
     assert_eq!(o.status, Status::Ok, "{}", o.message);
-    assert!(o.message.contains("the piston stuck at its last maximum") && o.message.contains("from the 3 maxima before it"), "{}", o.message);
+    assert!(o.message.contains("the piston stuck at its last maximum") && o.message.contains("f_sim leaves it out (maxima before it: 3)"), "{}", o.message);
     let last = ext.last().unwrap();
     assert!(last.2, "the run ends at a maximum: {ext:?}");
     let f_d = o.linear.f_d_lin;
@@ -286,6 +286,32 @@ fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
     let r = simulate_with(&c, &reference, &mut Workspace::default(), None);
     assert!(r.message.contains("the piston stuck"), "{}", r.message);
     assert!((o.f_sim / r.f_sim - 1.0).abs() < 1e-6, "f_sim {} against the reference's {}", o.f_sim, r.f_sim);
+}
+
+/// A swing that friction stops within two cycles (sweeps/realistic.toml's run 21: hoisting to
+/// H = 0.8 m, Skydrol LD-4, bore 0.25 m): f_sim and zeta_sim are NaN, and `message` says why,
+/// with the counts of the run's own turning points (until model version 9 it was empty).
+#[test]
+fn a_nan_frequency_says_why() {
+    let set = [
+        ("t_end", "15"),
+        ("air_fraction", "0.005"),
+        ("friction_coulomb", "5000"),
+        ("friction_breakaway_ratio", "1.3"),
+        ("friction_v_breakaway", "0.003"),
+        ("leak_internal", "3e-13"),
+        ("stop_stiffness", "5e9"),
+        ("stop_damping", "1e6"),
+        ("oil", "Skydrol LD-4"),
+        ("bore", "0.25"),
+    ];
+    let c = case(0.8, Direction::Hoist, &set);
+    let (o, ext) = extrema(&c);
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    let maxima = ext.iter().filter(|e| e.2).count();
+    assert!(maxima < 3 && o.f_sim.is_nan() && o.zeta_sim.is_nan() && o.x_amplitude.is_finite(), "{o:?} {ext:?}");
+    assert!(o.message.contains(&format!("f_sim is NaN: it needs 3 maxima of x after the stop, the run has {maxima}")), "{}", o.message);
+    assert!(o.message.contains("zeta_sim is NaN: it needs 3 pairs of a maximum and the next lower minimum, the run has "), "{}", o.message);
 }
 
 /// Rod vented with a large conductance: the rod chamber no longer stiffens the hold, and

@@ -98,9 +98,9 @@ impl Tracker {
         };
         let message = if stuck_max && have_both {
             format!(
-                "the piston stuck at its last maximum of x (t = {:.6} s): f_sim is from the {n_swing} maxima before it{}",
+                "the piston stuck at its last maximum of x (t = {:.6} s): f_sim leaves it out (maxima before it: {n_swing}{})",
                 ext.last().map_or(f64::NAN, |e| e.t),
-                if f_sim.is_nan() { " (NaN: fewer than 3)" } else { "" }
+                if f_sim.is_nan() { ", so f_sim is NaN: it needs 3" } else { "" }
             )
         } else if let (true, Some(k)) = (have_both, floor_at) {
             format!(
@@ -108,7 +108,16 @@ impl Tracker {
                 if f_sim.is_nan() || zeta_sim.is_nan() { "; f_sim or zeta_sim is NaN (too few extrema above it)" } else { "" }
             )
         } else if have_both {
-            String::new()
+            // A NaN says why (MODEL.md, "Simulated"): too few turning points, e.g. a swing that
+            // friction stopped within two cycles.
+            let mut why = Vec::new();
+            if f_sim.is_nan() {
+                why.push(format!("f_sim is NaN: it needs 3 maxima of x after the stop, the run has {n_swing}"));
+            }
+            if zeta_sim.is_nan() {
+                why.push(format!("zeta_sim is NaN: it needs 3 pairs of a maximum and the next lower minimum, the run has {}", n as usize));
+            }
+            why.join("; ")
         } else {
             format!(
                 "no oscillation after the stop ({} maxima, {} minima of x): x_amplitude, x_center, position_error and the frequencies are NaN",

@@ -15,6 +15,24 @@ fn case(h: f64, dir: Direction, set: &[(&str, &str)]) -> Cylinder {
     p.resolve(&OilCatalog::default()).unwrap()
 }
 
+/// A run of sweeps/realistic.toml: its `[base]` (air, seal friction with a breakaway peak,
+/// leakage, end stops; t_end 15 s) at H, direction, oil and bore.
+fn realistic(h: f64, dir: Direction, oil: &str, bore: &str) -> Cylinder {
+    let set = [
+        ("t_end", "15"),
+        ("air_fraction", "0.005"),
+        ("friction_coulomb", "5000"),
+        ("friction_breakaway_ratio", "1.3"),
+        ("friction_v_breakaway", "0.003"),
+        ("leak_internal", "3e-13"),
+        ("stop_stiffness", "5e9"),
+        ("stop_damping", "1e6"),
+        ("oil", oil),
+        ("bore", bore),
+    ];
+    case(h, dir, &set)
+}
+
 /// The run's x extrema (t, x, is_max) in the post-stop window.
 fn extrema(c: &Cylinder) -> (hydrosweep::RunOutput, Vec<(f64, f64, bool)>) {
     let mut ws = Workspace::default();
@@ -262,19 +280,7 @@ fn friction_stops_the_swing_without_creep_extrema() {
 /// 2e-8), where counting the sticking maximum made it 3.2e-4 off.
 #[test]
 fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
-    let set = [
-        ("t_end", "15"),
-        ("air_fraction", "0.005"),
-        ("friction_coulomb", "5000"),
-        ("friction_breakaway_ratio", "1.3"),
-        ("friction_v_breakaway", "0.003"),
-        ("leak_internal", "3e-13"),
-        ("stop_stiffness", "5e9"),
-        ("stop_damping", "1e6"),
-        ("oil", "Skydrol LD-4"),
-        ("bore", "0.3"),
-    ];
-    let c = case(4.0, Direction::Lower, &set);
+    let c = realistic(4.0, Direction::Lower, "Skydrol LD-4", "0.3");
     let (o, ext) = extrema(&c);
     assert_eq!(o.status, Status::Ok, "{}", o.message);
     assert!(o.message.contains("the piston stuck at its last maximum") && o.message.contains("f_sim leaves it out (maxima before it: 3)"), "{}", o.message);
@@ -293,19 +299,7 @@ fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
 /// with the counts of the run's own turning points (until model version 9 it was empty).
 #[test]
 fn a_nan_frequency_says_why() {
-    let set = [
-        ("t_end", "15"),
-        ("air_fraction", "0.005"),
-        ("friction_coulomb", "5000"),
-        ("friction_breakaway_ratio", "1.3"),
-        ("friction_v_breakaway", "0.003"),
-        ("leak_internal", "3e-13"),
-        ("stop_stiffness", "5e9"),
-        ("stop_damping", "1e6"),
-        ("oil", "Skydrol LD-4"),
-        ("bore", "0.25"),
-    ];
-    let c = case(0.8, Direction::Hoist, &set);
+    let c = realistic(0.8, Direction::Hoist, "Skydrol LD-4", "0.25");
     let (o, ext) = extrema(&c);
     assert_eq!(o.status, Status::Ok, "{}", o.message);
     let maxima = ext.iter().filter(|e| e.2).count();

@@ -2,7 +2,7 @@
 //! and the running extremes, the output columns.
 
 use super::output::{RunOutput, Status};
-use super::tracker::{Extremum, Tracker, CREEP_SPEED};
+use super::tracker::{creep_speed, Extremum, Tracker};
 use crate::model::linear::Linear;
 use crate::model::Cylinder;
 use crate::ode::Stats;
@@ -47,10 +47,8 @@ impl Tracker {
         // again above the creep filter's speed up to t_end). Its x is the rest position, but
         // its time is where a creep about v = 0 changed sign, neither a swing's turning point
         // nor well-conditioned; f_sim leaves out such a maximum.
-        let stuck = self.terms.friction
-            && floor_at.is_none()
-            && ext.len() == all_ext.len()
-            && self.v_swing < CREEP_SPEED * 0.1 * p.friction_v_breakaway;
+        // (Nothing cut: a cut by the end gap or the noise floor leaves ext shorter than all_ext.)
+        let stuck = self.terms.friction && ext.len() == all_ext.len() && self.v_swing < creep_speed(p);
         let stuck_max = stuck && ext.last().is_some_and(|e| e.is_max);
         // f_sim: (maxima − 1) / (last − first maximum); NaN below 3 maxima.
         let swing_maxima = || maxima().take(n_max - usize::from(stuck_max));

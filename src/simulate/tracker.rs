@@ -7,7 +7,7 @@
 //!   dp_U/dt = E/(S−x+L0)·(v − s u v_s), so both pressures are stationary where v = s u v_s.
 //! - **|v| extrema** (whole record): sign changes of the acceleration dv/dt, Eq. (1).
 
-use crate::model::{Cylinder, Terms, ValvePiece, N_STATE, PL, PU, V, X};
+use crate::model::{Cylinder, Inputs, Terms, ValvePiece, N_STATE, PL, PU, V, X};
 use crate::ode::events::{find_root, hermite_range};
 use crate::ode::taylor::TaylorStep;
 use crate::ode::{Method, StepView};
@@ -16,6 +16,13 @@ use crate::ode::{Method, StepView};
 /// (v_Coul = v_brk/10) since the last kept extremum; slower motion is creep of the stuck piston
 /// (the friction is then above 96 % of F_C), not a swing (MODEL.md, "Model extensions").
 pub const CREEP_SPEED: f64 = 2.0;
+
+/// The creep filter's speed, `CREEP_SPEED · v_Coul` with v_Coul = v_brk/10, m/s: the one
+/// threshold of both the extremum filter and the stuck test of the metrics.
+#[inline]
+pub(crate) fn creep_speed(inputs: &Inputs) -> f64 {
+    CREEP_SPEED * 0.1 * inputs.friction_v_breakaway
+}
 
 /// An extremum of x in the post-stop window.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -214,7 +221,7 @@ impl Tracker {
                 // one because its partner was dropped) is not a turning point of the motion.
                 let creep = terms.friction
                     && extrema.last().is_some_and(|last| {
-                        last.is_max == is_max || self.v_swing < CREEP_SPEED * 0.1 * step.cylinder().inputs.friction_v_breakaway
+                        last.is_max == is_max || self.v_swing < creep_speed(&step.cylinder().inputs)
                     });
                 if !creep {
                     extrema.push(Extremum { t, x: y[X], is_max });

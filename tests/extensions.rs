@@ -294,6 +294,44 @@ fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
     assert!((o.f_sim / r.f_sim - 1.0).abs() < 1e-6, "f_sim {} against the reference's {}", o.f_sim, r.f_sim);
 }
 
+/// The creep filter reads the motion, not the step sequence (model version 10): |v| between two
+/// sign changes of v counts where it peaks inside a step too. Hoisting to H = 4.2 m, Skydrol
+/// 500B-4, bore 0.35 m, k_δ 2e3, k_l 0.5, with air 0.005, friction 5 kN and leakage 1e-12 (the
+/// bench workload's run 3366 but for H's last bit): between the second and third sign change
+/// |v| peaks at 1.0003e-3 m/s, 3e-4 above the filter's 2·v_Coul = 1e-3, inside a step. Reading
+/// |v| at the step starts only, both the Taylor run and DOP853 at rtol 1e-12 dropped that
+/// turning point here, and at the workload's H = 4.200000000000001 m the Taylor run kept it:
+/// x_center moved by 0.78 x_amplitude, 7,800× its bound. Now both keep it.
+#[test]
+fn the_creep_filter_sees_a_peak_inside_a_step() {
+    let c = case(4.2, Direction::Hoist, &[
+        ("air_fraction", "0.005"),
+        ("friction_coulomb", "5000"),
+        ("leak_internal", "1e-12"),
+        ("oil", "Skydrol 500B-4"),
+        ("bore", "0.35"),
+        ("k_delta", "2000"),
+        ("k_l", "0.5"),
+    ]);
+    let speed = hydrosweep::simulate::CREEP_SPEED * 0.1 * c.inputs.friction_v_breakaway;
+    let (o, ext) = extrema(&c);
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
+    let mut ws = Workspace::default();
+    let r = simulate_with(&c, &reference, &mut ws, None);
+    let rext: Vec<_> = ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect();
+    assert_eq!(ext.len(), 3, "{ext:?}");
+    assert_eq!(ext.len(), rext.len(), "the same turning points: {ext:?} against {rext:?}");
+    for (a, b) in ext.iter().zip(&rext) {
+        // (measured: within 3.3e-6 x_amplitude)
+        assert!(a.2 == b.2 && (a.1 - b.1).abs() < 1e-5 * o.x_amplitude, "{a:?} against {b:?}");
+    }
+    assert!((o.x_center - r.x_center).abs() < 1e-4 * r.x_amplitude, "x_center {} against {}", o.x_center, r.x_center);
+    // The peak that keeps the third turning point: above the filter's speed by 3e-4 of it.
+    let peak = series(&c, 1e-5).iter().filter(|(t, _)| *t > ext[1].0 && *t < ext[2].0).map(|(_, y)| y[V].abs()).fold(0.0, f64::max);
+    assert!(peak > speed && peak < speed * 1.001, "|v| peaks at {peak:e} against the filter's {speed:e}");
+}
+
 /// A swing that friction stops within two cycles (sweeps/realistic.toml's run 21: hoisting to
 /// H = 0.8 m, Skydrol LD-4, bore 0.25 m): f_sim and zeta_sim are NaN, and `message` says why,
 /// with the counts of the run's own turning points (until model version 9 it was empty).

@@ -47,7 +47,11 @@ use std::sync::Arc;
 /// `message`; the right-hand side's tanh is the project's own (`model::physics::real`), so the
 /// values of runs with friction move within their integration error. The paper model's values
 /// are unchanged.
-pub const MODEL_VERSION: &str = "9";
+/// "10": with seal friction, the creep filter and the stuck test read |v| where it peaks inside
+/// a step too, not at the step starts only (MODEL.md, "Model extensions"), so whether a turning
+/// point is kept depends on the motion, not on the step sequence. Runs with friction can change
+/// their extrema; every other run is unchanged bit for bit.
+pub const MODEL_VERSION: &str = "10";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

@@ -150,7 +150,8 @@ pub(crate) struct Tracker {
     pub(super) v_abs_max: f64,
     pub(super) pl: (f64, f64),
     pub(super) pu: (f64, f64),
-    /// Largest |v| at a post-stop step start since the last kept x extremum (creep filter).
+    /// Largest |v| since the last kept x extremum, after the stop (creep filter): at the step
+    /// starts, and inside a step where it could reach the filter's speed ([`Tracker::creep_peak`]).
     pub(super) v_swing: f64,
     /// The extension terms of the case (read once here, not on every step).
     pub(super) terms: Terms,
@@ -211,14 +212,27 @@ impl Tracker {
         if post_stop {
             let is_max = v0 > 0.0 && v1 <= 0.0;
             let is_min = v0 < 0.0 && v1 >= 0.0;
-            if is_max || is_min {
+            let turns = is_max || is_min;
+            // The creep filter's |v| inside the step (with seal friction; MODEL.md, "Model
+            // extensions"): where dv/dt changes sign, |v| has an interior maximum that the step
+            // ends do not show. Located on the continuous output whenever it could matter (the
+            // filter's speed not yet reached, or a turning point in the step resets it) and could
+            // reach that speed, so the filter reads the motion, not the step sequence.
+            let inner = if terms.friction { self.creep_peak(step, &piece, turns) } else { None };
+            let mut after = inner;
+            if turns {
                 let t = if v1 == 0.0 { t1 } else { step.dense_root([V], |_, y, d| (y[0], d[0]), v0, v1) };
                 let y = step.dense(t);
+                // (An interior maximum before the turning point belongs to the swing it ends.)
+                if let Some((_, va)) = inner.filter(|&(ta, _)| ta <= t) {
+                    self.v_swing = self.v_swing.max(va);
+                    after = None;
+                }
                 // With seal friction the piston sticks, and the smooth friction law lets it creep
                 // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no
-                // real swing. Such an extremum (|v| at the step ends since the last kept
-                // extremum never above CREEP_SPEED·v_Coul, or of the same kind as the last kept
-                // one because its partner was dropped) is not a turning point of the motion.
+                // real swing. Such an extremum (|v| since the last kept extremum never above
+                // CREEP_SPEED·v_Coul, or of the same kind as the last kept one because its
+                // partner was dropped) is not a turning point of the motion.
                 let creep = terms.friction
                     && extrema.last().is_some_and(|last| {
                         last.is_max == is_max || self.v_swing < creep_speed(&step.cylinder().inputs)
@@ -228,6 +242,9 @@ impl Tracker {
                     self.v_swing = 0.0;
                 }
                 self.include(&y);
+            }
+            if let Some((_, va)) = after {
+                self.v_swing = self.v_swing.max(va);
             }
         }
         if terms.flows() {
@@ -274,6 +291,26 @@ impl Tracker {
             let y = step.dense(t);
             self.include(&y);
         }
+    }
+
+    /// The interior maximum of |v| in a post-stop step, `(t, |v|)`, for the creep filter: where
+    /// dv/dt changes sign inside the step (found on the continuous output, as the |v| extrema
+    /// below), when it could matter (|v| since the last kept extremum below the filter's speed,
+    /// or `turns`: a sign change of v in the step may reset it) and the cubic Hermite estimate
+    /// of v says |v| could reach that speed inside the step. It only feeds the filter: the
+    /// running extremes are left to the |v| extrema test, as without friction.
+    #[inline(always)]
+    fn creep_peak<L: LaneStep>(&self, step: &mut L, piece: &ValvePiece, turns: bool) -> Option<(f64, f64)> {
+        let speed = creep_speed(&step.cylinder().inputs);
+        let (a0, a1) = (step.f0(V), step.f1(V));
+        if !(a0 * a1 < 0.0 && (turns || self.v_swing < speed) && self.could_extend(step, V, (-speed, speed))) {
+            return None;
+        }
+        let t = find_root(step.t0(), step.t1(), a0, a1, |t| {
+            let y = step.dense(t);
+            step.cylinder().rhs_on(piece, t, &y)[V]
+        });
+        Some((t, step.dense(t)[V].abs()))
     }
 
     /// Whether component `i` can leave the running range `(lo, hi)` inside this step. The

@@ -332,6 +332,43 @@ fn the_creep_filter_sees_a_peak_inside_a_step() {
     assert!(peak > speed && peak < speed * 1.001, "|v| peaks at {peak:e} against the filter's {speed:e}");
 }
 
+/// Where friction ends the swing, v can leave and regain its sign within one step (model version
+/// 10): hoisting to H = 1.6 m, Skydrol 500B-4, bore 0.25 m, k_δ 4e4, k_l 1, with air 0.005,
+/// friction 5 kN and leakage 1e-12 (the bench workload's run 1249), v dips below zero for 2 ms
+/// at t = 5.897 s, inside one Taylor step: the swing's last minimum. Reading sign changes at the
+/// step ends only, the Taylor run missed it, and its zeta_sim was 0.075 against the reference's
+/// 0.126 (40× the bound), x_center 0.14 x_amplitude off. Now both count the same 8 extrema.
+#[test]
+fn a_dip_of_v_inside_one_step_is_two_turning_points() {
+    let c = case(1.6, Direction::Hoist, &[
+        ("air_fraction", "0.005"),
+        ("friction_coulomb", "5000"),
+        ("leak_internal", "1e-12"),
+        ("oil", "Skydrol 500B-4"),
+        ("bore", "0.25"),
+        ("k_delta", "40000"),
+        ("k_l", "1"),
+    ]);
+    let (o, ext) = extrema(&c);
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
+    let mut ws = Workspace::default();
+    let r = simulate_with(&c, &reference, &mut ws, None);
+    let rext: Vec<_> = ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect();
+    assert_eq!(ext.len(), 8, "{ext:?}");
+    assert_eq!(ext.len(), rext.len(), "the same turning points: {ext:?} against {rext:?}");
+    for (a, b) in ext.iter().zip(&rext) {
+        // (measured: within 8.9e-6 x_amplitude)
+        assert!(a.2 == b.2 && (a.1 - b.1).abs() < 2e-5 * o.x_amplitude, "{a:?} against {b:?}");
+    }
+    assert!((o.zeta_sim / r.zeta_sim - 1.0).abs() < 1e-2, "zeta_sim {} against {}", o.zeta_sim, r.zeta_sim);
+    assert!((o.x_center - r.x_center).abs() < 1e-4 * r.x_amplitude, "x_center {} against {}", o.x_center, r.x_center);
+    // The dip in the motion itself: v changes sign twice within 3 ms about the last minimum.
+    let v: Vec<_> = series(&c, 1e-5).into_iter().filter(|(t, _)| (t - ext[7].0).abs() < 5e-3).collect();
+    let zeros: Vec<f64> = v.windows(2).filter(|w| w[0].1[V] * w[1].1[V] < 0.0).map(|w| w[1].0).collect();
+    assert!(zeros.len() == 2 && zeros[1] - zeros[0] < 3e-3, "sign changes of v about t = {}: {zeros:?}", ext[7].0);
+}
+
 /// A swing that friction stops within two cycles (sweeps/realistic.toml's run 21: hoisting to
 /// H = 0.8 m, Skydrol LD-4, bore 0.25 m): f_sim and zeta_sim are NaN, and `message` says why,
 /// with the counts of the run's own turning points (until model version 9 it was empty).

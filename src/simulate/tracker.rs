@@ -220,6 +220,7 @@ impl Tracker {
             // reach that speed, so the filter reads the motion, not the step sequence.
             let inner = if terms.friction { self.creep_peak(step, &piece, turns) } else { None };
             let mut after = inner;
+            let speed = if terms.friction { creep_speed(&step.cylinder().inputs) } else { 0.0 };
             if turns {
                 let t = if v1 == 0.0 { t1 } else { step.dense_root([V], |_, y, d| (y[0], d[0]), v0, v1) };
                 let y = step.dense(t);
@@ -228,20 +229,20 @@ impl Tracker {
                     self.v_swing = self.v_swing.max(va);
                     after = None;
                 }
-                // With seal friction the piston sticks, and the smooth friction law lets it creep
-                // at |v| ≲ v_Coul (towards the hydraulic equilibrium): sign changes of v with no
-                // real swing. Such an extremum (|v| since the last kept extremum never above
-                // CREEP_SPEED·v_Coul, or of the same kind as the last kept one because its
-                // partner was dropped) is not a turning point of the motion.
-                let creep = terms.friction
-                    && extrema.last().is_some_and(|last| {
-                        last.is_max == is_max || self.v_swing < creep_speed(&step.cylinder().inputs)
-                    });
-                if !creep {
-                    extrema.push(Extremum { t, x: y[X], is_max });
-                    self.v_swing = 0.0;
+                self.turning_point(t, &y, is_max, speed, extrema);
+            } else if terms.friction {
+                // With friction, where the swing ends, v can leave and regain its sign inside one
+                // step (a dip of 2 ms where the piston comes to rest): two turning points that the
+                // step's ends do not show. The first ends the swing; |v| between them peaks at
+                // the dip's bottom.
+                if let Some((ra, v_dip, rb)) = self.dip(step, &piece) {
+                    let y = step.dense(ra);
+                    self.turning_point(ra, &y, v0 > 0.0, speed, extrema);
+                    self.v_swing = self.v_swing.max(v_dip);
+                    let y = step.dense(rb);
+                    self.turning_point(rb, &y, v0 < 0.0, speed, extrema);
+                    after = None;
                 }
-                self.include(&y);
             }
             if let Some((_, va)) = after {
                 self.v_swing = self.v_swing.max(va);
@@ -291,6 +292,49 @@ impl Tracker {
             let y = step.dense(t);
             self.include(&y);
         }
+    }
+
+    /// An x extremum at `t` (state `y`) in the post-stop window: kept unless it is creep. With
+    /// seal friction the piston sticks, and the smooth friction law lets it creep at |v| ≲ v_Coul
+    /// (towards the hydraulic equilibrium): sign changes of v with no real swing. Such an
+    /// extremum (|v| since the last kept extremum never above `speed` = CREEP_SPEED·v_Coul, or of
+    /// the same kind as the last kept one because its partner was dropped) is not a turning
+    /// point of the motion.
+    #[inline(always)]
+    fn turning_point(&mut self, t: f64, y: &[f64; N_STATE], is_max: bool, speed: f64, extrema: &mut Vec<Extremum>) {
+        let creep = self.terms.friction && extrema.last().is_some_and(|last| last.is_max == is_max || self.v_swing < speed);
+        if !creep {
+            extrema.push(Extremum { t, x: y[X], is_max });
+            self.v_swing = 0.0;
+        }
+        self.include(y);
+    }
+
+    /// A dip of v inside a post-stop step whose ends have the same sign: where dv/dt changes
+    /// sign inside the step and the cubic Hermite estimate of v says it could cross zero, the
+    /// interior extremum of v located on the continuous output; if v has the other sign there,
+    /// its two zeros `(ra, |v| at the extremum, rb)`. (One interior extremum of v per step is
+    /// assumed, as for the |v| extrema.)
+    #[inline(always)]
+    fn dip<L: LaneStep>(&self, step: &mut L, piece: &ValvePiece) -> Option<(f64, f64, f64)> {
+        let (t0, t1) = (step.t0(), step.t1());
+        let (v0, v1) = (step.y0(V), step.y1(V));
+        let (a0, a1) = (step.f0(V), step.f1(V));
+        let side = if v0 > 0.0 { (0.0, f64::INFINITY) } else { (f64::NEG_INFINITY, 0.0) };
+        if !(v0 * v1 > 0.0 && a0 * a1 < 0.0 && self.could_extend(step, V, side)) {
+            return None;
+        }
+        let ta = find_root(t0, t1, a0, a1, |t| {
+            let y = step.dense(t);
+            step.cylinder().rhs_on(piece, t, &y)[V]
+        });
+        let va = step.dense(ta)[V];
+        if !(va * v0 < 0.0) {
+            return None;
+        }
+        let ra = find_root(t0, ta, v0, va, |t| step.dense(t)[V]);
+        let rb = find_root(ta, t1, va, v1, |t| step.dense(t)[V]);
+        Some((ra, va.abs(), rb))
     }
 
     /// The interior maximum of |v| in a post-stop step, `(t, |v|)`, for the creep filter: where

@@ -299,8 +299,8 @@ fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
 /// 500B-4, bore 0.35 m, k_δ 2e3, k_l 0.5, with air 0.005, friction 5 kN and leakage 1e-12 (the
 /// bench workload's run 3366 but for H's last bit): between the second and third sign change
 /// |v| peaks at 1.0003e-3 m/s, 3e-4 above the filter's 2·v_Coul = 1e-3, inside a step. Reading
-/// |v| at the step starts only, both the Taylor run and DOP853 at rtol 1e-12 dropped that
-/// turning point here, and at the workload's H = 4.200000000000001 m the Taylor run kept it:
+/// |v| at the step starts only, both the default-settings run (DOP853 at rtol 2e-8) and DOP853 at rtol 1e-12 dropped that
+/// turning point here, and at the workload's H = 4.200000000000001 m the default-settings run kept it:
 /// x_center moved by 0.78 x_amplitude, 7,800× its bound. Now both keep it.
 #[test]
 fn the_creep_filter_sees_a_peak_inside_a_step() {
@@ -313,7 +313,7 @@ fn the_creep_filter_sees_a_peak_inside_a_step() {
         ("k_delta", "2000"),
         ("k_l", "0.5"),
     ]);
-    let speed = hydrosweep::simulate::CREEP_SPEED * 0.1 * c.inputs.friction_v_breakaway;
+    let speed = hydrosweep::simulate::creep_speed(&c.inputs);
     let (o, ext) = extrema(&c);
     assert_eq!(o.status, Status::Ok, "{}", o.message);
     let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
@@ -335,8 +335,8 @@ fn the_creep_filter_sees_a_peak_inside_a_step() {
 /// Where friction ends the swing, v can leave and regain its sign within one step (model version
 /// 10): hoisting to H = 1.6 m, Skydrol 500B-4, bore 0.25 m, k_δ 4e4, k_l 1, with air 0.005,
 /// friction 5 kN and leakage 1e-12 (the bench workload's run 1249), v dips below zero for 2 ms
-/// at t = 5.897 s, inside one Taylor step: the swing's last minimum. Reading sign changes at the
-/// step ends only, the Taylor run missed it, and its zeta_sim was 0.075 against the reference's
+/// at t = 5.897 s, inside one step of the default-settings run (DOP853 at rtol 2e-8): the swing's last minimum. Reading sign changes at the
+/// step ends only, that run missed it, and its zeta_sim was 0.075 against the reference's
 /// 0.126 (40× the bound), x_center 0.14 x_amplitude off. Now both count the same 8 extrema.
 #[test]
 fn a_dip_of_v_inside_one_step_is_two_turning_points() {

@@ -48,8 +48,10 @@ use std::sync::Arc;
 /// values of runs with friction move within their integration error. The paper model's values
 /// are unchanged.
 /// "10": with seal friction, the creep filter and the stuck test read |v| where it peaks inside
-/// a step too, not at the step starts only (MODEL.md, "Model extensions"), so whether a turning
-/// point is kept depends on the motion, not on the step sequence. Runs with friction can change
+/// a step too, not at the step starts only, and a dip of v inside one step (ends of one sign,
+/// the interior extremum of v of the other) is two turning points (MODEL.md, "Model
+/// extensions"), so whether a turning point is kept depends on the motion, not on the step
+/// sequence. Runs with friction can change
 /// their extrema; every other run is unchanged bit for bit.
 pub const MODEL_VERSION: &str = "10";
 

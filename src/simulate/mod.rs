@@ -20,7 +20,7 @@ pub mod tracker;
 pub use batch::{simulate_group, simulate_group_in, LaneWorkspace, LANES};
 pub use output::{RunOutput, Status};
 pub use settings::{MethodKind, SolverSettings};
-pub use tracker::{Extremum, CREEP_SPEED};
+pub use tracker::{creep_speed, Extremum, CREEP_SPEED};
 
 use crate::model::linear;
 use crate::model::{Cylinder, N_STATE};

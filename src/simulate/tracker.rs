@@ -20,7 +20,7 @@ pub const CREEP_SPEED: f64 = 2.0;
 /// The creep filter's speed, `CREEP_SPEED · v_Coul` with v_Coul = v_brk/10, m/s: the one
 /// threshold of both the extremum filter and the stuck test of the metrics.
 #[inline]
-pub(crate) fn creep_speed(inputs: &Inputs) -> f64 {
+pub fn creep_speed(inputs: &Inputs) -> f64 {
     CREEP_SPEED * 0.1 * inputs.friction_v_breakaway
 }
 

@@ -58,6 +58,8 @@ pub struct OverrideError {
 /// The workload with `overrides` (key, value as text, as `--set` gives them: numbers are
 /// parsed, strings kept) applied over every case in order, resolved, repeated or cut to `runs`
 /// transients. Every case is validated by the model's own checks.
+// (The error carries the whole ParamError with its context; it is returned once per command.)
+#[allow(clippy::result_large_err)]
 pub fn workload_cases_with(runs: Option<usize>, overrides: &[(String, String)]) -> Result<Vec<Cylinder>, OverrideError> {
     let oils = OilCatalog::default();
     let mut base = Vec::with_capacity(7938);

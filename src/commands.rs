@@ -122,7 +122,7 @@ pub fn record_table(r: &Record, eng: bool) -> String {
             Cell::F64(x) => format_f64(x * scale),
             Cell::Bool(b) => b.to_string(),
             Cell::U64(n) => n.to_string(),
-            Cell::Str(t) if t.is_empty() => "-".to_string(),
+            Cell::Str("") => "-".to_string(),
             Cell::Str(t) => t.to_string(),
         };
         let unit = if unit == "-" { "" } else { unit };

@@ -134,7 +134,7 @@ fn ctrl_c_saves_what_is_done_cleans_up_and_says_how_to_resume() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
     let saved = parts(&out, "runs").len();
-    assert!(saved >= 2 && saved < 120, "{saved} parts saved: the interrupt did not stop the run part-way");
+    assert!((2..120).contains(&saved), "{saved} parts saved: the interrupt did not stop the run part-way");
     assert!(err.contains(&format!("interrupted: {} runs saved", 4 * saved)) && err.contains("--resume"), "{err}");
     // Its private temporary directory is gone.
     let tmp: Vec<_> = std::fs::read_dir(out.join(".tmp")).map(|r| r.flatten().collect()).unwrap_or_default();

@@ -100,7 +100,7 @@ fn envelope_column(dir: &Path, name: &str) -> Vec<f64> {
     v
 }
 
-fn design_of<'a>(env: &'a Value, bore: f64, rod: f64) -> &'a Value {
+fn design_of(env: &Value, bore: f64, rod: f64) -> &Value {
     env["designs"].as_array().unwrap().iter().find(|d| d["bore"].as_f64() == Some(bore) && d["rod"].as_f64() == Some(rod)).unwrap()
 }
 

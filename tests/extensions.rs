@@ -481,8 +481,8 @@ fn end_stop_force_law() {
 #[test]
 fn end_stop_restitution() {
     let (k_s, zeta) = (1e13, 0.05);
-    let m = 50010.0;
-    let d_s = 2.0 * zeta * (k_s * m as f64).sqrt();
+    let m: f64 = 50010.0;
+    let d_s = 2.0 * zeta * (k_s * m).sqrt();
     let c = case(0.2, Direction::Lower, &[("speed", "1"), ("t_move", "0.199"), ("t_end", "0.25"), ("stop_stiffness", &k_s.to_string()), ("stop_damping", &d_s.to_string())]);
     let ts = series(&c, 1e-6);
     // v where x crosses 0 downwards (in) and upwards (out), linearly interpolated.

@@ -503,6 +503,7 @@ fn error_is_bounded_by_tolerance() {
 ///   oscillator). There is no derived constant here: K = 30 is an allowance of one and a half
 ///   digits that still catches a broken interpolant (errors of O(h^k) with k ≤ 7, orders of
 ///   magnitude above the tolerance).
+///
 /// The sharp checks of the interpolants are `dense_output_order` (fixed steps) and
 /// `dense_output_exact_on_polynomials`.
 fn check_dense<M: Method<N>, P: Problem<N>, const N: usize>(p: &P) {

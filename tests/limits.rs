@@ -54,7 +54,7 @@ fn threads_above_the_bound_are_refused_at_once() {
     let spec = write_spec(d.path(), "a.toml", LONG);
     let out = d.path().join("out");
     let max = hydrosweep::runner::limits::max_threads();
-    assert!(max >= 64 && max < 100_000);
+    assert!((64..100_000).contains(&max));
     for cmd in [vec!["run", s(&spec), "--out", s(&out), "--quiet"], vec!["plan", s(&spec)]] {
         let mut args = cmd.clone();
         args.extend(["--threads", "100000"]);

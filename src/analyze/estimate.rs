@@ -126,7 +126,7 @@ pub fn estimate_all(
                     let step = d.layout().step();
                     let n = y.len() / step;
                     for k in [n / 8, n / 4, n / 2] {
-                        if k > 0 && k < n && convergence.last().map_or(true, |c: &SobolIndices| c.n < k) {
+                        if k > 0 && k < n && convergence.last().is_none_or(|c: &SobolIndices| c.n < k) {
                             if let Ok(si) = sobol_indices(name, d.layout(), &y[..k * step], &boot) {
                                 convergence.push(si);
                             }

@@ -196,8 +196,7 @@ pub fn check_complete(dir: &Path, runs: &Runs, planned: u64) -> Result<(), Analy
         missing: missing.len() as u64,
         planned,
         ids: id_ranges(&missing, 8),
-    }
-    .into())
+    })
 }
 
 #[cfg(test)]

@@ -664,7 +664,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         ));
     }
     if report.outputs.is_empty() && report.pce.is_empty() {
-        return Err(AnalyzeError::OutputsFailed(report.failed).into());
+        return Err(AnalyzeError::OutputsFailed(report.failed));
     }
 
     // The distribution over the sample points.

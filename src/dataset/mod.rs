@@ -3,7 +3,7 @@
 //!
 //! - [`columns`]: every output column (name, unit, type) and how to read it from a [`Record`];
 //! - [`layout`]: part names, done chunks, each process's temporary directory;
-//! - [`manifest`]: `hydrosweep.json`;
+//! - [`manifest`]: the manifest, `hydrosweep.json`;
 //! - [`atomic`]: write, fsync, rename;
 //! - [`index`]: the checksum record of every part, and the checks against it;
 //! - [`parquet`]: Arrow schemas with units, record batches, Parquet files;

@@ -97,7 +97,7 @@ pub fn run_case(opts: &CaseOptions) -> Result<CaseResult, Error> {
 /// looks like mHz typed for Hz; the error names `--band`.
 pub fn check_bands(bands: &[Band], allow_implausible: bool) -> Result<(), Error> {
     let (lo, hi) = BAND_PLAUSIBLE_HZ;
-    if let Some((a, b)) = bands.iter().find(|(a, b)| !allow_implausible && !(*a >= lo && *b <= hi)) {
+    if let Some((a, b)) = bands.iter().find(|(a, b)| !(allow_implausible || *a >= lo && *b <= hi)) {
         let hint = if *b > hi && b * 1e-3 <= hi && a * 1e-3 >= lo { format!(": did you mean mHz? (give Hz: --band {}:{})", a * 1e-3, b * 1e-3) } else { String::new() };
         return Err(Error::flag("--band", format!("{a}:{b} Hz is outside the plausible range [{lo}, {hi}] Hz{hint}; if it is intended, pass --allow-implausible")));
     }

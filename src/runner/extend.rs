@@ -385,7 +385,7 @@ impl<'e> Carry<'e> {
             };
             for &id in ids {
                 let (old, chunk) = self.ext.carried[&id];
-                if !cur.as_ref().is_some_and(|c| c.0 == chunk) {
+                if cur.as_ref().is_none_or(|c| c.0 != chunk) {
                     flush(&cur, &mut idx, &mut new_ids, &mut pieces)?;
                     let path = prev.join(sub).join(part_name(chunk));
                     cur = Some((chunk, cache.get(&path, chunk)?, path));
@@ -395,7 +395,7 @@ impl<'e> Carry<'e> {
                     Error::from(DatasetError::format(path, format!("run {old} of its chunk is missing")))
                 })?;
                 idx.extend_from_slice(rows);
-                new_ids.extend(std::iter::repeat(id).take(rows.len()));
+                new_ids.extend(std::iter::repeat_n(id, rows.len()));
             }
             flush(&cur, &mut idx, &mut new_ids, &mut pieces)?;
             let schema = pieces[0].schema();

@@ -72,7 +72,7 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
     let x: f64 = num.parse().map_err(|_| format!("{text:?} is not a size (e.g. 2GiB, 512MiB, 1000000)"))?;
     let bytes = x * scale;
     // At least 1 MiB: below that not even one short record fits.
-    if !(bytes.is_finite() && bytes >= 1024.0 * 1024.0 && bytes < 1.8e19) {
+    if !(bytes.is_finite() && (1024.0 * 1024.0..1.8e19).contains(&bytes)) {
         return Err(format!("{text} is outside the allowed range [1MiB, 16EiB)"));
     }
     Ok(bytes as u64)

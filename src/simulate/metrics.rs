@@ -90,7 +90,7 @@ impl Tracker {
         // No maximum or no minimum after the stop: there is no oscillation to measure, and a
         // number here would read as a result (an amplitude of 0, a centre at x(t_end)).
         let x_amplitude = if have_both { 0.5 * (largest_max - smallest_min) } else { f64::NAN };
-        let x_center = match (maxima().last(), minima().last()) {
+        let x_center = match (maxima().next_back(), minima().next_back()) {
             (Some(a), Some(b)) => 0.5 * (a.x + b.x),
             _ => f64::NAN,
         };

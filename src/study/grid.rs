@@ -191,7 +191,7 @@ impl GridDesign {
             valid += size - bad;
             match words {
                 Some(w) => bits.extend(w),
-                None => bits.extend(std::iter::repeat(0u64).take(size.div_ceil(64) as usize)),
+                None => bits.extend(std::iter::repeat_n(0u64, size.div_ceil(64) as usize)),
             }
         }
         self.n_invalid = n_invalid;
@@ -287,7 +287,7 @@ impl Design for GridDesign {
     }
 
     fn is_valid(&self, run_id: u64) -> bool {
-        run_id < self.total && !self.invalid.as_ref().is_some_and(|b| b[(run_id / 64) as usize] >> (run_id % 64) & 1 == 1)
+        run_id < self.total && self.invalid.as_ref().is_none_or(|b| b[(run_id / 64) as usize] >> (run_id % 64) & 1 != 1)
     }
 
     fn point(&self, run_id: u64) -> Vec<(&'static str, Value)> {
@@ -425,7 +425,7 @@ pub fn thousands(n: u64) -> String {
     let s = n.to_string();
     let mut out = String::new();
     for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(c);

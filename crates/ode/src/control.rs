@@ -20,7 +20,7 @@ pub(crate) fn initial_step<S: OdeSystem<N>, const N: usize>(
 ) -> f64 {
     const MAX_LANES: usize = 8;
     let lanes = S::LANES;
-    assert!(lanes >= 1 && lanes <= MAX_LANES && N % lanes == 0);
+    assert!((1..=MAX_LANES).contains(&lanes) && N % lanes == 0);
     let mut dnf = [0.0; MAX_LANES];
     let mut dny = [0.0; MAX_LANES];
     let mut sk = [0.0; N];

@@ -304,7 +304,7 @@ impl<const N: usize> Method<N> for Dop853<N> {
         // per lane (component i is in lane i % S::LANES; one lane for a single system).
         const MAX_LANES: usize = 8;
         let lanes = S::LANES;
-        assert!(lanes >= 1 && lanes <= MAX_LANES && N % lanes == 0);
+        assert!((1..=MAX_LANES).contains(&lanes) && N % lanes == 0);
         let mut y_new = [0.0; N];
         let mut sum5 = [0.0; MAX_LANES];
         let mut sum3 = [0.0; MAX_LANES];

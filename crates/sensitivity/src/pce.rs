@@ -423,7 +423,7 @@ pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOp
         let (order, loo) = omp_path(&psi, n, &yk, var_y);
         let Some((kb, &e)) = loo.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else { break };
         tried.push((p, e));
-        if best.as_ref().map_or(true, |b| e < b.0) {
+        if best.as_ref().is_none_or(|b| e < b.0) {
             let active: Vec<Vec<u32>> = order[..=kb].iter().map(|&j| alphas[j].clone()).collect();
             best = Some((e, p, active, alphas.len(), q));
             worse = 0;

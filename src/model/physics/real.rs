@@ -144,9 +144,12 @@ fn tanh(x: f64) -> f64 {
     }
 }
 
+// (Cephes' coefficients with the digits it publishes; each literal rounds to the f64 glibc uses.)
 /// The numerator P of Cephes' tanh, highest degree first.
+#[allow(clippy::excessive_precision)]
 const TANH_P: [f64; 3] = [-9.64399179425052238628e-1, -9.92877231001918586564e1, -1.61468768441708447952e3];
 /// The denominator Q of Cephes' tanh below its leading 1, highest degree first.
+#[allow(clippy::excessive_precision)]
 const TANH_Q: [f64; 3] = [1.12811678491632931402e2, 2.23548839060100448583e3, 4.84406305325125486048e3];
 
 /// `powf` behind a call LLVM cannot see through: inline, it would be speculated (called

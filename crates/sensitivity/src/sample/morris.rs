@@ -166,7 +166,7 @@ mod tests {
         for t in 0..20u64 {
             let rows: Vec<Row> = (0..5).map(|s| des.row(t * 5 + s).unwrap()).collect();
             assert_eq!(rows[0].meta.factor, None);
-            let mut moved = vec![false; 4];
+            let mut moved = [false; 4];
             for s in 1..5 {
                 let i = rows[s].meta.factor.unwrap();
                 assert!(!moved[i]);

@@ -10,11 +10,11 @@
 //! The layers, each depending only on those before it (`docs/ARCHITECTURE.md`):
 //! [`ode`] (our adaptive Runge–Kutta, independent of the rest) and [`sensitivity`] (sampling
 //! designs and estimators of global sensitivity, also independent) → [`model`] (parameters, oils,
-//! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`] (one run or a batch
+//! the physics of Eq. 1-3 written once, the linearized hold) → [`simulate`](mod@simulate) (one run or a batch
 //! in SIMD lanes: events and metrics) → [`dataset`] (columns, layout, Parquet) and [`study`]
 //! (spec, designs, plan) → [`runner`] ([`Study`], the entry point of a run: rayon, chunks, resume,
 //! shards), [`analyze`] (sensitivity
-//! indices of a dataset), [`envelope`] (the feasible designs of a grid dataset) and [`bench`]. The
+//! indices of a dataset), [`envelope`] (the feasible designs of a grid dataset) and [`bench`](mod@bench). The
 //! binary's `cli` and `commands` sit on top.
 //!
 //! ```

@@ -36,7 +36,7 @@ pub struct DistRow {
     pub statistic: &'static str,
     /// A `p_exceed` row's threshold (NaN otherwise; null in JSON).
     pub threshold: f64,
-    /// `above` (P[x > max]) or `below` (P[x < min]) for `p_exceed`, else None.
+    /// `above` (P(x > max)) or `below` (P(x < min)) for `p_exceed`, else None.
     pub side: Option<&'static str>,
     /// The estimate.
     pub value: f64,

@@ -1,7 +1,7 @@
 //! The dataset: the output columns, the directory layout and manifest, the one atomic writer,
 //! the Parquet sink, and a reader.
 //!
-//! - [`columns`]: every output column (name, unit, type) and how to read it from a [`Record`];
+//! - [`columns`](mod@columns): every output column (name, unit, type) and how to read it from a [`Record`];
 //! - [`layout`]: part names, done chunks, each process's temporary directory;
 //! - [`manifest`]: the manifest, `hydrosweep.json`;
 //! - [`atomic`]: write, fsync, rename;

@@ -84,7 +84,7 @@ fn hold_zeta(p: &Inputs, d: &Derived) -> f64 {
 }
 
 /// The Taylor step angle of a case, known before the run: with ζ = c / (2√(k_hyd m)) of the
-/// linearized hold ([`hold_zeta`]),
+/// linearized hold (`hold_zeta`),
 /// θ = [`MAX_OMEGA_H_TAYLOR`] · min(1, (ζ / [`ZETA_FULL_THETA`])^(1/22)) and at least 1
 /// (0.4 steps per radian: the truncation per step falls as θ^23, the numerical damping per
 /// radian as θ^22, so ζ_num / ζ stays where it is at ζ = [`ZETA_FULL_THETA`]).
@@ -99,7 +99,7 @@ pub fn taylor_theta(p: &Inputs, d: &Derived) -> f64 {
 
 /// The factor on the Taylor method's rtol of a case, known before the run (MODEL.md, Solver:
 /// tolerance from the known damping): ζ / [`ZETA_FULL_RTOL`] for [`ZETA_FULL_THETA`] ≤ ζ <
-/// [`ZETA_FULL_RTOL`] (so at least 1/30), with ζ of [`hold_zeta`]; exactly 1 elsewhere. Below
+/// [`ZETA_FULL_RTOL`] (so at least 1/30), with ζ of `hold_zeta`; exactly 1 elsewhere. Below
 /// [`ZETA_FULL_THETA`] the smaller step angle ([`taylor_theta`]) keeps the numerical damping
 /// down, and a tighter rtol there measured worse (the steps leave the cap: zeta_sim 2-5× its
 /// bound at ζ_lin 4e-10 in `tests/hard_regimes.rs`, against 0.3× without).

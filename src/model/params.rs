@@ -1,12 +1,12 @@
 //! User-facing parameters: the key table, overrides by key, and validation.
 //!
-//! [`key_table!`] below is the ONE place a parameter is declared: its field, key, unit, default,
+//! `key_table!` below is the ONE place a parameter is declared: its field, key, unit, default,
 //! allowed range and meaning. It generates [`KEYS`] (read by the spec reader, the output columns
 //! and the docs), the [`Params`] a user sets, the validated [`Inputs`] of a case, setting by key
 //! and reading by key. Adding a key is one row; the physics then reads `inputs.<field>`.
 //!
 //! [`Params::resolve`] validates against an [`OilCatalog`] and returns a
-//! [`Cylinder`](super::Cylinder): the checked, fully numeric case with its derived quantities.
+//! [`Cylinder`]: the checked, fully numeric case with its derived quantities.
 
 use super::error::ParamError;
 use super::oil::{Oil, OilCatalog};

@@ -15,7 +15,7 @@
 //! **inclusive**: a value passes a limit when it lies on it (`value <= max`, `value >= min`). A
 //! value that is not a number (NaN: a failed run, or a metric that is undefined for the run)
 //! passes no limit. A limit is *exceeded* on the side it guards: `max` on the side `above`
-//! (P[value > max]), `min` on the side `below` (P[value < min]).
+//! (P(value > max)), `min` on the side `below` (P(value < min)).
 
 /// Which side of its threshold a limit guards against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

@@ -171,7 +171,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> TaylorStep<'a, S, N> {
     }
 }
 
-/// Σ_k series[k][i] τ^k.
+/// Σ_k `series[k][i]` τ^k.
 #[inline(always)]
 pub fn horner<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> f64 {
     let mut p = series[ORDER][i];
@@ -181,7 +181,7 @@ pub fn horner<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> f64 {
     p
 }
 
-/// Σ_k series[k] τ^k for every component at once (row by row, so the components' Horner
+/// Σ_k `series[k]` τ^k for every component at once (row by row, so the components' Horner
 /// recurrences run side by side in SIMD registers).
 #[inline(always)]
 pub fn horner_all<const N: usize>(series: &Series<N>, tau: f64) -> [f64; N] {
@@ -194,7 +194,7 @@ pub fn horner_all<const N: usize>(series: &Series<N>, tau: f64) -> [f64; N] {
     p
 }
 
-/// (Σ_k series[k][i] τ^k, its derivative in τ).
+/// (Σ_k `series[k][i]` τ^k, its derivative in τ).
 #[inline(always)]
 pub fn horner_d<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64) {
     let mut p = series[ORDER][i];
@@ -206,7 +206,7 @@ pub fn horner_d<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64,
     (p, d)
 }
 
-/// (Σ_k series[k][i] τ^k, its first and its second derivative in τ).
+/// (Σ_k `series[k][i]` τ^k, its first and its second derivative in τ).
 #[inline(always)]
 pub fn horner_d2<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64, f64) {
     let mut p = series[ORDER][i];
@@ -219,7 +219,7 @@ pub fn horner_d2<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64
     (p, d, 2.0 * d2)
 }
 
-/// (Σ_k series[k][i] τ^k and its first three derivatives in τ), one pass.
+/// (Σ_k `series[k][i]` τ^k and its first three derivatives in τ), one pass.
 #[inline(always)]
 pub fn horner_d3<const N: usize>(series: &Series<N>, i: usize, tau: f64) -> (f64, f64, f64, f64) {
     let mut p = series[ORDER][i];

@@ -37,9 +37,9 @@ pub const QUANTILES: [(&str, f64); 7] =
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ExceedSide {
-    /// P[x > threshold] (a criterion's `max`).
+    /// P(x > threshold) (a criterion's `max`).
     Above,
-    /// P[x < threshold] (a criterion's `min`).
+    /// P(x < threshold) (a criterion's `min`).
     Below,
 }
 

@@ -39,7 +39,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// The number of coefficients a jet can hold: orders 0 ..= [`ORDER`].
 pub const LEN: usize = ORDER + 1;
 
-/// A truncated Taylor series a(t0 + τ) = Σ_{k<n} c[k] τ^k (the coefficients from `n` on are
+/// A truncated Taylor series a(t0 + τ) = Σ_{k<n} `c[k]` τ^k (the coefficients from `n` on are
 /// unknown, and kept 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Jet {

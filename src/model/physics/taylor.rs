@@ -27,7 +27,7 @@ use crate::ode::taylor::{INV, ORDER};
 /// = y. Returns ω² = E (A_L/(x + L0) + A_U/(S − x + L0)) / m, the square of the local
 /// angular frequency of the oil springs (k_hyd/m of Eq. 7 at x), for the step cap.
 ///
-/// The orders are written out one by one ([`order`] for K = 0, 1, …, [`ORDER`] − 1), so that
+/// The orders are written out one by one (`order` for K = 0, 1, …, [`ORDER`] − 1), so that
 /// each convolution has a constant length: straight-line code with no loop control and no
 /// bounds checks.
 #[inline(always)]

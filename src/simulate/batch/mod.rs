@@ -2,7 +2,7 @@
 //!
 //! Each lane carries one case with its own time, state, step size, valve piece, statistics and
 //! events ([`TaylorRun`](crate::ode::taylor::TaylorRun), the Taylor-series integration the single path runs too, and its own
-//! [`Tracker`](super::tracker::Tracker)). Per batch step the expansions of all lanes, each at its own time and on its
+//! `Tracker`). Per batch step the expansions of all lanes, each at its own time and on its
 //! own piece, are computed together ([`series_at`](crate::model::physics::taylor::series_at) on `Lanes<L>`: one vector
 //! division for all lanes, the bulk of a step's work); then each lane takes its own step from
 //! its own series, exactly as [`integrate_taylor`](crate::ode::taylor::integrate_taylor) does

@@ -48,7 +48,7 @@
 //!   included when it is hit to within 1e-9·|step| (and is then exactly b). A zero step, or one
 //!   whose sign does not lead from a to b, is an error.
 //!
-//! n must be a TOML integer ≥ 1 (n = 1 gives [a]). An axis may hold at most
+//! n must be a TOML integer ≥ 1 (n = 1 gives `[a]`). An axis may hold at most
 //! [`MAX_AXIS_VALUES`] values.
 //!
 //! ## Run ids

@@ -40,6 +40,24 @@ fn extrema(c: &Cylinder) -> (hydrosweep::RunOutput, Vec<(f64, f64, bool)>) {
     (o, ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect())
 }
 
+/// The run at the default settings and the reference (DOP853 at rtol 1e-12): both `Ok`, with
+/// `n` turning points each, of the same kinds, their x within `tol` x_amplitude of each other.
+fn same_turning_points_as_reference(c: &Cylinder, n: usize, tol: f64) -> (hydrosweep::RunOutput, Vec<(f64, f64, bool)>, hydrosweep::RunOutput) {
+    let (o, ext) = extrema(c);
+    assert_eq!(o.status, Status::Ok, "{}", o.message);
+    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
+    let mut ws = Workspace::default();
+    let r = simulate_with(c, &reference, &mut ws, None);
+    assert_eq!(r.status, Status::Ok, "the reference: {}", r.message);
+    let rext: Vec<_> = ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect();
+    assert_eq!(ext.len(), n, "{ext:?}");
+    assert_eq!(ext.len(), rext.len(), "the same turning points: {ext:?} against {rext:?}");
+    for (a, b) in ext.iter().zip(&rext) {
+        assert!(a.2 == b.2 && (a.1 - b.1).abs() < tol * o.x_amplitude, "{a:?} against {b:?}");
+    }
+    (o, ext, r)
+}
+
 /// A time series sampled every `dt`.
 fn series(c: &Cylinder, dt: f64) -> Vec<(f64, [f64; 4])> {
     let mut out = Vec::new();
@@ -314,18 +332,8 @@ fn the_creep_filter_sees_a_peak_inside_a_step() {
         ("k_l", "0.5"),
     ]);
     let speed = hydrosweep::simulate::creep_speed(&c.inputs);
-    let (o, ext) = extrema(&c);
-    assert_eq!(o.status, Status::Ok, "{}", o.message);
-    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
-    let mut ws = Workspace::default();
-    let r = simulate_with(&c, &reference, &mut ws, None);
-    let rext: Vec<_> = ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect();
-    assert_eq!(ext.len(), 3, "{ext:?}");
-    assert_eq!(ext.len(), rext.len(), "the same turning points: {ext:?} against {rext:?}");
-    for (a, b) in ext.iter().zip(&rext) {
-        // (measured: within 3.3e-6 x_amplitude)
-        assert!(a.2 == b.2 && (a.1 - b.1).abs() < 1e-5 * o.x_amplitude, "{a:?} against {b:?}");
-    }
+    // (measured: the turning points within 3.3e-6 x_amplitude of the reference's)
+    let (o, ext, r) = same_turning_points_as_reference(&c, 3, 1e-5);
     assert!((o.x_center - r.x_center).abs() < 1e-4 * r.x_amplitude, "x_center {} against {}", o.x_center, r.x_center);
     // The peak that keeps the third turning point: above the filter's speed by 3e-4 of it.
     let peak = series(&c, 1e-5).iter().filter(|(t, _)| *t > ext[1].0 && *t < ext[2].0).map(|(_, y)| y[V].abs()).fold(0.0, f64::max);
@@ -335,9 +343,10 @@ fn the_creep_filter_sees_a_peak_inside_a_step() {
 /// Where friction ends the swing, v can leave and regain its sign within one step (model version
 /// 10): hoisting to H = 1.6 m, Skydrol 500B-4, bore 0.25 m, k_δ 4e4, k_l 1, with air 0.005,
 /// friction 5 kN and leakage 1e-12 (the bench workload's run 1249), v dips below zero for 2 ms
-/// at t = 5.897 s, inside one step of the default-settings run (DOP853 at rtol 2e-8): the swing's last minimum. Reading sign changes at the
-/// step ends only, that run missed it, and its zeta_sim was 0.075 against the reference's
-/// 0.126 (40× the bound), x_center 0.14 x_amplitude off. Now both count the same 8 extrema.
+/// at t = 5.897 s, inside one step of the default-settings run (DOP853 at rtol 2e-8): the
+/// swing's last minimum. Reading sign changes at the step ends only, that run missed it, and its
+/// zeta_sim was 0.075 against the reference's 0.126 (40× the bound), x_center 0.14 x_amplitude
+/// off. Now both count the same 8 extrema.
 #[test]
 fn a_dip_of_v_inside_one_step_is_two_turning_points() {
     let c = case(1.6, Direction::Hoist, &[
@@ -349,18 +358,8 @@ fn a_dip_of_v_inside_one_step_is_two_turning_points() {
         ("k_delta", "40000"),
         ("k_l", "1"),
     ]);
-    let (o, ext) = extrema(&c);
-    assert_eq!(o.status, Status::Ok, "{}", o.message);
-    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
-    let mut ws = Workspace::default();
-    let r = simulate_with(&c, &reference, &mut ws, None);
-    let rext: Vec<_> = ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect();
-    assert_eq!(ext.len(), 8, "{ext:?}");
-    assert_eq!(ext.len(), rext.len(), "the same turning points: {ext:?} against {rext:?}");
-    for (a, b) in ext.iter().zip(&rext) {
-        // (measured: within 8.9e-6 x_amplitude)
-        assert!(a.2 == b.2 && (a.1 - b.1).abs() < 2e-5 * o.x_amplitude, "{a:?} against {b:?}");
-    }
+    // (measured: the turning points within 8.9e-6 x_amplitude of the reference's)
+    let (o, ext, r) = same_turning_points_as_reference(&c, 8, 2e-5);
     assert!((o.zeta_sim / r.zeta_sim - 1.0).abs() < 1e-2, "zeta_sim {} against {}", o.zeta_sim, r.zeta_sim);
     assert!((o.x_center - r.x_center).abs() < 1e-4 * r.x_amplitude, "x_center {} against {}", o.x_center, r.x_center);
     // The dip in the motion itself: v changes sign twice within 3 ms about the last minimum.

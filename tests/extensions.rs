@@ -40,12 +40,17 @@ fn extrema(c: &Cylinder) -> (hydrosweep::RunOutput, Vec<(f64, f64, bool)>) {
     (o, ws.extrema.iter().map(|e| (e.t, e.x, e.is_max)).collect())
 }
 
+/// The reference settings of the friction tests: DOP853 at rtol 1e-12.
+fn reference() -> SolverSettings {
+    SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() }
+}
+
 /// The run at the default settings and the reference (DOP853 at rtol 1e-12): both `Ok`, with
 /// `n` turning points each, of the same kinds, their x within `tol` x_amplitude of each other.
 fn same_turning_points_as_reference(c: &Cylinder, n: usize, tol: f64) -> (hydrosweep::RunOutput, Vec<(f64, f64, bool)>, hydrosweep::RunOutput) {
     let (o, ext) = extrema(c);
     assert_eq!(o.status, Status::Ok, "{}", o.message);
-    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
+    let reference = reference();
     let mut ws = Workspace::default();
     let r = simulate_with(c, &reference, &mut ws, None);
     assert_eq!(r.status, Status::Ok, "the reference: {}", r.message);
@@ -306,7 +311,7 @@ fn a_stuck_piston_leaves_its_last_maximum_out_of_f_sim() {
     assert!(last.2, "the run ends at a maximum: {ext:?}");
     let f_d = o.linear.f_d_lin;
     assert!((o.f_sim / f_d - 1.0).abs() < 1e-3, "f_sim {} against f_d_lin {f_d}", o.f_sim);
-    let reference = SolverSettings { method: hydrosweep::simulate::MethodKind::Dop853, rtol: 1e-12, atol_x: 1e-13, atol_v: 1e-14, atol_p: 1e-6, ..SolverSettings::default() };
+    let reference = reference();
     let r = simulate_with(&c, &reference, &mut Workspace::default(), None);
     assert!(r.message.contains("the piston stuck"), "{}", r.message);
     assert!((o.f_sim / r.f_sim - 1.0).abs() < 1e-6, "f_sim {} against the reference's {}", o.f_sim, r.f_sim);

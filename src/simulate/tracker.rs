@@ -207,6 +207,9 @@ impl Tracker {
         let post_stop = t0 >= self.t_move;
         let (v0, v1) = (step.y0(V), step.y1(V));
         let terms = self.terms;
+        // The root of dv/dt inside the step, located once for the creep filter, the dip and the
+        // |v| extrema below (`Tracker::accel_root`).
+        let mut accel_root = None;
         // x extrema in the post-stop window: v changes sign. With the valve closed the pressures
         // are stationary at the same instant (dp/dt ∝ −v), so this root serves them too.
         if post_stop {
@@ -218,9 +221,9 @@ impl Tracker {
             // ends do not show. Located on the continuous output whenever it could matter (the
             // filter's speed not yet reached, or a turning point in the step resets it) and could
             // reach that speed, so the filter reads the motion, not the step sequence.
-            let inner = if terms.friction { self.creep_peak(step, &piece, turns) } else { None };
-            let mut after = inner;
             let speed = if terms.friction { creep_speed(&step.cylinder().inputs) } else { 0.0 };
+            let inner = if terms.friction { self.creep_peak(step, &piece, turns, speed, &mut accel_root) } else { None };
+            let mut after = inner;
             if turns {
                 let t = if v1 == 0.0 { t1 } else { step.dense_root([V], |_, y, d| (y[0], d[0]), v0, v1) };
                 let y = step.dense(t);
@@ -235,7 +238,7 @@ impl Tracker {
                 // step (a dip of 2 ms where the piston comes to rest): two turning points that the
                 // step's ends do not show. The first ends the swing; |v| between them peaks at
                 // the dip's bottom.
-                if let Some((ra, v_dip, rb)) = self.dip(step, &piece) {
+                if let Some((ra, v_dip, rb)) = self.dip(step, &piece, &mut accel_root) {
                     let y = step.dense(ra);
                     self.turning_point(ra, &y, v0 > 0.0, speed, extrema);
                     self.v_swing = self.v_swing.max(v_dip);
@@ -282,10 +285,7 @@ impl Tracker {
         let (a0, a1) = (step.f0(V), step.f1(V));
         if a0 * a1 < 0.0 && self.could_extend(step, V, (-self.v_abs_max, self.v_abs_max)) {
             let t = if terms.any() {
-                find_root(t0, t1, a0, a1, |t| {
-                    let y = step.dense(t);
-                    step.cylinder().rhs_on(&piece, t, &y)[V]
-                })
+                Self::accel_root(step, &piece, &mut accel_root)
             } else {
                 step.acceleration_root(a0, a1)
             };
@@ -316,7 +316,7 @@ impl Tracker {
     /// its two zeros `(ra, |v| at the extremum, rb)`. (One interior extremum of v per step is
     /// assumed, as for the |v| extrema.)
     #[inline(always)]
-    fn dip<L: LaneStep>(&self, step: &mut L, piece: &ValvePiece) -> Option<(f64, f64, f64)> {
+    fn dip<L: LaneStep>(&self, step: &mut L, piece: &ValvePiece, accel_root: &mut Option<f64>) -> Option<(f64, f64, f64)> {
         let (t0, t1) = (step.t0(), step.t1());
         let (v0, v1) = (step.y0(V), step.y1(V));
         let (a0, a1) = (step.f0(V), step.f1(V));
@@ -324,10 +324,7 @@ impl Tracker {
         if !(v0 * v1 > 0.0 && a0 * a1 < 0.0 && self.could_extend(step, V, side)) {
             return None;
         }
-        let ta = find_root(t0, t1, a0, a1, |t| {
-            let y = step.dense(t);
-            step.cylinder().rhs_on(piece, t, &y)[V]
-        });
+        let ta = Self::accel_root(step, piece, accel_root);
         let va = step.dense(ta)[V];
         if !(va * v0 < 0.0) {
             return None;
@@ -337,24 +334,38 @@ impl Tracker {
         Some((ra, va.abs(), rb))
     }
 
-    /// The interior maximum of |v| in a post-stop step, `(t, |v|)`, for the creep filter: where
+    /// The interior maximum of |v| in a post-stop step, `(t, |v|)`, for the creep filter (whose
+    /// speed is `speed`): where
     /// dv/dt changes sign inside the step (found on the continuous output, as the |v| extrema
     /// below), when it could matter (|v| since the last kept extremum below the filter's speed,
     /// or `turns`: a sign change of v in the step may reset it) and the cubic Hermite estimate
     /// of v says |v| could reach that speed inside the step. It only feeds the filter: the
     /// running extremes are left to the |v| extrema test, as without friction.
     #[inline(always)]
-    fn creep_peak<L: LaneStep>(&self, step: &mut L, piece: &ValvePiece, turns: bool) -> Option<(f64, f64)> {
-        let speed = creep_speed(&step.cylinder().inputs);
+    fn creep_peak<L: LaneStep>(&self, step: &mut L, piece: &ValvePiece, turns: bool, speed: f64, accel_root: &mut Option<f64>) -> Option<(f64, f64)> {
         let (a0, a1) = (step.f0(V), step.f1(V));
         if !(a0 * a1 < 0.0 && (turns || self.v_swing < speed) && self.could_extend(step, V, (-speed, speed))) {
             return None;
         }
+        let t = Self::accel_root(step, piece, accel_root);
+        Some((t, step.dense(t)[V].abs()))
+    }
+
+    /// The sign change of dv/dt (Eq. 1) inside a step whose end slopes differ in sign, located
+    /// on the continuous output with the full right-hand side, once per step: `memo` holds it
+    /// for the step's other readers.
+    #[inline(always)]
+    fn accel_root<L: LaneStep>(step: &mut L, piece: &ValvePiece, memo: &mut Option<f64>) -> f64 {
+        if let Some(t) = *memo {
+            return t;
+        }
+        let (a0, a1) = (step.f0(V), step.f1(V));
         let t = find_root(step.t0(), step.t1(), a0, a1, |t| {
             let y = step.dense(t);
             step.cylinder().rhs_on(piece, t, &y)[V]
         });
-        Some((t, step.dense(t)[V].abs()))
+        *memo = Some(t);
+        t
     }
 
     /// Whether component `i` can leave the running range `(lo, hi)` inside this step. The

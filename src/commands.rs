@@ -180,9 +180,10 @@ pub fn record_json(r: &Record) -> String {
 pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error> {
     let settings = solver_settings(&args.solver)?;
     let all = limits::threads_or_all(args.threads)?;
-    if args.runs == Some(0) {
-        return Err(Error::flag("--runs", "0 is outside the allowed range [1, inf)"));
+    if let Some(n) = args.runs {
+        limits::check_count(n, 1, limits::MAX_BENCH_RUNS, " (every case of the workload is held in memory)").map_err(|m| Error::flag("--runs", m))?;
     }
+    limits::check_count(args.repeat, 1, limits::MAX_BENCH_REPEAT, "").map_err(|m| Error::flag("--repeat", m))?;
     let overrides = parse_set(&args.set)?;
     let workload = scaling::Workload::new(args.runs, &overrides)?;
     let terms = if workload.terms.is_empty() { "none (the paper model)".to_string() } else { workload.terms.join(", ") };
@@ -198,7 +199,7 @@ pub fn bench(args: &BenchArgs, mut out: impl std::io::Write) -> Result<(), Error
         workload.cases.len(),
         settings.method.as_str(),
         settings.rtol,
-        args.repeat.max(1)
+        args.repeat
     )
     .map_err(io)?;
     let simd = hydrosweep::simulate::batch::SimdPath::current();
@@ -379,6 +380,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<hydrosweep::analyze::Report, Error>
         return Err(Error::flag("--outputs", "no output named; give comma-separated column names"));
     }
     let memory_budget = Some(memory_budget(args.memory_budget.as_deref())?);
+    limits::check_count(args.resamples, 0, limits::MAX_RESAMPLES, " (0: no bootstrap)").map_err(|m| Error::flag("--resamples", m))?;
     let opts = analyze::Options { resamples: args.resamples, conf_level: args.conf, seed: args.seed, outputs, convergence: true, memory_budget, pce: args.pce };
     let report = analyze::analyze(&args.dir, &opts).map_err(|e| match e {
         AnalyzeError::BadOutput(m) => Error::flag("--outputs", m),

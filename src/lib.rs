@@ -66,6 +66,7 @@ pub mod runner;
 /// `hydrosweep-sensitivity` (`crates/sensitivity`), which imports nothing of the engine.
 pub use hydrosweep_sensitivity as sensitivity;
 pub mod simulate;
+pub mod stored;
 pub mod study;
 
 pub use error::Error;

@@ -9,9 +9,9 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    // Ctrl-C and SIGTERM ask `run` and `analyze` to stop cleanly (exit 130 with a message) from
+    // Ctrl-C and SIGTERM ask `run`, `analyze` and `envelope` to stop cleanly (exit 130 with a message) from
     // here on: during validation and thread-pool start too, not only while chunks are computed.
-    if matches!(cli.command, Command::Run(_) | Command::Analyze(_)) {
+    if matches!(cli.command, Command::Run(_) | Command::Analyze(_) | Command::Envelope(_)) {
         hydrosweep::runner::interrupt::install();
     }
     let result: Result<(), hydrosweep::error::Error> = match &cli.command {

@@ -157,10 +157,16 @@ fn resume_removes_the_temporary_directories_of_dead_processes_of_this_host() {
     let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap().trim().replace(['/', ' '], "_");
     let stale = out.join(".tmp").join(format!("{host}-4194305-abc"));
     std::fs::create_dir_all(&stale).unwrap();
+    // Its owner file names this host and the dead pid (what proves it dead, issue 28).
+    std::fs::write(stale.join("owner"), format!("host={host} pid=4194305\n")).unwrap();
+    // A directory with a dead-looking name but no owner file is not provably stale: kept.
+    let unowned = out.join(".tmp").join(format!("{host}-4194306-abc"));
+    std::fs::create_dir_all(&unowned).unwrap();
     let st = run(&["status", out.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&st.stdout).contains("stale temporary directories"), "{}", text(&st));
     assert!(run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume", "--quiet"]).status.success());
     assert!(!stale.exists());
+    assert!(unowned.exists());
 }
 
 #[test]

@@ -83,12 +83,13 @@ fn a_shard_count_above_the_run_count_is_refused_and_status_never_allocates_per_s
     // 480 shards of 480 runs is the largest count allowed.
     let o = run_at_most(&["run", s(&spec), "--out", s(&out), "--quiet", "--shard", "0/480"], 60);
     assert!(o.status.success(), "{}", text(&o));
-    // A manifest that claims an absurd shard count (written by hand, or by an older binary):
-    // `status` reports it without allocating per shard.
+    // A sealed manifest that claims an absurd shard count (as an older binary could write it):
+    // `status` reports it without allocating per shard. (Edited by hand without resealing, it
+    // is a broken seal: tests/manifest_seal.rs.)
     let manifest = out.join("hydrosweep.json");
-    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
-    m["shards"] = serde_json::json!(99_999_999_999u64);
-    std::fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let mut m: hydrosweep::dataset::Manifest = serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    m.shards = 99_999_999_999;
+    std::fs::write(&manifest, serde_json::to_string_pretty(&m.sealed()).unwrap()).unwrap();
     let st = run_at_most(&["status", s(&out)], 20);
     assert_eq!(st.status.code(), Some(3), "missing runs, not an abort: {}", text(&st));
     let t = String::from_utf8_lossy(&st.stdout).to_string();
@@ -214,10 +215,17 @@ fn a_bootstrap_that_does_not_fit_is_refused() {
     let ds = d.path().join("ds");
     let o = run_at_most(&["run", s(&spec), "--out", s(&ds), "--quiet"], 120);
     assert!(o.status.success(), "{}", text(&o));
+    // A count past the flag's own range is refused with the range (issue 28).
     let o = run_at_most(&["analyze", s(&ds), "--resamples", "1000000000"], 30);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let e = stderr(&o);
-    assert!(e.contains("--resamples") && e.contains("1000000000") && e.contains("allowed: --resamples in [0, "), "{e}");
+    assert!(e.contains("--resamples") && e.contains("1000000000") && e.contains("allowed range [0, 1000000]"), "{e}");
+    assert!(!ds.join("sensitivity").exists());
+    // Inside the range but past the memory budget: refused with the largest count that fits.
+    let o = run_at_most(&["analyze", s(&ds), "--resamples", "1000000", "--memory-budget", "64MiB"], 30);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = stderr(&o);
+    assert!(e.contains("--resamples") && e.contains("1000000") && e.contains("allowed: --resamples in [0, "), "{e}");
     assert!(!ds.join("sensitivity").exists());
     // The largest count it names fits the budget it names; a smaller budget lowers it.
     let max = |o: &Output| -> u64 {
@@ -225,9 +233,9 @@ fn a_bootstrap_that_does_not_fit_is_refused() {
         let t = &e[e.find("in [0, ").unwrap() + 7..];
         t[..t.find(']').unwrap()].parse().unwrap()
     };
-    let small = run(&["analyze", s(&ds), "--resamples", "1000000000", "--memory-budget", "64MiB"]);
+    let small = run(&["analyze", s(&ds), "--resamples", "1000000", "--memory-budget", "2MiB"]);
     assert_eq!(small.status.code(), Some(2), "{}", text(&small));
-    assert!(max(&small) * 30 < max(&o) && max(&small) > 1000, "{} vs {}", max(&small), max(&o));
+    assert!(max(&small) * 30 < max(&o) && max(&small) > 1000 && max(&o) < 1_000_000, "{} vs {}", max(&small), max(&o));
 }
 
 const ISHIGAMI: &str = "name = \"ishigami\"\nmodel = \"ishigami\"\n[sensitivity]\nmethod = \"sobol\"\nn = 4096\nsecond_order = true\nseed = 7\n[factors]\nx1 = { uniform = [-3.14159, 3.14159] }\nx2 = { uniform = [-3.14159, 3.14159] }\nx3 = { uniform = [-3.14159, 3.14159] }\n";

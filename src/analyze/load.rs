@@ -67,9 +67,9 @@ pub fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalyzeError> {
     }
     parts.sort();
     let parts: Vec<PathBuf> = parts.into_iter().map(|(_, p)| p).collect();
-    if let Some(m) = crate::dataset::read_manifest(dir)? {
-        crate::dataset::index::verify_files(dir, &m, "runs", &parts)?;
-    }
+    // The manifest's seal and its plan first (`crate::stored`): the records are checked against it.
+    let (m, _plan) = crate::stored::open(dir)?;
+    crate::dataset::index::verify_files(dir, &m, "runs", &parts)?;
     Ok(parts)
 }
 

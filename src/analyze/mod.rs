@@ -32,7 +32,7 @@ pub mod table;
 
 pub use estimate::{ConvergenceRow, DesignRef, IndexRow, OutputIndices};
 
-use crate::dataset::{read_manifest, DatasetError, MANIFEST};
+use crate::dataset::{DatasetError, MANIFEST};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -478,13 +478,11 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     use crate::study::spec::ModelKind;
     use crate::study::Design as _;
     check_options(opts)?;
-    let m = read_manifest(dir)?.ok_or_else(|| {
-        DatasetError::format(dir, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
-    })?;
-    let mut spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
-    spec.allow_implausible = true; // accepted when the dataset was written
+    // The manifest's seal, its spec parsed, its plan rebuilt and compared (`crate::stored`).
+    let (m, mut spec) = crate::stored::read(dir)?;
     let legacy = legacy_single_scramble(&mut spec, &m.plan_sha256);
-    let plan = crate::study::Plan::new(spec, true)?;
+    let plan = crate::stored::plan_of(dir, spec)?;
+    crate::stored::check_plan(dir, &m, &plan)?;
     let sens = plan.sensitivity().ok_or_else(|| AnalyzeError::NotSensitivity { dir: dir.to_path_buf() })?;
     let factors = sens.index_names();
     // The Saltelli, Morris and local estimators; a PCE dataset has only the expansion.
@@ -630,6 +628,10 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
                     report.warnings.extend(pce::warning(name, &p));
                     report.pce.push((name.clone(), p));
                 }
+                // A stop asked for during the fits: nothing is written (exit 130).
+                Err(crate::sensitivity::SensitivityError::Cancelled { .. }) => {
+                    return Err(AnalyzeError::Interrupted { dir: dir.to_path_buf() });
+                }
                 Err(e) => {
                     let msg = format!("pce: {e}");
                     if !report.explicit_outputs {
@@ -641,6 +643,9 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
                 }
             }
         }
+    }
+    if let Some(e) = interrupted() {
+        return Err(e);
     }
     for ((used, n, unit), outs) in dropped {
         let which = if outs.len() == 1 { format!("output `{}`", outs[0]) } else { format!("outputs {}", outs.join(", ")) };
@@ -706,7 +711,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
     }
 
     let out = dir.join(SENSITIVITY_DIR);
-    std::fs::create_dir_all(&out).map_err(|e| DatasetError::io(&out, e))?;
+    crate::dataset::layout::create_real_dir(&out)?;
     let opts_json = serde_json::to_string(&report.options).expect("JSON of plain values");
     let mut rows = report.index_rows();
     let mut conv: Vec<ConvergenceRow> = if report.method == "sobol" && report.options.convergence {
@@ -760,6 +765,10 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
             }
             Err(err) => report.warnings.push(format!("{}: unreadable ({err}); replaced", path.display())),
         }
+    }
+    // The last check before any file: a stop asked for during the distribution or the merge.
+    if crate::runner::interrupt::requested() {
+        return Err(AnalyzeError::Interrupted { dir: dir.to_path_buf() });
     }
     table::write_indices(&path, &rows, &m.spec_toml, &m.spec_sha256, &opts_json, &constant)?;
     report.files.push(path);

@@ -12,7 +12,7 @@ use super::distribution::metadata;
 use super::estimate::IndexRow;
 use crate::dataset::parquet::write_parquet_atomic;
 use crate::dataset::DatasetError;
-use crate::sensitivity::pce::{fit_pce, germ_coordinate, Germ, PceFit, PceIndices, PceOptions, WARN_LOO};
+use crate::sensitivity::pce::{fit_pce_cancellable, germ_coordinate, Germ, PceFit, PceIndices, PceOptions, WARN_LOO};
 use crate::sensitivity::{Dist, SensitivityError};
 use crate::study::sensitivity::{SaDesign, SensitivityDesign};
 use crate::study::Design as _;
@@ -61,11 +61,33 @@ pub fn coordinates(sens: &SensitivityDesign) -> Result<Vec<f64>, String> {
 
 /// Fit every output, one after the other (each fit is parallel inside; the candidate
 /// matrices are large).
+///
+/// A stop asked for (Ctrl-C, SIGTERM) cancels the fit in progress and every later one
+/// ([`SensitivityError::Cancelled`]).
 pub fn fit_all(xi: &[f64], germs: &[Germ], outputs: &[(String, Vec<f64>)], opts: &PceOptions) -> Vec<Result<PceOutput, SensitivityError>> {
+    #[cfg(not(feature = "fault-injection"))]
+    let cancel = crate::runner::interrupt::requested;
+    // HYDROSWEEP_FAULT=pce_gate:PATH (test builds only): at the first check inside the first
+    // fit, PATH is created and the fit waits (at most 60 s) for a stop to be asked for, so a
+    // test can signal a fit that is provably running (tests/trust_root.rs).
+    #[cfg(feature = "fault-injection")]
+    let gate = std::sync::Once::new();
+    #[cfg(feature = "fault-injection")]
+    let cancel = || {
+        gate.call_once(|| {
+            let Some(path) = std::env::var("HYDROSWEEP_FAULT").ok().and_then(|v| v.strip_prefix("pce_gate:").map(std::path::PathBuf::from)) else { return };
+            let _ = std::fs::write(&path, b"fitting\n");
+            let start = std::time::Instant::now();
+            while !crate::runner::interrupt::requested() && start.elapsed().as_secs() < 60 {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+        });
+        crate::runner::interrupt::requested()
+    };
     outputs
         .iter()
         .map(|(name, y)| {
-            let fit = fit_pce(name, xi, germs, y, opts)?;
+            let fit = fit_pce_cancellable(name, xi, germs, y, opts, &cancel)?;
             let indices = fit.indices();
             Ok(PceOutput { fit, indices })
         })

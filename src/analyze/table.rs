@@ -2,7 +2,7 @@
 //! writes, with the dataset's provenance metadata.
 
 use super::estimate::{ConvergenceRow, IndexRow};
-use crate::dataset::parquet::{file_metadata, write_parquet_via};
+use crate::dataset::parquet::{file_metadata, write_parquet_atomic};
 use crate::dataset::DatasetError;
 use arrow::array::{ArrayRef, Float64Array, StringDictionaryBuilder, UInt64Array};
 use arrow::datatypes::{DataType, Field, Int32Type, Schema, SchemaRef};
@@ -117,13 +117,11 @@ pub fn write_convergence(path: &Path, rows: &[ConvergenceRow], spec_toml: &str, 
     write_atomic(path, schema.clone(), batch, metadata(spec_toml, spec_sha256, &names, options_json, constant))
 }
 
-/// Write through a private temporary directory beside `path` (two `analyze` processes on the
-/// same dataset never share a temporary file; the last rename wins, whole).
+/// Write through the one atomic writer (a private temporary directory beside `path`: two
+/// `analyze` processes on the same dataset never share a temporary file; the last rename wins,
+/// whole).
 fn write_atomic(path: &Path, schema: SchemaRef, batch: RecordBatch, metadata: Vec<KeyValue>) -> Result<(), DatasetError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let tmp = tempfile::Builder::new().prefix(".analyze-").tempdir_in(dir).map_err(|e| DatasetError::io(dir, e))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    write_parquet_via(&tmp.path().join(name), path, schema, &[batch], metadata)
+    write_parquet_atomic(path, schema, &[batch], metadata)
 }
 
 /// An earlier `indices.parquet` or `convergence.parquet`, read back for merging.

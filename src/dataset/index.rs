@@ -126,7 +126,8 @@ pub fn write_part(stamp: &Stamp, table: &str, chunk: usize, tmp: &Path, batch: &
         };
         let dest = record_path(&stamp.out, table, chunk);
         let dir = dest.parent().expect("a record has a directory");
-        std::fs::create_dir_all(dir).map_err(|e| DatasetError::io(dir, e))?;
+        super::layout::create_real_dir(&stamp.out.join(INDEX))?;
+        super::layout::create_real_dir(dir)?;
         let text = serde_json::to_string_pretty(&record).expect("a record serialises");
         let rtmp = tmp.with_extension("record");
         atomic::write_bytes(&rtmp, &dest, text.as_bytes())?;
@@ -222,7 +223,8 @@ pub fn strays(out: &Path, table: &str, n_chunks: usize) -> Result<Vec<PathBuf>, 
 /// `out/.damaged/<table>/`, under a free name. Returns where it went.
 pub fn move_aside(out: &Path, table: &str, path: &Path) -> Result<PathBuf, DatasetError> {
     let dir = out.join(DAMAGED).join(table);
-    std::fs::create_dir_all(&dir).map_err(|e| DatasetError::io(&dir, e))?;
+    super::layout::create_real_dir(&out.join(DAMAGED))?;
+    super::layout::create_real_dir(&dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let mut dest = dir.join(&name);
     let mut i = 1;

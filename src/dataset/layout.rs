@@ -68,12 +68,52 @@ impl PrivateTmp {
 /// The owner file of a private temporary directory.
 pub const TMP_OWNER: &str = "owner";
 
-/// Create this process's temporary directory under `out/.tmp` (see [`PrivateTmp`]).
+/// The directories hydrosweep writes, renames or deletes in, inside a dataset directory.
+pub const OWN_DIRS: [&str; 9] = ["runs", "timeseries", ".tmp", ".index", ".damaged", ".lock", ".previous", "sensitivity", "envelope"];
+
+/// Refuse a dataset directory in which any of [`OWN_DIRS`] is a symbolic link (or not a
+/// directory): hydrosweep writes and deletes only inside DIR and never follows a link out of
+/// it. `DIR` itself may be a link (the user chose it).
+pub fn check_own_dirs(out: &Path) -> Result<(), DatasetError> {
+    for name in OWN_DIRS {
+        real_dir_or_absent(&out.join(name))?;
+    }
+    Ok(())
+}
+
+/// `path` is a real directory or does not exist: a symbolic link (to anything) or a file there
+/// is an error naming it.
+pub fn real_dir_or_absent(path: &Path) -> Result<(), DatasetError> {
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(DatasetError::io(path, e)),
+        Ok(m) if m.file_type().is_symlink() => {
+            let to = std::fs::read_link(path).map(|t| format!(" (to {})", t.display())).unwrap_or_default();
+            Err(DatasetError::format(
+                path,
+                format!("is a symbolic link{to}: hydrosweep writes and deletes only inside the dataset directory and never follows a link out of it; remove the link"),
+            ))
+        }
+        Ok(m) if !m.is_dir() => Err(DatasetError::format(path, "is not a directory, where the dataset keeps one; move it away")),
+        Ok(_) => Ok(()),
+    }
+}
+
+/// Create `path` (and its missing parents) as a real directory: one that exists must be one,
+/// not a symbolic link ([`real_dir_or_absent`]).
+pub fn create_real_dir(path: &Path) -> Result<(), DatasetError> {
+    real_dir_or_absent(path)?;
+    std::fs::create_dir_all(path).map_err(|e| DatasetError::io(path, e))?;
+    real_dir_or_absent(path)
+}
+
+/// Create this process's temporary directory under `out/.tmp` (see [`PrivateTmp`]); a
+/// symbolically linked `out/.tmp` is refused.
 pub fn private_tmp(out: &Path) -> Result<PrivateTmp, DatasetError> {
     use std::io::Write;
     use std::os::unix::io::AsRawFd;
     let shared = out.join(".tmp");
-    std::fs::create_dir_all(&shared).map_err(|e| DatasetError::io(&shared, e))?;
+    create_real_dir(&shared)?;
     let prefix = format!("{}-{}-", host_name(), std::process::id());
     let dir = tempfile::Builder::new().prefix(&prefix).tempdir_in(&shared).map_err(|e| DatasetError::io(&shared, e))?;
     let path = dir.path().join(TMP_OWNER);
@@ -116,33 +156,31 @@ fn lock_held(path: &Path) -> Option<bool> {
     (std::io::Error::last_os_error().raw_os_error() == Some(libc::EWOULDBLOCK)).then_some(true)
 }
 
-/// Temporary directories under `out/.tmp` whose owner is provably dead: its owner file (or,
-/// without one, the directory's name `<host>-<pid>-<random>`) names THIS host and a pid that does
-/// not run here, and nobody holds the owner file's lock. Directories of other hosts are never
-/// listed, whatever their pid: their processes may still be writing.
+/// Temporary directories under `out/.tmp` whose owner is provably dead: its owner file names
+/// THIS host and a pid that does not run here, and nobody holds the owner file's lock. A
+/// directory without a readable owner file proves nothing and is never listed, whatever its
+/// name; nor is anything of other hosts (their processes may still be writing), nor anything
+/// at all when `out/.tmp` is a symbolic link (it leads out of the dataset).
 pub fn stale_tmp_dirs(out: &Path) -> Vec<std::path::PathBuf> {
     let host = host_name();
-    let Ok(rd) = std::fs::read_dir(out.join(".tmp")) else { return Vec::new() };
+    let shared = out.join(".tmp");
+    if real_dir_or_absent(&shared).is_err() {
+        return Vec::new();
+    }
+    let Ok(rd) = std::fs::read_dir(&shared) else { return Vec::new() };
     let mut stale = Vec::new();
     for e in rd.flatten() {
+        // The entry itself, not what a link points at: a link is never a directory here.
         if !e.file_type().is_ok_and(|t| t.is_dir()) {
             continue;
         }
         let owner = e.path().join(TMP_OWNER);
-        let (h, pid) = match std::fs::read_to_string(&owner) {
-            Ok(text) => {
-                let field = |k: &str| text.split_whitespace().find_map(|w| w.strip_prefix(&format!("{k}="))).map(str::to_string);
-                (field("host"), field("pid").and_then(|p| p.parse::<i32>().ok()))
-            }
-            Err(_) => {
-                // `<host>-<pid>-<random>`: the random part and the pid have no '-', the host may.
-                let name = e.file_name().to_string_lossy().to_string();
-                let mut it = name.rsplitn(3, '-');
-                let (_random, pid, h) = (it.next(), it.next(), it.next());
-                (h.map(str::to_string), pid.and_then(|p| p.parse::<i32>().ok()))
-            }
-        };
-        let (Some(h), Some(pid)) = (h, pid) else { continue };
+        if !std::fs::symlink_metadata(&owner).is_ok_and(|m| m.file_type().is_file()) {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(&owner) else { continue };
+        let field = |k: &str| text.split_whitespace().find_map(|w| w.strip_prefix(&format!("{k}="))).map(str::to_string);
+        let (Some(h), Some(pid)) = (field("host"), field("pid").and_then(|p| p.parse::<i32>().ok())) else { continue };
         if h != host || pid_alive(pid) || lock_held(&owner) == Some(true) {
             continue;
         }

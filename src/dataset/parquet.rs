@@ -373,10 +373,8 @@ pub fn write_parquet_via(tmp: &Path, dest: &Path, schema: SchemaRef, batches: &[
     atomic::write_via(tmp, dest, |f| write_parquet(f, tmp, schema, batches, metadata))
 }
 
-/// Write a Parquet file to `path` atomically, through a temporary file beside it.
+/// Write a Parquet file to `path` atomically on its own, through a private temporary
+/// directory beside it ([`atomic::write_atomic`]).
 pub fn write_parquet_atomic(path: &Path, schema: SchemaRef, batches: &[RecordBatch], metadata: Vec<KeyValue>) -> Result<(), DatasetError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp"));
-    write_parquet_via(&tmp, path, schema, batches, metadata)
+    atomic::write_atomic(path, |f| write_parquet(f, path, schema, batches, metadata))
 }

@@ -26,8 +26,8 @@
 //!   (a damaged part file is an error naming it, exit 1). The file is written atomically.
 
 use crate::analyze::load::{id_ranges, part_files};
-use crate::dataset::parquet::{file_metadata, units_json_of, write_parquet_via};
-use crate::dataset::{read_manifest, DatasetError, MANIFEST};
+use crate::dataset::parquet::{file_metadata, units_json_of, write_parquet_atomic};
+use crate::dataset::{DatasetError, MANIFEST};
 use crate::study::criteria::Criterion;
 use crate::study::{Plan, Spec, SpecError};
 use arrow::array::{Array, ArrayRef, AsArray, BooleanArray, Float64Array, StringArray, UInt64Array};
@@ -108,6 +108,12 @@ pub enum EnvelopeError {
         /// The first missing run_ids, as ranges.
         ids: String,
     },
+    /// Ctrl-C or SIGTERM arrived before the envelope was written: nothing was written.
+    #[error("{dir}: interrupted; no envelope file was written")]
+    Interrupted {
+        /// The dataset.
+        dir: PathBuf,
+    },
     /// A dataset file could not be read or written.
     #[error(transparent)]
     Dataset(#[from] DatasetError),
@@ -117,12 +123,14 @@ pub enum EnvelopeError {
 }
 
 impl EnvelopeError {
-    /// 2 for bad input, 3 for an incomplete dataset, 1 for unreadable or damaged files.
+    /// 2 for bad input, 3 for an incomplete dataset, 1 for unreadable or damaged files, 130
+    /// when interrupted.
     pub fn exit_code(&self) -> i32 {
         match self {
             EnvelopeError::NoDesign { .. } | EnvelopeError::BadDesign(_) | EnvelopeError::OtherPlan { .. } | EnvelopeError::NotGrid { .. } | EnvelopeError::Spec(_) => 2,
             EnvelopeError::Incomplete { .. } => 3,
             EnvelopeError::Dataset(_) => 1,
+            EnvelopeError::Interrupted { .. } => 130,
         }
     }
 }
@@ -429,11 +437,9 @@ fn design_keys(dir: &Path, spec: &Spec, opts: &Options) -> Result<Vec<String>, E
 
 /// Compute the envelope of the grid dataset in `dir` and write `dir/envelope/envelope.parquet`.
 pub fn envelope(dir: &Path, opts: &Options) -> Result<Envelope, EnvelopeError> {
-    let m = read_manifest(dir)?.ok_or_else(|| {
-        DatasetError::format(dir, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
-    })?;
-    let mut spec = Spec::parse(&m.spec_toml, &m.spec_file)?;
-    spec.allow_implausible = true; // accepted when the dataset was written
+    // The manifest's seal, its spec parsed, its plan rebuilt and compared (`crate::stored`);
+    // criteria from --spec replace the stored ones afterwards (they are outside the plan hash).
+    let (m, mut spec) = crate::stored::read(dir)?;
     if let Some(file) = &opts.spec {
         let other = Spec::from_file(file)?;
         if other.plan_sha256(false) != spec.plan_sha256(false) {
@@ -448,7 +454,8 @@ pub fn envelope(dir: &Path, opts: &Options) -> Result<Envelope, EnvelopeError> {
     let design = design_keys(dir, &spec, opts)?;
     let operating: Vec<String> = spec.varying_keys().into_iter().map(str::to_string).filter(|k| !design.contains(k)).collect();
     let (targets, with_criteria) = targets(&spec);
-    let plan = Plan::new(spec, true)?;
+    let plan = crate::stored::plan_of(dir, spec)?;
+    crate::stored::check_plan(dir, &m, &plan)?;
 
     let mut names: Vec<String> = Vec::new();
     for n in design.iter().chain(&operating).chain(targets.iter().map(|t| &t.column)).chain(std::iter::once(&"cavitation".to_string())) {
@@ -456,8 +463,12 @@ pub fn envelope(dir: &Path, opts: &Options) -> Result<Envelope, EnvelopeError> {
             names.push(n.clone());
         }
     }
+    let interrupted = || crate::runner::interrupt::requested().then(|| EnvelopeError::Interrupted { dir: dir.to_path_buf() });
     let table = read_table(dir, &names)?;
     check_complete(dir, &table, &plan)?;
+    if let Some(e) = interrupted() {
+        return Err(e);
+    }
 
     // Group the rows by their design-key values.
     let mut groups: HashMap<Vec<(u64, String)>, Vec<usize>> = HashMap::new();
@@ -547,8 +558,11 @@ pub fn envelope(dir: &Path, opts: &Options) -> Result<Envelope, EnvelopeError> {
         runs: table.run_id.len() as u64,
         files: Vec::new(),
     };
+    if let Some(e) = interrupted() {
+        return Err(e);
+    }
     let out = dir.join(ENVELOPE_DIR);
-    std::fs::create_dir_all(&out).map_err(|e| DatasetError::io(&out, e))?;
+    crate::dataset::layout::create_real_dir(&out)?;
     let path = out.join(ENVELOPE_FILE);
     env.write(&path, &table, &m.spec_toml, &m.spec_sha256)?;
     env.files.push(path);
@@ -635,10 +649,7 @@ impl Envelope {
         let batch = RecordBatch::try_new(schema.clone(), arrays).expect("envelope batch matches its schema");
         let mut meta = file_metadata(Some(spec_toml), Some(spec_sha256), units_json_of(&schema));
         meta.push(parquet::file::metadata::KeyValue::new("hydrosweep.envelope".to_string(), self.meta_json().to_string()));
-        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        let tmp = tempfile::Builder::new().prefix(".envelope-").tempdir_in(dir).map_err(|e| DatasetError::io(dir, e))?;
-        let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-        write_parquet_via(&tmp.path().join(name), path, schema, &[batch], meta)
+        write_parquet_atomic(path, schema, &[batch], meta)
     }
 
     fn meta_json(&self) -> serde_json::Value {

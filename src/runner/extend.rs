@@ -25,7 +25,7 @@
 //! over once it is finished, or started, with `--resume`.
 
 use crate::dataset::layout::{done_chunks, part_name};
-use crate::dataset::{atomic, read_manifest, DatasetError, Manifest, MANIFEST};
+use crate::dataset::{read_manifest_unchecked, write_manifest, DatasetError, Manifest, Seal, MANIFEST};
 use crate::error::Error;
 use crate::study::{Plan, Spec};
 use arrow::array::{ArrayRef, AsArray, UInt64Array};
@@ -113,8 +113,19 @@ pub fn check(out: &Path, plan: &Plan, plan_sha256: &str) -> Result<Extends, Erro
     if !out.is_dir() {
         return Ok(Extends::NotApplicable);
     }
-    let main = read_manifest(out)?;
-    let prev = read_manifest(&prev_dir(out))?;
+    // A main manifest whose seal does not hold is `prepare`'s to refuse or discard.
+    let main = read_manifest_unchecked(out)?;
+    if main.as_ref().is_some_and(|m| m.seal() != Seal::Sound) {
+        return Ok(Extends::NotApplicable);
+    }
+    let prev = read_manifest_unchecked(&prev_dir(out))?;
+    if let Some(p) = prev.as_ref().filter(|p| p.seal() != Seal::Sound) {
+        return Ok(Extends::No(format!(
+            "the earlier dataset's manifest in {} cannot be vouched for ({})",
+            prev_dir(out).display(),
+            p.seal_problems().join("; ")
+        )));
+    }
     let source = match (&main, prev) {
         (_, Some(p)) => {
             let main_is = |sha: &str| main.as_ref().is_some_and(|m| m.plan_sha256 == sha);
@@ -265,14 +276,15 @@ fn sensitivity_difference(source: &Manifest, plan: &Plan) -> Option<String> {
 /// move can be finished after a crash), then `runs/` and `timeseries/`. Idempotent.
 pub fn move_aside(ext: &Extension, tmp: &Path) -> Result<(), Error> {
     let prev = prev_dir(&ext.out);
-    std::fs::create_dir_all(tmp).map_err(|e| Error::io(tmp, e))?;
+    crate::dataset::layout::create_real_dir(tmp)?;
     if !in_progress(&ext.out) {
         if prev.exists() {
             std::fs::remove_dir_all(&prev).map_err(|e| Error::io(&prev, e))?;
         }
-        std::fs::create_dir_all(&prev).map_err(|e| Error::io(&prev, e))?;
-        let text = serde_json::to_string_pretty(&ext.previous).expect("manifest serialises");
-        atomic::write_bytes(&tmp.join("previous-manifest"), &prev.join(MANIFEST), text.as_bytes())?;
+        crate::dataset::layout::create_real_dir(&prev)?;
+        // Through a private directory of its own under the shared `tmp` (never a fixed name there).
+        let private = tempfile::Builder::new().prefix("extend-").tempdir_in(tmp).map_err(|e| Error::io(tmp, e))?;
+        write_manifest(&prev, private.path(), &ext.previous)?;
     }
     for sub in ["runs", "timeseries", crate::dataset::index::INDEX] {
         let (from, to) = (ext.out.join(sub), prev.join(sub));

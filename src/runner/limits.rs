@@ -41,6 +41,23 @@ pub fn check_threads(n: usize) -> Result<(), String> {
     Ok(())
 }
 
+/// `bench --runs`: at most this many transients per measurement (each case of the workload is
+/// held in memory; a million is minutes of work on one core).
+pub const MAX_BENCH_RUNS: usize = 1_000_000;
+/// `bench --repeat`: at most this many repetitions of each measurement.
+pub const MAX_BENCH_REPEAT: usize = 100;
+/// `analyze --resamples`: at most this many bootstrap resamples (the intervals' Monte Carlo
+/// error is far below their width long before; the memory budget may refuse fewer).
+pub const MAX_RESAMPLES: usize = 1_000_000;
+
+/// A count flag: `Err(message)` with the allowed range when `n` is outside `[lo, hi]`.
+pub fn check_count(n: usize, lo: usize, hi: usize, why: &str) -> Result<(), String> {
+    if n < lo || n > hi {
+        return Err(format!("{n} is outside the allowed range [{lo}, {hi}]{why}"));
+    }
+    Ok(())
+}
+
 /// The default memory budget of the time-series buffers in flight (and of `analyze`'s
 /// bootstrap): 2 GiB.
 pub const DEFAULT_MEMORY_BUDGET: u64 = 2 << 30;
@@ -66,13 +83,18 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
         "kib" => 1024.0,
         "mib" => 1024f64.powi(2),
         "gib" => 1024f64.powi(3),
+        "p" | "pb" => 1e15,
+        "e" | "eb" => 1e18,
         "tib" => 1024f64.powi(4),
-        _ => return Err(format!("{text:?}: unknown unit; give bytes with an optional unit B, kB, MB, GB, TB, KiB, MiB, GiB or TiB (e.g. 2GiB)")),
+        "pib" => 1024f64.powi(5),
+        "eib" => 1024f64.powi(6),
+        _ => return Err(format!("{text:?}: unknown unit; give bytes with an optional unit B, kB, MB, GB, TB, PB, EB, KiB, MiB, GiB, TiB, PiB or EiB (e.g. 2GiB)")),
     };
     let x: f64 = num.parse().map_err(|_| format!("{text:?} is not a size (e.g. 2GiB, 512MiB, 1000000)"))?;
     let bytes = x * scale;
     // At least 1 MiB: below that not even one short record fits.
-    if !(bytes.is_finite() && (1024.0 * 1024.0..1.8e19).contains(&bytes)) {
+    // Below 16 EiB = 2^64 bytes, so that the count fits a u64.
+    if !(bytes.is_finite() && (1024.0 * 1024.0..18_446_744_073_709_551_616.0).contains(&bytes)) {
         return Err(format!("{text} is outside the allowed range [1MiB, 16EiB)"));
     }
     Ok(bytes as u64)
@@ -224,7 +246,13 @@ mod tests {
         assert_eq!(parse_bytes("512 MiB").unwrap(), 512 << 20);
         assert_eq!(parse_bytes("1.5GB").unwrap(), 1_500_000_000);
         assert_eq!(parse_bytes("2000000").unwrap(), 2_000_000);
-        for bad in ["", "GiB", "2 parsecs", "-1GiB", "1kB", "1e30"] {
+        // Every unit the range message names, up to (not including) 16 EiB = 2^64 bytes.
+        assert_eq!(parse_bytes("1EiB").unwrap(), 1 << 60);
+        assert_eq!(parse_bytes("15EiB").unwrap(), 15 << 60);
+        assert_eq!(parse_bytes("2PiB").unwrap(), 2 << 50);
+        assert_eq!(parse_bytes("3PB").unwrap(), 3_000_000_000_000_000);
+        assert_eq!(parse_bytes("1EB").unwrap(), 1_000_000_000_000_000_000);
+        for bad in ["", "GiB", "2 parsecs", "-1GiB", "1kB", "1e30", "16EiB", "100EB"] {
             assert!(parse_bytes(bad).is_err(), "{bad:?} was accepted");
         }
     }

@@ -171,7 +171,7 @@ pub fn acquire(out: &Path, shard: Shard) -> Result<WriterLock, Error> {
         return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
     }
     let dir = out.join(LOCK_DIR);
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    crate::dataset::layout::create_real_dir(&dir)?;
     let path = dir.join("dataset");
     let mut dataset = open_lock(&path)?;
     let sharded = shard.count > 1;

@@ -39,7 +39,7 @@ pub use summary::Summary;
 use crate::dataset::index::Stamp;
 use crate::dataset::layout::done_chunks;
 use crate::dataset::parquet as sink;
-use crate::dataset::{read_manifest, Manifest};
+use crate::dataset::{read_manifest_unchecked, Manifest};
 use crate::error::Error;
 use crate::model::{Cylinder, ParamError};
 use crate::simulate::SolverSettings;
@@ -132,9 +132,11 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let manifest = manifest_of(job, opts, chunk)?;
     let n_chunks = manifest.chunks;
     let pool = thread_pool(opts.threads)?;
-    // A stop asked for while the plan was validated: nothing has been written yet.
+    // A stop asked for while the plan was validated: nothing has been written yet, and into a
+    // new directory nothing is. A dataset already there is opened (and verified) as a resume
+    // would, so a complete one is reported complete (exit 0) and an incomplete one interrupted.
     interrupt::install();
-    if interrupt::requested() {
+    if interrupt::requested() && read_manifest_unchecked(&opts.out).ok().flatten().is_none() {
         return Err(Error::Interrupted { runs_saved: 0, parts: 0, out: opts.out.clone(), spec: job.spec_file.clone() });
     }
     let open = open_dataset(job, opts, &manifest, chunk)?;
@@ -166,12 +168,17 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     }
     debug_assert!(!computed.send_failed);
     drop(open.tmp);
+    let done = done_chunks(&opts.out)?;
     // An extension is finished when every chunk of the extended plan is in place.
-    if extension.is_some() && !computed.interrupted && done_chunks(&opts.out)?.len() == n_chunks {
+    if extension.is_some() && done.len() == n_chunks {
         extend::finish(&opts.out)?;
     }
-    // A stop asked for after the last chunk was handed over is still reported as one.
-    if computed.interrupted || interrupt::requested() {
+    // A stop asked for while chunks were still to do is reported as one (exit 130); one that
+    // came when every chunk of this shard was already written (a dataset that was complete, or
+    // completed as the signal came) is not: the dataset is complete, and the run says so.
+    let stopped = computed.interrupted || interrupt::requested();
+    let complete = (0..n_chunks).filter(|&k| opts.shard.owns(k)).all(|k| done.contains(&k));
+    if stopped && !complete {
         return Err(Error::Interrupted { runs_saved: saved, parts: written, out: opts.out.clone(), spec: job.spec_file.clone() });
     }
     Ok(Summary {
@@ -186,6 +193,7 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         sharded: opts.shard.count > 1,
         moved_aside: open.moved_aside,
         timeseries: job.sample_dt.is_some(),
+        stop_after_complete: stopped,
     })
 }
 
@@ -215,6 +223,7 @@ fn manifest_of(job: &Job<'_>, opts: &RunOptions, chunk: usize) -> Result<Manifes
         plan_sha256: job.plan_sha256.clone(),
         extend_sha256: job.extend_sha256.clone(),
         sobol_n: job.sobol_n,
+        manifest_sha256: String::new(),
     })
 }
 
@@ -244,13 +253,15 @@ struct OpenDataset {
 fn open_dataset(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, chunk: usize) -> Result<OpenDataset, Error> {
     // A directory of the user's (no manifest, entries of its own) is refused before the lock
     // files are created in it (and again, under the lock, by `prepare_dir`).
-    if !opts.force && prepare::dir_entries(&opts.out)?.1 && read_manifest(&opts.out)?.is_none() {
+    if !opts.force && prepare::dir_entries(&opts.out)?.1 && read_manifest_unchecked(&opts.out)?.is_none() {
         return Err(Error::flag("--out", format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", opts.out.display())));
     }
+    // Nothing is followed out of DIR: a linked runs/, .tmp/, .lock/, ... is refused first.
+    crate::dataset::layout::check_own_dirs(&opts.out)?;
     // One writer per dataset (the shards of one split side by side): held until the end.
     let lock = lock::acquire(&opts.out, opts.shard)?;
-    let tmp = prepare::prepare_dir(job, opts, manifest, &lock)?;
-    let moved_aside = prepare::repair(&opts.out, manifest, job.ids, chunk, opts.shard)?;
+    let (tmp, mut moved_aside) = prepare::prepare_dir(job, opts, manifest, &lock)?;
+    moved_aside.extend(prepare::repair(&opts.out, manifest, job.ids, chunk, opts.shard)?);
     Ok(OpenDataset { _lock: lock, tmp, moved_aside })
 }
 

@@ -5,7 +5,7 @@
 use super::{extend, lock, Job, RunOptions, Shard};
 use crate::dataset::index::{self, Expect};
 use crate::dataset::layout::{done_chunks, part_name, private_tmp, PrivateTmp};
-use crate::dataset::{atomic, read_manifest, Manifest, MANIFEST};
+use crate::dataset::{read_manifest_unchecked, write_manifest, Manifest, Seal, MANIFEST};
 use crate::error::Error;
 
 /// Prepare `out` for a run: refuse a non-empty directory without `--resume`, refuse a different
@@ -16,22 +16,20 @@ use crate::error::Error;
 /// It runs under the manifest lock ([`lock`]). A shard never changes the manifest under other
 /// running shards (another shard count, or discarding their dataset with `--force`); a
 /// directory with part files and no manifest is refused unless `--force` (which discards them).
-pub(super) fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock) -> Result<PrivateTmp, Error> {
+pub(super) fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock) -> Result<(PrivateTmp, Vec<String>), Error> {
     let out = &opts.out;
     if out.exists() && !out.is_dir() {
         return Err(Error::flag("--out", format!("{} exists and is not a directory", out.display())));
     }
     let _manifest_lock = writers.manifest()?;
+    crate::dataset::layout::check_own_dirs(out)?;
     let (non_empty, foreign) = dir_entries(out)?;
-    if non_empty {
-        admit(job, opts, manifest, writers, foreign)?;
-    }
+    let moved = if non_empty { admit(job, opts, manifest, writers, foreign)? } else { Vec::new() };
     for sub in ["runs", "timeseries"] {
         if sub == "timeseries" && !manifest.timeseries {
             continue;
         }
-        let p = out.join(sub);
-        std::fs::create_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+        crate::dataset::layout::create_real_dir(&out.join(sub))?;
     }
     if opts.resume {
         // Leftovers of killed or interrupted processes of this host (never another host's).
@@ -41,20 +39,55 @@ pub(super) fn prepare_dir(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest,
     }
     let tmp = private_tmp(out)?;
     // Every shard of a dataset writes the same manifest; rewrite it only when it changes.
-    let text = serde_json::to_string_pretty(manifest).expect("manifest serialises");
-    if std::fs::read_to_string(out.join(MANIFEST)).ok().as_deref() != Some(text.as_str()) {
-        atomic::write_bytes(&tmp.path().join(MANIFEST), &out.join(MANIFEST), text.as_bytes())?;
-    }
-    Ok(tmp)
+    write_manifest(out, tmp.path(), manifest)?;
+    Ok((tmp, moved))
 }
 
 /// A non-empty `out` ([`prepare_dir`], under the manifest lock): what is there is refused,
 /// discarded (`--force`), joined (a shard beside the others), continued (`--resume`) or
 /// extended, by the rules of [`prepare_dir`]; `foreign`: it holds entries that are not a
 /// dataset's.
-fn admit(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock, foreign: bool) -> Result<(), Error> {
+fn admit(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::WriterLock, foreign: bool) -> Result<Vec<String>, Error> {
+    let mut moved = Vec::new();
     let out = &opts.out;
-    let existing = read_manifest(out)?;
+    let existing = read_manifest_unchecked(out)?;
+    // A damaged manifest (its seal does not hold, or its stored spec does not rebuild the plan
+    // it records) is never rewritten to this spec's unless it describes exactly this dataset
+    // (then the parts are verified against it, and it is sealed anew), or --force discards the
+    // dataset. A sound manifest equal to this spec's is consistent by construction; one that
+    // differs (other criteria, another spec) has its plan rebuilt and checked first.
+    let damage = existing.as_ref().and_then(|m| {
+        let differs = manifest.differences(m);
+        if differs.is_empty() {
+            return None;
+        }
+        let problems = if m.seal() != Seal::Sound {
+            format!("the manifest's seal does not hold ({})", m.seal_problems().join("; "))
+        } else {
+            crate::stored::check(out, m).err()?.to_string()
+        };
+        Some((problems, differs))
+    });
+    if let Some((problems, differs)) = damage {
+        if !opts.force {
+            return Err(crate::dataset::DatasetError::format(
+                out.join(MANIFEST),
+                format!(
+                    "{problems}, and it differs from this spec's in {}: hydrosweep does not rewrite a damaged manifest; \
+                     restore it, or discard the dataset with --force",
+                    differs.join(", ")
+                ),
+            )
+            .into());
+        }
+        if !writers.others().is_empty() {
+            return Err(Error::flag(
+                "--force",
+                format!("{} is being written by other shards ({}); it cannot be discarded under them", out.display(), writers.others().join("; ")),
+            ));
+        }
+        return discard(out);
+    }
     // Parts without a manifest: whose they are is unknown; never adopted.
     let has_parts = |sub: &str| std::fs::read_dir(out.join(sub)).is_ok_and(|mut rd| rd.next().is_some());
     if existing.is_none() && (has_parts("runs") || has_parts("timeseries")) {
@@ -68,7 +101,7 @@ fn admit(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::
                 ),
             ));
         }
-        discard(out)?;
+        moved = discard(out)?;
     }
     // Other shards are writing: nothing they rely on may change.
     let others = writers.others();
@@ -122,7 +155,7 @@ fn admit(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::
         extend::move_aside(ext, &out.join(".tmp"))?;
     }
     match (same_spec, existing) {
-        (Some(false), _) if extension.is_some() && opts.resume && !opts.force => Ok(()),
+        (Some(false), _) if extension.is_some() && opts.resume && !opts.force => Ok(moved),
         (Some(false), Some(m)) if !opts.force => Err(different_dataset(job, opts, manifest, &m)),
         (Some(false), _) => {
             if !others.is_empty() {
@@ -136,8 +169,8 @@ fn admit(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, writers: &lock::
         (None, _) if foreign && !opts.force => {
             Err(Error::flag("--out", format!("{} is not empty and holds no hydrosweep dataset; use an empty or new directory", out.display())))
         }
-        (Some(true), Some(m)) if !opts.resume && !opts.force => join(opts, &m),
-        _ => Ok(()),
+        (Some(true), Some(m)) if !opts.resume && !opts.force => join(opts, &m).map(|()| moved),
+        _ => Ok(moved),
     }
 }
 
@@ -220,20 +253,99 @@ pub(super) fn dir_entries(out: &std::path::Path) -> Result<(bool, bool), Error> 
     Ok((non_empty, foreign))
 }
 
-/// Discard a dataset (under the exclusive lock, or no other shard running): its parts, their
-/// records, an extension's earlier dataset, and the temporary directories of dead processes
-/// (never another host's).
-fn discard(out: &std::path::Path) -> Result<(), Error> {
-    for sub in ["runs", "timeseries", index::INDEX, extend::PREVIOUS] {
-        let p = out.join(sub);
-        if p.exists() {
-            std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+/// Discard a dataset (under the exclusive lock, or no other shard running): only what the
+/// dataset's own records name is deleted (a part with its checksum record, a record, the
+/// manifest of an extension's earlier dataset); everything else in its directories (a file of
+/// the user's, a part without a record) is moved to `out/.damaged/` and named in the returned
+/// lines. Then the temporary directories of dead processes of this host (each proven by its
+/// owner file).
+fn discard(out: &std::path::Path) -> Result<Vec<String>, Error> {
+    let mut moved = Vec::new();
+    // Nothing is deleted through a link: the dataset's directories (and those of .previous)
+    // must be real ones.
+    crate::dataset::layout::check_own_dirs(out)?;
+    let prev = out.join(extend::PREVIOUS);
+    if prev.is_dir() {
+        crate::dataset::layout::check_own_dirs(&prev)?;
+    }
+    discard_in(out, out, "", &mut moved)?;
+    if prev.is_dir() {
+        discard_in(out, &prev, "previous-", &mut moved)?;
+        let m = prev.join(MANIFEST);
+        if std::fs::symlink_metadata(&m).is_ok_and(|t| t.file_type().is_file()) {
+            std::fs::remove_file(&m).map_err(|e| Error::io(&m, e))?;
         }
+        aside_rest(out, &prev, "previous", &mut moved)?;
     }
     for stale in crate::dataset::layout::stale_tmp_dirs(out) {
         let _ = std::fs::remove_dir_all(&stale);
     }
-    Ok(())
+    Ok(moved)
+}
+
+/// [`discard`] of the tables and records under `root` (the dataset, or its `.previous`): what
+/// is not hydrosweep's goes to `out/.damaged/<prefix><table>/`.
+fn discard_in(out: &std::path::Path, root: &std::path::Path, prefix: &str, moved: &mut Vec<String>) -> Result<(), Error> {
+    use crate::dataset::layout::parse_part_name;
+    let is_file = |p: &std::path::Path| std::fs::symlink_metadata(p).is_ok_and(|m| m.file_type().is_file());
+    for table in index::TABLES {
+        let dir = root.join(table);
+        if !dir.is_dir() {
+            continue;
+        }
+        for e in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
+            let e = e.map_err(|e| Error::io(&dir, e))?;
+            let (path, name) = (e.path(), e.file_name().to_string_lossy().to_string());
+            let chunk = parse_part_name(&name).filter(|&k| part_name(k) == name);
+            let record = chunk.map(|k| index::record_path(root, table, k));
+            match record.filter(|r| is_file(r) && is_file(&path)) {
+                Some(r) => {
+                    std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+                    std::fs::remove_file(&r).map_err(|e| Error::io(&r, e))?;
+                }
+                None => {
+                    let to = index::move_aside(out, &format!("{prefix}{table}"), &path)?;
+                    moved.push(format!("{prefix}{table}/{name}: not named by the dataset's records (not hydrosweep's), kept as {}", to.display()));
+                }
+            }
+        }
+        let _ = std::fs::remove_dir(&dir);
+    }
+    // The records left (of parts no longer there) are hydrosweep's; anything else is moved aside.
+    for table in index::TABLES {
+        let dir = root.join(index::INDEX).join(table);
+        if !dir.is_dir() {
+            continue;
+        }
+        for e in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
+            let e = e.map_err(|e| Error::io(&dir, e))?;
+            let (path, name) = (e.path(), e.file_name().to_string_lossy().to_string());
+            let record = name.strip_suffix(".json").and_then(parse_part_name).is_some_and(|k| format!("{}.json", part_name(k)) == name);
+            if record && is_file(&path) {
+                std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+            } else {
+                let to = index::move_aside(out, &format!("{prefix}index-{table}"), &path)?;
+                moved.push(format!("{prefix}{}/{table}/{name}: not a record of the dataset, kept as {}", index::INDEX, to.display()));
+            }
+        }
+        let _ = std::fs::remove_dir(&dir);
+    }
+    aside_rest(out, &root.join(index::INDEX), &format!("{prefix}index"), moved)
+}
+
+/// Move whatever is left in `dir` (after [`discard_in`] took hydrosweep's own files) to
+/// `out/.damaged/<what>/`, then remove the empty `dir`.
+fn aside_rest(out: &std::path::Path, dir: &std::path::Path, what: &str, moved: &mut Vec<String>) -> Result<(), Error> {
+    if !dir.is_dir() {
+        return Ok(());
+    }
+    for e in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let e = e.map_err(|e| Error::io(dir, e))?;
+        let name = e.file_name().to_string_lossy().to_string();
+        let to = index::move_aside(out, what, &e.path())?;
+        moved.push(format!("{what}/{name}: not hydrosweep's, kept as {}", to.display()));
+    }
+    std::fs::remove_dir(dir).map_err(|e| Error::io(dir, e))
 }
 
 /// Verify before trusting: every part in `out` outside the plan (a stray) is moved to

@@ -4,7 +4,7 @@
 use crate::dataset::index::{self, Expect};
 use crate::dataset::layout::part_name;
 use crate::dataset::reader::count_part;
-use crate::dataset::{read_manifest, DatasetError, MANIFEST};
+use crate::dataset::{DatasetError, MANIFEST};
 use crate::error::Error;
 use std::path::{Path, PathBuf};
 
@@ -104,14 +104,8 @@ pub fn status(out: &Path) -> Result<DatasetStatus, Error> {
 /// its bytes), a runs part without its time-series part (in a dataset with time series) and
 /// every file in `runs/` or `timeseries/` outside the plan are damage too.
 pub fn status_verified(out: &Path, verify: bool) -> Result<DatasetStatus, Error> {
-    let m = read_manifest(out)?.ok_or_else(|| {
-        DatasetError::format(out, format!("no {MANIFEST}: not a hydrosweep dataset (is this the --out of `hydrosweep run`?)"))
-    })?;
-    let mut spec = crate::study::Spec::parse(&m.spec_toml, &m.spec_file)?;
-    // The dataset exists: its values were accepted when it was written (perhaps with
-    // --allow-implausible), so they are not judged again here.
-    spec.allow_implausible = true;
-    let plan = crate::study::Plan::new(spec, true)?;
+    // The manifest's seal, its spec parsed and its plan rebuilt and compared (`crate::stored`).
+    let (m, plan) = crate::stored::open(out)?;
     let n = plan.len() as usize;
     let bad = |message: String| DatasetError::format(out.join(MANIFEST), message);
     if m.chunk_runs == 0 || m.runs != n as u64 {

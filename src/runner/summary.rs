@@ -30,6 +30,9 @@ pub struct Summary {
     pub moved_aside: Vec<String>,
     /// Whether the dataset has time series (`DIR/timeseries/`).
     pub timeseries: bool,
+    /// A stop (Ctrl-C, SIGTERM) was asked for when every part of this shard was already
+    /// written: the run is complete all the same (exit 0), and says so.
+    pub stop_after_complete: bool,
 }
 
 impl Summary {
@@ -62,6 +65,9 @@ impl std::fmt::Display for Summary {
             plural(self.chunks_written as u64, "file", "files"),
             if self.timeseries { " in each" } else { "" }
         )?;
+        if self.stop_after_complete {
+            write!(f, "\na stop was asked for, but every part of this {} was already written: it is complete", if self.sharded { "shard" } else { "dataset" })?;
+        }
         if !self.moved_aside.is_empty() {
             write!(f, "\nmoved aside to {} (not trusted; recomputed when planned here): {}", self.out.join(index::DAMAGED).display(), self.moved_aside.len())?;
             for m in &self.moved_aside {

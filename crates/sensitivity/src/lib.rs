@@ -63,6 +63,12 @@ pub use sobol_seq::{SobolSequence, MAX_DIMS};
 /// Errors of the sensitivity module; each names what it is about.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SensitivityError {
+    /// The caller asked the computation to stop (a signal): no result.
+    #[error("output `{output}`: cancelled")]
+    Cancelled {
+        /// The output being computed.
+        output: String,
+    },
     /// A factor's distribution (or local base value) is invalid.
     #[error("factor `{factor}`: {reason}")]
     InvalidFactor {

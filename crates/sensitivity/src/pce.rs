@@ -251,7 +251,7 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
 
 /// The OMP path on the columns `psi` (column-major, n rows): the selected columns in order and
 /// the corrected relative LOO error after each selection.
-fn omp_path(psi: &[f64], n: usize, y: &[f64], var_y: f64) -> (Vec<usize>, Vec<f64>) {
+fn omp_path(psi: &[f64], n: usize, y: &[f64], var_y: f64, cancel: &(dyn Fn() -> bool + Sync)) -> (Vec<usize>, Vec<f64>) {
     let ncols = psi.len() / n;
     let col = |j: usize| &psi[j * n..(j + 1) * n];
     let norms: Vec<f64> = (0..ncols).map(|j| dot(col(j), col(j)).sqrt()).collect();
@@ -267,7 +267,7 @@ fn omp_path(psi: &[f64], n: usize, y: &[f64], var_y: f64) -> (Vec<usize>, Vec<f6
     let parallel = n * ncols > 200_000;
     loop {
         let k = order.len();
-        if k + 2 >= n || k >= ncols {
+        if k + 2 >= n || k >= ncols || cancel() {
             break;
         }
         if k > k_best + 16.max(k_best / 2) {
@@ -357,6 +357,12 @@ fn omp_path(psi: &[f64], n: usize, y: &[f64], var_y: f64) -> (Vec<usize>, Vec<f6
 /// Fit a sparse PCE to `y` at germ coordinates `xi` (row-major, `y.len()` rows of `germs.len()`
 /// columns). Rows with a non-finite output or coordinate are left out.
 pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOptions) -> Result<PceFit, SensitivityError> {
+    fit_pce_cancellable(output, xi, germs, y, opts, &|| false)
+}
+
+/// [`fit_pce`], asking `cancel` between the steps of the fit (every selection of the OMP path,
+/// every degree): once it says true the fit stops and returns [`SensitivityError::Cancelled`].
+pub fn fit_pce_cancellable(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOptions, cancel: &(dyn Fn() -> bool + Sync)) -> Result<PceFit, SensitivityError> {
     let d = germs.len();
     if d == 0 || xi.len() != y.len() * d {
         return Err(SensitivityError::LengthMismatch { output: output.to_string(), got: xi.len(), expected: format!("{} (points × factors)", y.len() * d) });
@@ -409,6 +415,9 @@ pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOp
         if constant {
             break;
         }
+        if cancel() {
+            return Err(SensitivityError::Cancelled { output: output.to_string() });
+        }
         // The largest q-norm (opts.q_norm, then 0.75, 0.5) whose candidates fit in max_cells:
         // with many factors the higher degrees keep their univariate terms and lose interactions.
         let Some((q, alphas)) = [opts.q_norm, 0.75, 0.5]
@@ -420,7 +429,10 @@ pub fn fit_pce(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], opts: &PceOp
             break;
         };
         let psi = columns(&alphas);
-        let (order, loo) = omp_path(&psi, n, &yk, var_y);
+        let (order, loo) = omp_path(&psi, n, &yk, var_y, cancel);
+        if cancel() {
+            return Err(SensitivityError::Cancelled { output: output.to_string() });
+        }
         let Some((kb, &e)) = loo.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else { break };
         tried.push((p, e));
         if best.as_ref().is_none_or(|b| e < b.0) {

@@ -251,6 +251,9 @@ struct OpenDataset {
 /// shards of one split side by side), prepare the directory under the manifest lock, and verify
 /// every part already there.
 fn open_dataset(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, chunk: usize) -> Result<OpenDataset, Error> {
+    if opts.out.exists() && !opts.out.is_dir() {
+        return Err(Error::flag("--out", format!("{} exists and is not a directory", opts.out.display())));
+    }
     // A directory of the user's (no manifest, entries of its own) is refused before the lock
     // files are created in it (and again, under the lock, by `prepare_dir`).
     if !opts.force && prepare::dir_entries(&opts.out)?.1 && read_manifest_unchecked(&opts.out)?.is_none() {

@@ -17,6 +17,11 @@ pub fn solver_settings(args: &SolverArgs) -> Result<SolverSettings, Error> {
         s.method = MethodKind::parse(m)
             .ok_or_else(|| Error::flag("--method", format!("unknown method {m:?}; allowed: {}", MethodKind::ALL.join(", "))))?;
     }
+    // The tolerance rule: an --atol-* left unset follows --rtol (`SolverSettings::at_rtol`).
+    if let Some(r) = args.rtol.filter(|r| r.is_finite() && *r > 0.0) {
+        let scaled = SolverSettings::at_rtol(r);
+        (s.atol_x, s.atol_v, s.atol_p) = (scaled.atol_x, scaled.atol_v, scaled.atol_p);
+    }
     for (flag, value, slot, allowed) in [
         ("--rtol", args.rtol, &mut s.rtol, (1e-15, 1.0)),
         ("--atol-x", args.atol_x, &mut s.atol_x, (0.0, f64::INFINITY)),

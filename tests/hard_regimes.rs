@@ -236,7 +236,10 @@ fn metrics(r: &Record, t_end: f64) -> Metrics {
     let mut ext: Vec<Ext> = r.ext.iter().copied().filter(|e| e.t < t_end - gap).collect();
     if ext.len() >= 2 {
         let floor = 1e-6 * (ext[1].x - ext[0].x).abs();
-        if let Some(i) = (2..ext.len()).find(|&i| (ext[i].x - ext[i - 1].x).abs() < floor) {
+        // The noise floor (1e-6 of the first half-swing) and the drift floor (a half-swing
+        // below 0.1 of the one before it), MODEL.md choice 12.
+        let half = |i: usize| (ext[i].x - ext[i - 1].x).abs();
+        if let Some(i) = (2..ext.len()).find(|&i| half(i) < floor || half(i) < 0.1 * half(i - 1)) {
             ext.truncate(i);
         }
     }

@@ -398,7 +398,14 @@ impl crate::ode::OdeSystem<N_STATE> for Cylinder {
         let a = linear::hold_matrix(self);
         let w2 = -(a[0][1] * a[1][0] + a[0][2] * a[2][0]);
         let nu = if piece.held { MAX_OMEGA_H_HOLD } else { MAX_OMEGA_H_MOVING };
-        if self.coeffs.terms.friction || self.coeffs.terms.stops {
+        if self.coeffs.terms.stops {
+            // The contact's own time scale (issue 29): ω² of the oil springs plus K_s/m of the
+            // stop, so that no step spans more than a fraction of a contact's half-period and
+            // a contact is never stepped over between two sign tests of its switch.
+            let w2c = w2.max(0.0) + self.coeffs.stop_stiffness * self.coeffs.inv_mass;
+            return if w2c > 0.0 && w2c.is_finite() { nu / w2c.sqrt() } else { f64::INFINITY };
+        }
+        if self.coeffs.terms.friction {
             return f64::INFINITY;
         }
         if w2 > 0.0 && w2.is_finite() {

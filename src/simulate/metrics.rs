@@ -15,10 +15,28 @@ pub const NOISE_FLOOR: f64 = 1e-6;
 /// An extremum this close to t_end (s, times max(1, t_end)) is not counted (MODEL.md, choice 12).
 pub const END_GAP: f64 = 1e-9;
 
-/// The extrema the metrics count (MODEL.md, choice 12), a prefix of `ext`, and the number
-/// kept when the noise floor cut the list: extrema within [`END_GAP`] of `t_end` are dropped,
-/// then the list ends before the first half-swing below [`NOISE_FLOOR`] of the first one.
-pub(crate) fn counted_extrema(ext: &[Extremum], t_end: f64) -> (&[Extremum], Option<usize>) {
+/// The drift floor of the x extrema (MODEL.md, choice 12): a half-swing below this fraction of
+/// the one before it ends the counted extrema. A decaying oscillation's consecutive half-swings
+/// keep a ratio of e^(−πζ/√(1−ζ²)), above 0.1 for every ζ below 0.59; a swing that has turned
+/// into a drift with a ripple (leakage, a vent, friction's creep) has every other half-swing
+/// shrinking towards zero, and whether its next turning point exists at all is decided by how
+/// nearly v touches zero: by the tolerance, not the physics.
+pub const DRIFT_FLOOR: f64 = 0.1;
+
+/// Why the counted extrema end before the record does ([`counted_extrema`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Cut {
+    /// A half-swing fell below [`NOISE_FLOOR`] of the first one, at this extremum.
+    Noise(usize),
+    /// A half-swing fell below [`DRIFT_FLOOR`] of the one before it, at this extremum.
+    Drift(usize),
+}
+
+/// The extrema the metrics count (MODEL.md, choice 12), a prefix of `ext`, and where and why
+/// the list was cut: extrema within [`END_GAP`] of `t_end` are dropped, then the list ends
+/// before the first extremum i ≥ 2 whose half-swing is below [`NOISE_FLOOR`] of the first one
+/// or below [`DRIFT_FLOOR`] of the half-swing before it.
+pub(crate) fn counted_extrema(ext: &[Extremum], t_end: f64) -> (&[Extremum], Option<Cut>) {
     let gap = END_GAP * t_end.abs().max(1.0);
     let n = ext.iter().rposition(|e| e.t < t_end - gap).map_or(0, |k| k + 1);
     let ext = &ext[..n];
@@ -26,10 +44,16 @@ pub(crate) fn counted_extrema(ext: &[Extremum], t_end: f64) -> (&[Extremum], Opt
         return (ext, None);
     }
     let floor = NOISE_FLOOR * (ext[1].x - ext[0].x).abs();
-    match (2..ext.len()).find(|&i| !((ext[i].x - ext[i - 1].x).abs() >= floor)) {
-        Some(i) => (&ext[..i], Some(i)),
-        None => (ext, None),
+    for i in 2..ext.len() {
+        let half = (ext[i].x - ext[i - 1].x).abs();
+        if !(half >= floor) {
+            return (&ext[..i], Some(Cut::Noise(i)));
+        }
+        if half < DRIFT_FLOOR * (ext[i - 1].x - ext[i - 2].x).abs() {
+            return (&ext[..i], Some(Cut::Drift(i)));
+        }
     }
+    (ext, None)
 }
 
 impl Tracker {
@@ -100,10 +124,15 @@ impl Tracker {
                 ext.last().map_or(f64::NAN, |e| e.t),
                 if f_sim.is_nan() { ", so f_sim is NaN: it needs 3" } else { "" }
             )
-        } else if let (true, Some(k)) = (have_both, floor_at) {
+        } else if let (true, Some(Cut::Noise(k))) = (have_both, floor_at) {
             format!(
                 "the swing fell below the noise floor ({NOISE_FLOOR:e} of the first half-swing) after {k} extrema of x: later sign changes of v are rounding, not counted{}",
                 if f_sim.is_nan() || zeta_sim.is_nan() { "; f_sim or zeta_sim is NaN (too few extrema above it)" } else { "" }
+            )
+        } else if let (true, Some(Cut::Drift(k))) = (have_both, floor_at) {
+            format!(
+                "the swing turned into a drift after {k} extrema of x (a half-swing below {DRIFT_FLOOR} of the one before it): later turning points are a ripple on the drift, not counted{}",
+                if f_sim.is_nan() || zeta_sim.is_nan() { "; f_sim or zeta_sim is NaN (too few extrema before it)" } else { "" }
             )
         } else if have_both {
             // A NaN says why (MODEL.md, "Simulated"): too few turning points, e.g. a swing that

@@ -6,10 +6,12 @@
 //!   output);
 //! - [`metrics`]: the output columns from the tracked events;
 //! - [`batch`]: several transients at once in SIMD lanes;
+//! - [`audit`]: a run against its reference, in units of the MODEL.md bounds;
 //! - [`resonance`]: margins of the hold frequencies to structural bands;
 //! - here: [`simulate_with`] (one run, optionally sampled) and [`simulate_group`] (many runs, the
 //!   single/batched dispatch written once).
 
+pub mod audit;
 pub mod batch;
 pub mod metrics;
 pub mod output;
@@ -148,7 +150,7 @@ fn sample_step(k: &mut u64, dt: f64, t1: f64, mut dense: impl FnMut(f64) -> [f64
 }
 
 fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Workspace, sampler: Option<Sampler<'_>>) -> TransientResult {
-    let opts = settings.options();
+    let opts = settings.options_for(cyl);
     let y0 = cyl.initial_state();
     let (bp, nbp) = cyl.breakpoints();
     ws.extrema.clear();

@@ -68,11 +68,29 @@ impl Default for SolverSettings {
     /// [`crate::model::MAX_OMEGA_H_TAYLOR`]) is 10–100× more accurate than DOP853 on every
     /// metric with a quarter of the steps (examples/taylor_study.rs).
     fn default() -> Self {
-        SolverSettings { method: MethodKind::Taylor, rtol: 2e-8, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
+        SolverSettings { method: MethodKind::Taylor, rtol: DEFAULT_RTOL, atol_x: 2e-9, atol_v: 2e-10, atol_p: 2e-2, max_steps: 1_000_000 }
     }
 }
 
+/// The factor on the tolerances of a case with end stops ([`SolverSettings::options_for`]).
+pub const STOP_TOL_SCALE: f64 = 0.02;
+
+/// The default relative tolerance.
+pub const DEFAULT_RTOL: f64 = 2e-8;
+
 impl SolverSettings {
+    /// The default settings at relative tolerance `rtol`, with the absolute tolerances scaled
+    /// with it (docs/MODEL.md, Solver: the tolerance rule): atol = default atol × rtol / 2e-8,
+    /// that is rtol × (0.1 m, 0.01 m/s, 1e6 Pa). This is what a spec or the flags get when they
+    /// set `rtol` and leave an `atol_*` unset, so that tightening rtol alone converges (with
+    /// the absolute tolerances held at their defaults the error stalls once rtol·|y| falls
+    /// below them). At rtol = 2e-8 the factor is exactly 1: the defaults, bit for bit.
+    pub fn at_rtol(rtol: f64) -> Self {
+        let d = SolverSettings::default();
+        let k = rtol / DEFAULT_RTOL;
+        SolverSettings { rtol, atol_x: d.atol_x * k, atol_v: d.atol_v * k, atol_p: d.atol_p * k, ..d }
+    }
+
     /// The same method at tight tolerances (a reference solution). The reference of the Taylor
     /// method is DOP853's, so that the accuracy tests compare two different methods.
     pub fn reference(method: MethodKind) -> Self {
@@ -83,6 +101,25 @@ impl SolverSettings {
     /// These settings as integrator [`Options`]: tolerances on (x, v, p_L, p_U), no step-size cap.
     pub fn options(&self) -> Options<N_STATE> {
         Options { rtol: self.rtol, atol: [self.atol_x, self.atol_v, self.atol_p, self.atol_p], max_steps: self.max_steps, h_max: f64::INFINITY }
+    }
+
+    /// The Runge–Kutta methods' [`Options`] for case `cyl`: these settings, except that with end
+    /// stops on the tolerances are scaled by [`STOP_TOL_SCALE`] (never below rtol 1e-12, nor
+    /// below rtol itself when that is tighter): every contact and release is a switch of the
+    /// force law located as a state event, and the error left at each of hundreds of contacts
+    /// adds up in the frequency (docs/MODEL.md, Solver: the tolerance rule; f_sim 10-34× its
+    /// bound at rtol 2e-8 on cases that bounce on a stop every cycle, within it at 4e-10).
+    pub fn options_for(&self, cyl: &crate::model::Cylinder) -> Options<N_STATE> {
+        let mut o = self.options();
+        if cyl.coeffs.terms.stops {
+            let rtol = (self.rtol * STOP_TOL_SCALE).max(self.rtol.min(1e-12));
+            let k = rtol / self.rtol;
+            o.rtol = rtol;
+            for a in &mut o.atol {
+                *a *= k;
+            }
+        }
+        o
     }
 
     /// Check that the tolerances and the max-steps guard are usable.

@@ -1168,6 +1168,20 @@ impl<'t> Parser<'t> {
                 }
             }
         }
+        // The tolerance rule: an atol left unset follows rtol (`SolverSettings::at_rtol`).
+        if lines.iter().any(|(k, _)| *k == "rtol") {
+            let scaled = SolverSettings::at_rtol(s.rtol);
+            let set = |k: &str| lines.iter().any(|(l, _)| *l == k);
+            if !set("atol_x") {
+                s.atol_x = scaled.atol_x;
+            }
+            if !set("atol_v") {
+                s.atol_v = scaled.atol_v;
+            }
+            if !set("atol_p") {
+                s.atol_p = scaled.atol_p;
+            }
+        }
         s.validate().map_err(|e| {
             let key = match e.key.as_str() {
                 "atol[0]" => "atol_x",

@@ -1,0 +1,153 @@
+//! The accuracy audit of one run (docs/MODEL.md, "The accuracy audit"): the run again at
+//! reference settings, and each default output's error in units of its MODEL.md bound.
+//!
+//! The reference is DOP853 at rtol 1e-12 with the absolute tolerances scaled with it
+//! ([`SolverSettings::at_rtol`]), whatever the run's method (so that a Taylor run is checked
+//! by a different method), and it is itself checked: a second level at rtol 1e-13 must agree
+//! with it within [`REFERENCE_AGREEMENT`] of every bound, else the check says the reference
+//! did not converge (and counts as a miss: nothing is vouched for).
+//!
+//! ```
+//! use hydrosweep::model::{Direction, OilCatalog, Params};
+//! use hydrosweep::simulate::{audit, SolverSettings};
+//! let cyl = Params::new(5.0, Direction::Hoist).resolve(&OilCatalog::default()).unwrap();
+//! let a = audit::audit(&cyl, &SolverSettings::default());
+//! assert!(a.converged && a.worst() <= 1.0, "{:?}", a.checks);
+//! ```
+
+use super::{simulate_with, MethodKind, RunOutput, SolverSettings, Workspace};
+use crate::model::Cylinder;
+
+/// The reference's relative tolerance.
+pub const REFERENCE_RTOL: f64 = 1e-12;
+/// The second, tighter level that checks the reference.
+pub const CHECK_RTOL: f64 = 1e-13;
+/// The reference is converged when the second level agrees with it within this fraction of
+/// every bound.
+pub const REFERENCE_AGREEMENT: f64 = 0.1;
+
+/// The outputs the audit checks, with their MODEL.md bounds (see [`check`] for the scales).
+pub const OUTPUTS: [(&str, f64); 9] = [
+    ("f_sim", 1e-6),
+    ("zeta_sim", 1e-2),
+    ("x_amplitude", 1e-4),
+    ("x_center", 1e-4),
+    ("v_max", 1e-4),
+    ("p_lower_max", 1e-4),
+    ("p_lower_min", 1e-4),
+    ("p_upper_max", 1e-4),
+    ("p_upper_min", 1e-4),
+];
+
+/// The reference settings: DOP853 at rtol [`REFERENCE_RTOL`], atol scaled with it, the
+/// max-steps guard raised to 5e7.
+pub fn reference_settings() -> SolverSettings {
+    at(REFERENCE_RTOL)
+}
+
+fn at(rtol: f64) -> SolverSettings {
+    SolverSettings { method: MethodKind::Dop853, max_steps: 50_000_000, ..SolverSettings::at_rtol(rtol) }
+}
+
+/// One output of one run against its reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    /// The output column.
+    pub output: &'static str,
+    /// The run's value.
+    pub value: f64,
+    /// The reference's value.
+    pub reference: f64,
+    /// The error, in the output's scale (relative; x_center relative to the reference's
+    /// x_amplitude; a pressure extreme relative to that chamber's largest |p|): 0 when both are
+    /// NaN (both say "not measurable"), infinite when one is.
+    pub error: f64,
+    /// The MODEL.md bound on `error`.
+    pub bound: f64,
+    /// error / bound: at most 1 meets the bound.
+    pub ratio: f64,
+}
+
+/// The audit of one run.
+#[derive(Debug, Clone)]
+pub struct Audit {
+    /// The run at its own settings.
+    pub run: RunOutput,
+    /// The run at [`reference_settings`].
+    pub reference: RunOutput,
+    /// Each output of [`OUTPUTS`].
+    pub checks: Vec<Check>,
+    /// The second level ([`CHECK_RTOL`]) agreed with the reference within
+    /// [`REFERENCE_AGREEMENT`] of every bound.
+    pub converged: bool,
+}
+
+impl Audit {
+    /// The largest ratio; infinite when the reference did not converge.
+    pub fn worst(&self) -> f64 {
+        if !self.converged {
+            return f64::INFINITY;
+        }
+        self.checks.iter().map(|c| c.ratio).fold(0.0, f64::max)
+    }
+}
+
+/// The value of output `name` of `o`.
+pub fn value(o: &RunOutput, name: &str) -> f64 {
+    match name {
+        "f_sim" => o.f_sim,
+        "zeta_sim" => o.zeta_sim,
+        "x_amplitude" => o.x_amplitude,
+        "x_center" => o.x_center,
+        "v_max" => o.v_max,
+        "p_lower_max" => o.p_lower_max,
+        "p_lower_min" => o.p_lower_min,
+        "p_upper_max" => o.p_upper_max,
+        "p_upper_min" => o.p_upper_min,
+        _ => f64::NAN,
+    }
+}
+
+/// Every output of [`OUTPUTS`] of run `a` against reference `r` (MODEL.md, the bounds).
+pub fn check(a: &RunOutput, r: &RunOutput) -> Vec<Check> {
+    let lower = r.p_lower_max.abs().max(r.p_lower_min.abs());
+    let upper = r.p_upper_max.abs().max(r.p_upper_min.abs());
+    OUTPUTS
+        .iter()
+        .map(|&(output, bound)| {
+            let (value, reference) = (value(a, output), value(r, output));
+            let scale = match output {
+                "x_center" => r.x_amplitude.abs(),
+                "p_lower_max" | "p_lower_min" => lower,
+                "p_upper_max" | "p_upper_min" => upper,
+                _ => reference.abs(),
+            };
+            let error = if value.is_nan() && reference.is_nan() {
+                0.0
+            } else if value == reference {
+                0.0
+            } else {
+                let e = (value - reference).abs() / scale;
+                if e.is_nan() { f64::INFINITY } else { e }
+            };
+            Check { output, value, reference, error, bound, ratio: error / bound }
+        })
+        .collect()
+}
+
+/// Run `cyl` at `settings` and at the reference (checked by the second level), and compare.
+pub fn audit(cyl: &Cylinder, settings: &SolverSettings) -> Audit {
+    let mut ws = Workspace::default();
+    let run = simulate_with(cyl, settings, &mut ws, None);
+    audit_of(cyl, run, &mut ws)
+}
+
+/// [`audit`] of a run already made (`run`, at the dataset's settings).
+pub fn audit_of(cyl: &Cylinder, run: RunOutput, ws: &mut Workspace) -> Audit {
+    let reference = simulate_with(cyl, &reference_settings(), ws, None);
+    let second = simulate_with(cyl, &at(CHECK_RTOL), ws, None);
+    let converged = reference.status == super::Status::Ok
+        && check(&second, &reference).iter().all(|c| c.ratio <= REFERENCE_AGREEMENT);
+    let checks = check(&run, &reference);
+    Audit { run, reference, checks, converged }
+}

@@ -361,6 +361,15 @@ pub fn status(args: &StatusArgs) -> Result<(StatusReport, String), Error> {
             report.stale_tmp.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
         );
     }
+    match report.audit {
+        Some((runs, worst)) => {
+            let verdict = if worst <= 1.0 { "every output within its MODEL.md bound" } else { "a run misses its bound: not vouched for (exit 4)" };
+            let _ = writeln!(text, "accuracy audit: {runs} runs re-run at reference settings, worst ratio to bound {worst:.3}: {verdict}");
+        }
+        None => {
+            let _ = writeln!(text, "accuracy audit: none (off, or not yet written: the dataset is incomplete)");
+        }
+    }
     if s.damaged.is_empty() {
         let _ = writeln!(text, "parts: every part present matches its checksum record ({})", if args.verify { "sha256 of every byte, size, rows, run_ids, plan" } else { "size, rows, run_ids, plan; --verify also hashes every byte" });
     } else {

@@ -81,16 +81,29 @@ pub enum Error {
         /// How many.
         missing: u64,
     },
+
+    /// `run`, `status`: the dataset is complete, but its accuracy audit found a run whose
+    /// output misses its MODEL.md bound (or whose reference did not converge): exit 4.
+    #[error("the dataset is complete, but its accuracy is not vouched for: the audit ({runs} runs, {path}) has a worst ratio to bound of {worst:.3} (> 1); see docs/MODEL.md, \"The accuracy audit\", and tighten [solver] rtol")]
+    AuditMissed {
+        /// Runs audited.
+        runs: usize,
+        /// The worst ratio.
+        worst: f64,
+        /// The audit file(s).
+        path: std::path::PathBuf,
+    },
 }
 
 impl Error {
     /// 2 for bad input (parameters, flags, specs), 1 for failures of the machine (I/O), 3 for
-    /// an incomplete dataset.
+    /// an incomplete dataset, 4 for a complete dataset whose accuracy audit missed a bound.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Param(_) | Error::Solver(_) | Error::Flag { .. } | Error::Spec(_) => 2,
             Error::Io { .. } | Error::Dataset(_) => 1,
             Error::Incomplete { .. } => 3,
+            Error::AuditMissed { .. } => 4,
             Error::Interrupted { .. } => 130,
             Error::Analyze(e) => e.exit_code(),
             Error::Envelope(e) => e.exit_code(),

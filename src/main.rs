@@ -18,9 +18,19 @@ fn main() -> ExitCode {
         Command::Case(args) => commands::case(args).map(|text| print!("{text}")),
         Command::Bench(args) => commands::bench(args, std::io::stdout()),
         Command::Plan(args) => commands::plan(args).map(|text| print!("{text}")),
-        Command::Run(args) => commands::run(args).map(|summary| {
+        Command::Run(args) => commands::run(args).and_then(|summary| {
             if !args.quiet {
                 eprintln!("{summary}");
+            }
+            match &summary.audit {
+                // Complete, but not vouched for: the misses were printed above (or are here).
+                Some(a) if !a.passed() => {
+                    if args.quiet {
+                        eprintln!("{a}");
+                    }
+                    Err(hydrosweep::error::Error::AuditMissed { runs: a.runs, worst: a.worst, path: a.path.clone() })
+                }
+                _ => Ok(()),
             }
         }),
         Command::Status(args) => commands::status(args).and_then(|(report, text)| {

@@ -14,6 +14,7 @@
 //! Results do not depend on the thread count: every run is computed independently and chunks
 //! are collected in order.
 
+pub mod audit;
 pub mod case;
 mod compute;
 pub mod estimate;
@@ -66,6 +67,8 @@ pub(crate) struct Job<'a> {
     pub case: &'a (dyn Fn(u64) -> Result<Cylinder, ParamError> + Sync),
     /// Solver settings of every run.
     pub settings: SolverSettings,
+    /// `[solver] audit` (`None`: [`audit::default_count`]).
+    pub audit: Option<u64>,
     /// Sampling step of the time series, if the spec asks for one.
     pub sample_dt: Option<f64>,
     /// The spec text, stored in the manifest and in every part file's metadata.
@@ -181,6 +184,9 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     if stopped && !complete {
         return Err(Error::Interrupted { runs_saved: saved, parts: written, out: opts.out.clone(), spec: job.spec_file.clone() });
     }
+    // The accuracy audit of this shard's share of the sample, once its parts are all written
+    // (a stop asked for now leaves it for the next --resume).
+    let audit = if complete && !stopped { audit::run(job, opts, chunk, &pool)? } else { None };
     Ok(Summary {
         runs_planned: work.planned,
         runs_done: computed.done_runs,
@@ -194,6 +200,7 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
         moved_aside: open.moved_aside,
         timeseries: job.sample_dt.is_some(),
         stop_after_complete: stopped,
+        audit,
     })
 }
 

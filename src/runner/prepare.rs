@@ -237,7 +237,7 @@ fn join(opts: &RunOptions, m: &Manifest) -> Result<(), Error> {
 
 /// Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
 fn ours(name: &str) -> bool {
-    matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED)
+    matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED) || super::audit::is_audit_file(name)
 }
 
 /// Whether `out` has entries, and whether any of them is not a dataset's.
@@ -267,6 +267,17 @@ fn discard(out: &std::path::Path) -> Result<Vec<String>, Error> {
     let prev = out.join(extend::PREVIOUS);
     if prev.is_dir() {
         crate::dataset::layout::check_own_dirs(&prev)?;
+    }
+    // The audit files (and their records) are hydrosweep's: the audit of the old dataset goes.
+    for name in std::fs::read_dir(out).map_err(|e| Error::io(out, e))?.flatten().map(|e| e.file_name().to_string_lossy().to_string()) {
+        let path = out.join(&name);
+        if super::audit::is_audit_file(&name) && std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_file()) {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+            let rec = super::audit::record_path(&path);
+            if std::fs::symlink_metadata(&rec).is_ok_and(|m| m.file_type().is_file()) {
+                std::fs::remove_file(&rec).map_err(|e| Error::io(&rec, e))?;
+            }
+        }
     }
     discard_in(out, out, "", &mut moved)?;
     if prev.is_dir() {

@@ -47,6 +47,8 @@ pub struct StatusReport {
     pub extension_in_progress: bool,
     /// Temporary directories of dead processes on this host (`run --resume` removes them).
     pub stale_tmp: Vec<PathBuf>,
+    /// The accuracy audit's runs and worst ratio to bound (`None`: no audit file).
+    pub audit: Option<(usize, f64)>,
 }
 
 impl StatusReport {
@@ -69,6 +71,8 @@ impl StatusReport {
             Err(DatasetError::format(dir, format!("{} damaged part(s): {}", damaged.len(), damaged.join("; "))).into())
         } else if self.missing() > 0 {
             Err(Error::Incomplete { missing: self.missing() })
+        } else if let Some((runs, worst)) = self.audit.filter(|a| !(a.1 <= 1.0)) {
+            Err(Error::AuditMissed { runs, worst, path: dir.to_path_buf() })
         } else {
             Ok(())
         }
@@ -91,7 +95,8 @@ pub fn status_report(dir: &Path, verify: bool) -> Result<StatusReport, Error> {
         return Err(Error::flag("DIR", format!("{} is empty: it holds no dataset (give the --out of `hydrosweep run`)", dir.display())));
     }
     let status = status_verified(dir, verify)?;
-    Ok(StatusReport { status, extension_in_progress: super::extend::in_progress(dir), stale_tmp: crate::dataset::layout::stale_tmp_dirs(dir) })
+    let audit = super::audit::read_worst(dir)?;
+    Ok(StatusReport { status, extension_in_progress: super::extend::in_progress(dir), stale_tmp: crate::dataset::layout::stale_tmp_dirs(dir), audit })
 }
 
 /// Compare a dataset directory with the plan in its manifest (see [`status_verified`]).

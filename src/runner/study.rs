@@ -194,6 +194,7 @@ impl Study {
             ids: &ids,
             case: &case,
             settings: *plan.solver(),
+            audit: spec.audit,
             sample_dt: (plan.output().timeseries && !test_function).then_some(plan.output().sample_dt),
             spec_toml: spec.text.clone(),
             spec_sha256: spec.sha256.clone(),

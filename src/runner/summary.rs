@@ -33,6 +33,8 @@ pub struct Summary {
     /// A stop (Ctrl-C, SIGTERM) was asked for when every part of this shard was already
     /// written: the run is complete all the same (exit 0), and says so.
     pub stop_after_complete: bool,
+    /// The accuracy audit written at the end (`None`: off, or not run because of a stop).
+    pub audit: Option<super::audit::AuditSummary>,
 }
 
 impl Summary {
@@ -65,6 +67,9 @@ impl std::fmt::Display for Summary {
             plural(self.chunks_written as u64, "file", "files"),
             if self.timeseries { " in each" } else { "" }
         )?;
+        if let Some(a) = &self.audit {
+            write!(f, "\n{a}")?;
+        }
         if self.stop_after_complete {
             write!(f, "\na stop was asked for, but every part of this {} was already written: it is complete", if self.sharded { "shard" } else { "dataset" })?;
         }

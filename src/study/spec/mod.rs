@@ -237,6 +237,10 @@ pub struct Spec {
     pub oils: OilCatalog,
     /// `[solver]` applied over [`SolverSettings::default()`].
     pub solver: SolverSettings,
+    /// `[solver] audit`: how many runs the dataset audits (docs/MODEL.md, "The accuracy
+    /// audit"); `None` for the default ([`crate::runner::audit::default_count`]), 0 for none.
+    /// Not part of the plan (like the criteria): it changes no run.
+    pub audit: Option<u64>,
     /// `[output]`, over [`OutputSettings::default()`].
     pub output: OutputSettings,
     /// The raw TOML text.

@@ -34,7 +34,7 @@ const MODELS: &[&str] = &["cylinder", "ishigami", "sobol_g"];
 const METHODS: &[&str] = &["sobol", "morris", "local", "pce"];
 const DISTRIBUTIONS: &[&str] = &["uniform", "loguniform", "normal", "triangular", "choice"];
 const OIL_KEYS: &[&str] = &["density", "viscosity_cst", "bulk_modulus"];
-const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "max_steps"];
+const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol_x", "atol_v", "atol_p", "max_steps", "audit"];
 const OUTPUT_KEYS: &[&str] = &["timeseries", "sample_dt", "chunk_runs"];
 const GENERATORS: &[&str] = &["linspace", "logspace", "range"];
 
@@ -181,9 +181,9 @@ impl<'t> Parser<'t> {
         let name = self.name(top.name)?;
         // Oils first: base and grids may name them wherever they are in the file.
         let (catalog, custom_oils, oil_lines) = self.oils(top.oils)?;
-        let solver = match top.solver {
+        let (solver, audit) = match top.solver {
             Some((t, at)) => self.solver(t, at)?,
-            None => SolverSettings::default(),
+            None => (SolverSettings::default(), None),
         };
         let output = match top.output {
             Some(t) => self.output(t)?,
@@ -207,6 +207,7 @@ impl<'t> Parser<'t> {
             custom_oils,
             oils: catalog,
             solver,
+            audit,
             output,
             text: self.text.to_string(),
             sha256,
@@ -1132,8 +1133,9 @@ impl<'t> Parser<'t> {
         Factor::new(key.to_string(), d).map_err(|e| self.err_at(at, path.to_string(), e.to_string()))
     }
 
-    fn solver(&self, t: &DeTable<'_>, header: usize) -> Result<SolverSettings, SpecError> {
+    fn solver(&self, t: &DeTable<'_>, header: usize) -> Result<(SolverSettings, Option<u64>), SpecError> {
         let mut s = SolverSettings::default();
+        let mut audit = None;
         let mut lines: Vec<(&'static str, usize)> = Vec::new();
         for (k, v) in t.iter() {
             let key: &str = k.get_ref();
@@ -1149,6 +1151,13 @@ impl<'t> Parser<'t> {
                         let hint = suggest(&m, MethodKind::ALL.iter().copied()).map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default();
                         self.err_at(v.span().start, path.clone(), format!("unknown method {m:?}{hint}; allowed: {}", MethodKind::ALL.join(", ")))
                     })?;
+                }
+                "audit" => {
+                    let x = self.finite(&path, v)?;
+                    if !(x >= 0.0 && x.fract() == 0.0 && x <= 1e6) {
+                        return Err(self.err_at(v.span().start, path, format!("{x} is outside the allowed range: an integer in [0, 1000000] (0 turns the audit off)")));
+                    }
+                    audit = Some(x as u64);
                 }
                 "max_steps" => {
                     let x = self.finite(&path, v)?;
@@ -1193,7 +1202,7 @@ impl<'t> Parser<'t> {
             let at = lines.iter().find(|(k, _)| *k == key).map(|&(_, at)| at).unwrap_or(header);
             self.err_at(at, format!("solver.{key}"), format!("{} is outside the allowed range {}", e.value, e.allowed))
         })?;
-        Ok(s)
+        Ok((s, audit))
     }
 
     fn output(&self, t: &DeTable<'_>) -> Result<OutputSettings, SpecError> {

@@ -163,6 +163,9 @@ fn metrics(o: &hydrosweep::RunOutput) -> [(&'static str, f64, f64); 8] {
 /// (the largest is zeta_sim's everywhere but the realistic case). With end stops the
 /// reference is the weak side: DOP853's own zeta_sim moves by 7e-4 between rtol 1e-10 and
 /// 1e-12 (CLI), while the series converges to 6e-9 ([`end_stop_contact_converges_under_the_taylor_series`]).
+/// Since DOP853's step is capped by the contact's time scale (issue 29) its zeta_sim at rtol
+/// 1e-10 sits 7.5e-5 from the series' (default and tight alike, which agree with each other),
+/// against 1.4e-5 before: the bound of the stops case is 3x that, 0.023 of the zeta_sim bound.
 #[test]
 fn taylor_series_with_extension_terms_agrees_with_dop853() {
     use hydrosweep::simulate::{simulate_taylor_all_terms, simulate_with, MethodKind, SolverSettings, Workspace};
@@ -172,7 +175,7 @@ fn taylor_series_with_extension_terms_agrees_with_dop853() {
         ("leakage", case(2.0, Direction::Hoist, &[("leak_internal", "1e-12"), ("leak_external_lower", "2e-13"), ("leak_external_upper", "1e-13")]), 3e-7, 3.3e-10),
         ("vent", case(5.0, Direction::Lower, &[("hold", "rod_vented"), ("vent_conductance", "1e-11")]), 3e-9, 1.7e-10),
         ("friction", case(5.0, Direction::Hoist, &[("friction_coulomb", "5000"), ("friction_pressure", "1e-4"), ("friction_breakaway_ratio", "1.3"), ("friction_v_breakaway", "0.003")]), 1.3e-7, 1e-9),
-        ("stops", case(1.0005, Direction::Lower, &[("speed", "0.2"), ("stop_stiffness", "5e9"), ("stop_damping", "1e6")]), 4.2e-5, 4.2e-5),
+        ("stops", case(1.0005, Direction::Lower, &[("speed", "0.2"), ("stop_stiffness", "5e9"), ("stop_damping", "1e6")]), 2.3e-4, 2.3e-4),
         ("realistic", case(8.0, Direction::Lower, &[("air_fraction", "0.005"), ("friction_coulomb", "5000"), ("friction_breakaway_ratio", "1.3"), ("friction_v_breakaway", "0.003"), ("leak_internal", "3e-13"), ("stop_stiffness", "5e9"), ("stop_damping", "1e6")]), 6e-7, 2.6e-9),
     ];
     let reference = SolverSettings::reference(MethodKind::Dop853);

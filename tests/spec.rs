@@ -628,7 +628,8 @@ fn solver_and_output_sections() {
     assert_eq!(p.solver().rtol, 1e-6);
     assert_eq!(p.solver().atol_p, 1.0);
     assert_eq!(p.solver().max_steps, 100_000);
-    assert_eq!(p.solver().atol_x, hydrosweep::SolverSettings::default().atol_x);
+    // atol_x unset: the tolerance rule scales it with rtol (issue 29); atol_p set stays.
+    assert_eq!(p.solver().atol_x, hydrosweep::SolverSettings::at_rtol(1e-6).atol_x);
     assert!(p.output().timeseries);
     assert_eq!(p.output().sample_dt, 0.01);
 }

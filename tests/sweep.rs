@@ -290,8 +290,9 @@ fn bad_spec_writes_nothing_and_output_stays_under_out() {
     assert_eq!(names, ["bad.toml", "good.toml", "out"]);
     let mut inside: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
     inside.sort();
-    // The part index (checksum records) and the writers' lock files beside the manifest.
-    assert_eq!(inside, [".index", ".lock", ".tmp", "hydrosweep.json", "runs"]);
+    // The part index (checksum records), the writers' lock files and the accuracy audit beside
+    // the manifest.
+    assert_eq!(inside, [".index", ".lock", ".tmp", "audit.parquet", "hydrosweep.json", "runs"]);
     // The process's private temporary directory is gone once it finished.
     assert_eq!(std::fs::read_dir(out.join(".tmp")).unwrap().count(), 0);
 }

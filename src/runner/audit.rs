@@ -102,12 +102,13 @@ pub(super) fn run(job: &Job<'_>, opts: &RunOptions, chunk: usize, pool: &rayon::
         .filter(|&r| opts.shard.owns((r / chunk as u64) as usize))
         .filter_map(|r| (job.ids)(r, 1).first().copied())
         .collect();
+    // A run that failed is a row with status = failed, which says so itself: not audited.
     let audits: Vec<(u64, Option<Audit>)> = pool.install(|| {
         mine.par_iter()
             .map_init(Workspace::default, |ws, &id| {
-                let a = (job.case)(id).ok().map(|cyl| {
+                let a = (job.case)(id).ok().and_then(|cyl| {
                     let run = crate::simulate::simulate_with(&cyl, &job.settings, ws, None);
-                    check::audit_of(&cyl, run, ws)
+                    (run.status == crate::simulate::Status::Ok).then(|| check::audit_of(&cyl, run, ws))
                 });
                 (id, a)
             })
@@ -132,7 +133,20 @@ pub(super) fn run(job: &Job<'_>, opts: &RunOptions, chunk: usize, pool: &rayon::
             }
         }
     }
-    Ok(Some(AuditSummary { runs: audits.len(), worst, per_output, misses, path }))
+    let runs = audits.iter().filter(|(_, a)| a.is_some()).count();
+    Ok(Some(AuditSummary { runs, worst, per_output, misses, path }))
+}
+
+/// Remove the audit of `shard` from `out` (and its record): a run that writes into the dataset
+/// makes it stale, and the run writes it again once its shard is complete.
+pub(super) fn remove(out: &Path, shard: Shard) -> Result<(), Error> {
+    let path = out.join(file_name(shard));
+    for p in [record_path(&path), path] {
+        if std::fs::symlink_metadata(&p).is_ok_and(|m| m.file_type().is_file()) {
+            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// `DIR/audit*.parquet`: one row per audited run and output; then its checksum record.

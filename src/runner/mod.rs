@@ -271,6 +271,7 @@ fn open_dataset(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, chunk: us
     // One writer per dataset (the shards of one split side by side): held until the end.
     let lock = lock::acquire(&opts.out, opts.shard)?;
     let (tmp, mut moved_aside) = prepare::prepare_dir(job, opts, manifest, &lock)?;
+    audit::remove(&opts.out, opts.shard)?;
     moved_aside.extend(prepare::repair(&opts.out, manifest, job.ids, chunk, opts.shard)?);
     Ok(OpenDataset { _lock: lock, tmp, moved_aside })
 }

@@ -3,7 +3,8 @@
 //!
 //! The reference is DOP853 at rtol 1e-12 with the absolute tolerances scaled with it
 //! ([`SolverSettings::at_rtol`]), whatever the run's method (so that a Taylor run is checked
-//! by a different method), and it is itself checked: a second level at rtol 1e-13 must agree
+//! by a different method; with end stops, the Taylor series of the one right-hand side,
+//! [`reference_method`]), and it is itself checked: a second level at rtol 1e-13 must agree
 //! with it within [`REFERENCE_AGREEMENT`] of every bound, else the check says the reference
 //! did not converge (and counts as a miss: nothing is vouched for).
 //!
@@ -142,10 +143,25 @@ pub fn audit(cyl: &Cylinder, settings: &SolverSettings) -> Audit {
     audit_of(cyl, run, &mut ws)
 }
 
+/// The reference method of case `cyl`: DOP853, except with end stops on, where DOP853 underflows
+/// its step on a contact at rtol 1e-12 (issue 19) and the Taylor series of the one right-hand
+/// side (`simulate_taylor_all_terms`), whose steps end at every contact and release, converges.
+pub fn reference_method(cyl: &Cylinder) -> &'static str {
+    if cyl.terms().stops { "taylor-jet" } else { "dop853" }
+}
+
+fn reference_run(cyl: &Cylinder, rtol: f64, ws: &mut Workspace) -> RunOutput {
+    if cyl.terms().stops {
+        super::simulate_taylor_all_terms(cyl, &at(rtol), ws, None)
+    } else {
+        simulate_with(cyl, &at(rtol), ws, None)
+    }
+}
+
 /// [`audit`] of a run already made (`run`, at the dataset's settings).
 pub fn audit_of(cyl: &Cylinder, run: RunOutput, ws: &mut Workspace) -> Audit {
-    let reference = simulate_with(cyl, &reference_settings(), ws, None);
-    let second = simulate_with(cyl, &at(CHECK_RTOL), ws, None);
+    let reference = reference_run(cyl, REFERENCE_RTOL, ws);
+    let second = reference_run(cyl, CHECK_RTOL, ws);
     let converged = reference.status == super::Status::Ok
         && check(&second, &reference).iter().all(|c| c.ratio <= REFERENCE_AGREEMENT);
     let checks = check(&run, &reference);

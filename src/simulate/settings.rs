@@ -75,6 +75,11 @@ impl Default for SolverSettings {
 /// The factor on the tolerances of a case with end stops ([`SolverSettings::options_for`]).
 pub const STOP_TOL_SCALE: f64 = 0.02;
 
+/// The tightest rtol [`STOP_TOL_SCALE`] scales down to: DOP853 at rtol 1e-12 underflows its
+/// step on an end-stop contact (issue 19), so the scaling stops at 1e-10; a tighter rtol asked
+/// for is kept as it is.
+pub const STOP_RTOL_FLOOR: f64 = 1e-10;
+
 /// The default relative tolerance.
 pub const DEFAULT_RTOL: f64 = 2e-8;
 
@@ -104,15 +109,15 @@ impl SolverSettings {
     }
 
     /// The Runge–Kutta methods' [`Options`] for case `cyl`: these settings, except that with end
-    /// stops on the tolerances are scaled by [`STOP_TOL_SCALE`] (never below rtol 1e-12, nor
-    /// below rtol itself when that is tighter): every contact and release is a switch of the
+    /// stops on the tolerances are scaled by [`STOP_TOL_SCALE`] (never below rtol
+    /// [`STOP_RTOL_FLOOR`], nor below rtol itself when that is tighter): every contact and release is a switch of the
     /// force law located as a state event, and the error left at each of hundreds of contacts
     /// adds up in the frequency (docs/MODEL.md, Solver: the tolerance rule; f_sim 10-34× its
     /// bound at rtol 2e-8 on cases that bounce on a stop every cycle, within it at 4e-10).
     pub fn options_for(&self, cyl: &crate::model::Cylinder) -> Options<N_STATE> {
         let mut o = self.options();
         if cyl.coeffs.terms.stops {
-            let rtol = (self.rtol * STOP_TOL_SCALE).max(self.rtol.min(1e-12));
+            let rtol = (self.rtol * STOP_TOL_SCALE).max(self.rtol.min(STOP_RTOL_FLOOR));
             let k = rtol / self.rtol;
             o.rtol = rtol;
             for a in &mut o.atol {

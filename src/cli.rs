@@ -203,6 +203,10 @@ pub struct CaseArgs {
     /// Sampling step of the time series (s).
     #[arg(long, default_value_t = 0.001)]
     pub sample_dt: f64,
+    /// Also run the case at the accuracy audit's reference settings and print each output's
+    /// error in units of its docs/MODEL.md bound (exit 4 when one exceeds it).
+    #[arg(long)]
+    pub audit: bool,
     #[command(flatten)]
     pub solver: SolverArgs,
 }

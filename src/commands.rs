@@ -65,6 +65,9 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
     };
     let result = case::run_case(&opts)?;
     let record = &result.record;
+    // --audit: the run and its reference side by side (the run is the same one: a run's
+    // outputs depend on its inputs and settings alone).
+    let audit = args.audit.then(|| hydrosweep::simulate::audit::audit(&record.cylinder, &settings));
     // Resonance against the structure's bands, after the output columns.
     let mut extra: Vec<(&str, serde_json::Value, String)> = Vec::new();
     if let Some(r) = &result.resonance {
@@ -73,12 +76,25 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         extra.push(("resonance_band", r.band.clone().map(serde_json::Value::String).unwrap_or(serde_json::Value::Null), r.band.clone().unwrap_or_else(|| "-".into())));
         extra.push(("resonant", serde_json::Value::Bool(r.resonant), r.resonant.to_string()));
     }
-    Ok(if args.json && extra.is_empty() {
+    let text = if args.json && extra.is_empty() && audit.is_none() {
         record_json(record)
     } else if args.json {
         let mut v: serde_json::Value = serde_json::from_str(&record_json(record)).expect("our own JSON");
         for (k, j, _) in extra {
             v.as_object_mut().expect("an object").insert(k.to_string(), j);
+        }
+        if let Some(a) = &audit {
+            let num = |x: f64| serde_json::Number::from_f64(x).map(serde_json::Value::Number).unwrap_or(serde_json::Value::Null);
+            let checks: Vec<serde_json::Value> = a
+                .checks
+                .iter()
+                .map(|c| serde_json::json!({"output": c.output, "value": num(c.value), "reference": num(c.reference), "error": num(c.error), "bound": c.bound, "ratio": num(c.ratio)}))
+                .collect();
+            let r = hydrosweep::simulate::audit::reference_settings();
+            v.as_object_mut().expect("an object").insert(
+                "audit".into(),
+                serde_json::json!({"reference_method": hydrosweep::simulate::audit::reference_method(&record.cylinder), "reference_rtol": r.rtol, "check_rtol": hydrosweep::simulate::audit::CHECK_RTOL, "reference_converged": a.converged, "worst_ratio": num(a.worst()), "checks": checks}),
+            );
         }
         format!("{}\n", serde_json::to_string_pretty(&v).expect("JSON"))
     } else {
@@ -90,8 +106,29 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
         for (k, _, text) in extra {
             let _ = writeln!(t, "{k:<width$}  {text:>16}");
         }
+        if let Some(a) = &audit {
+            let r = hydrosweep::simulate::audit::reference_settings();
+            let _ = writeln!(
+                t,
+                "\naccuracy audit: reference {} at rtol {:e} (checked at {:e}: {})",
+                hydrosweep::simulate::audit::reference_method(&record.cylinder),
+                r.rtol,
+                hydrosweep::simulate::audit::CHECK_RTOL,
+                if a.converged { "converged" } else { "NOT converged: not vouched for" }
+            );
+            let _ = writeln!(t, "{:<12}  {:>22}  {:>22}  {:>10}  {:>6}  {:>10}", "output", "value", "reference", "error", "bound", "ratio");
+            for c in &a.checks {
+                let _ = writeln!(t, "{:<12}  {:>22}  {:>22}  {:>10.3e}  {:>6.0e}  {:>10.3e}{}", c.output, c.value, c.reference, c.error, c.bound, c.ratio, if c.ratio > 1.0 { "  over its bound" } else { "" });
+            }
+        }
         t
-    })
+    };
+    if let Some(a) = audit.filter(|a| !(a.worst() <= 1.0)) {
+        // The table first, then exit 4: the run is complete, its accuracy is not vouched for.
+        print!("{text}");
+        return Err(Error::AuditMissed { runs: 1, worst: a.worst(), path: std::path::PathBuf::from("(case --audit)") });
+    }
+    Ok(text)
 }
 
 /// The `--set KEY=VALUE` flags as (key, value) pairs, trimmed, in order.

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{bin, parts, rows, run, text, write_spec};
+use common::{bin, parts, rows, rows_of_file, run, text, write_spec};
 
 fn case(sets: &[&str], extra: &[&str]) -> std::process::Output {
     let mut args = vec!["case", "--H", "5", "--direction", "hoist", "--json"];
@@ -60,16 +60,45 @@ fn a_spec_with_an_implausible_value_names_its_line_unless_it_allows_them() {
     assert!(run(&["plan", spec.to_str().unwrap(), "--allow-implausible"]).status.success());
 }
 
+/// x(t) of a case's time series (columns run_id, t, x, ...), as (t, x) pairs.
+fn series_x(path: &std::path::Path) -> Vec<(f64, f64)> {
+    let f = |s: &str| f64::from_bits(u64::from_str_radix(s, 16).unwrap());
+    rows_of_file(path).iter().map(|r| (f(&r[1]), f(&r[2]))).collect()
+}
+
 #[test]
-fn no_extrema_is_not_zero_amplitude() {
-    // bar typed for Pa: E = 1.5e4 Pa makes the hold a slow creep with no turning point.
+fn a_swing_without_two_extrema_has_its_size_and_rest_position() {
+    // MODEL.md choice 3 (model version 11). Seal friction of 50 kN stops the piston dead after
+    // one overshoot: x_center is where it rests, x(t_end), and x_amplitude the overshoot past
+    // it, checked against the time series sampled at 0.1 ms.
+    let d = tempfile::tempdir().unwrap();
+    let ts = d.path().join("stuck.parquet");
+    let o = case(&["friction_coulomb=50000", "air_fraction=0.005"], &["--timeseries", ts.to_str().unwrap(), "--sample-dt", "1e-4"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let xs = series_x(&ts);
+    let x_end = xs.last().unwrap().1;
+    let x_max = xs.iter().filter(|(t, _)| *t >= 5.0).map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    let (amp, center) = (out["x_amplitude"].as_f64().unwrap(), out["x_center"].as_f64().unwrap());
+    assert!((center - x_end).abs() < 1e-9, "{out}: x(t_end) = {x_end}");
+    assert!(amp > 1e-4 && (amp - (x_max - x_end)).abs() < 1e-6 * amp.max(1e-3), "{out}: overshoot {} from the series", x_max - x_end);
+    assert!(out["f_sim"].is_null(), "{out}");
+    assert!(out["message"].as_str().unwrap().contains("(1 maxima, 0 minima of x)"), "{out}");
+    // 20 kN: no overshoot at all. Amplitude 0, at rest from the stop on.
+    let o = case(&["friction_coulomb=20000", "air_fraction=0.005"], &[]);
+    let out: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((out["x_amplitude"].as_f64(), out["t_settle"].as_f64()), (Some(0.0), Some(0.0)), "{out}");
+    assert!(out["x_center"].as_f64().is_some_and(f64::is_finite), "{out}");
+    // bar typed for Pa: E = 1.5e4 Pa makes the hold a slow creep (78 s period, 10 s record)
+    // still moving at t_end: no overshoot (x_amplitude 0), but no rest position either.
     let o = case(&["bulk_modulus=1.5e4"], &["--allow-implausible"]);
     assert!(o.status.success(), "{}", text(&o));
-    let out = String::from_utf8_lossy(&o.stdout);
-    for null in ["\"x_amplitude\": null", "\"x_center\": null", "\"position_error\": null", "\"f_sim\": null"] {
-        assert!(out.contains(null), "{null} in {out}");
+    let out: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(out["x_amplitude"].as_f64(), Some(0.0), "{out}");
+    for null in ["x_center", "position_error", "t_settle", "f_sim", "zeta_sim"] {
+        assert!(out[null].is_null(), "{null} in {out}");
     }
-    assert!(out.contains("no oscillation after the stop"), "{out}");
+    assert!(out["message"].as_str().unwrap().contains("still moving at t_end"), "{out}");
     // An ordinary case has both extrema and a finite amplitude, and no message.
     let o = case(&[], &[]);
     let out = String::from_utf8_lossy(&o.stdout);

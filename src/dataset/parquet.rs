@@ -53,7 +53,13 @@ use std::sync::Arc;
 /// extensions"), so whether a turning point is kept depends on the motion, not on the step
 /// sequence. Runs with friction can change
 /// their extrema; every other run is unchanged bit for bit.
-pub const MODEL_VERSION: &str = "10";
+/// "11" (issue 29): the drift floor of the counted extrema (a half-swing below 0.1 of the one
+/// before it ends them); with end stops the Runge–Kutta step is capped by the contact's time
+/// scale and the tolerances scaled by 0.02; a run with fewer than a maximum and a minimum after
+/// the stop has x_center = x(t_end), x_amplitude = its overshoot past it (0 without one) and,
+/// without any extremum, t_settle = 0, where all three were NaN. Every default dataset (paper
+/// model) and the realistic bench workload are unchanged bit for bit.
+pub const MODEL_VERSION: &str = "11";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, ty, nullable).with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))

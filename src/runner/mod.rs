@@ -151,6 +151,11 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     let mut carry = extension.map(extend::Carry::open).transpose()?;
     let runs_of = |k: usize| (job.ids)(k as u64 * chunk as u64, chunk as u64);
     let work = Work::new(job, opts, chunk, n_chunks, &runs_of, carry.as_ref())?;
+    // A run that will write into the dataset makes this shard's audit stale: it goes now and is
+    // written again once the shard is complete.
+    if work.todo_runs + work.kept_todo > 0 || !open.moved_aside.is_empty() {
+        audit::remove(&opts.out, opts.shard)?;
+    }
 
     // Rows this invocation writes: the runs it computes and those an extension carries over
     // (the writer counts both as saved).
@@ -271,7 +276,6 @@ fn open_dataset(job: &Job<'_>, opts: &RunOptions, manifest: &Manifest, chunk: us
     // One writer per dataset (the shards of one split side by side): held until the end.
     let lock = lock::acquire(&opts.out, opts.shard)?;
     let (tmp, mut moved_aside) = prepare::prepare_dir(job, opts, manifest, &lock)?;
-    audit::remove(&opts.out, opts.shard)?;
     moved_aside.extend(prepare::repair(&opts.out, manifest, job.ids, chunk, opts.shard)?);
     Ok(OpenDataset { _lock: lock, tmp, moved_aside })
 }

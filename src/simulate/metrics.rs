@@ -111,11 +111,25 @@ impl Tracker {
         let largest_max = maxima().map(|e| e.x).fold(f64::NEG_INFINITY, f64::max);
         let smallest_min = minima().map(|e| e.x).fold(f64::INFINITY, f64::min);
         let have_both = largest_max.is_finite() && smallest_min.is_finite();
-        // No maximum or no minimum after the stop: there is no oscillation to measure, and a
-        // number here would read as a result (an amplitude of 0, a centre at x(t_end)).
-        let x_amplitude = if have_both { 0.5 * (largest_max - smallest_min) } else { f64::NAN };
+        // Fewer than a maximum and a minimum after the stop (MODEL.md, choice 3; issue 29): the
+        // swing that happened still has a size. A piston at rest at t_end (|v| below the creep
+        // filter's speed: seal friction stopped it dead after one overshoot, or it never
+        // reversed) has x_center = x(t_end), its rest position, and x_amplitude = the overshoot
+        // past it, |x_1 − x(t_end)| (0 without one). One still moving at t_end has no rest
+        // position in the record: both stay NaN, except x_amplitude 0 when nothing overshot.
+        let at_rest = self.v_end.abs() < creep_speed(p);
+        let x_amplitude = if have_both {
+            0.5 * (largest_max - smallest_min)
+        } else if ext.is_empty() {
+            0.0
+        } else if at_rest {
+            ext.iter().map(|e| (e.x - self.x_end).abs()).fold(0.0, f64::max)
+        } else {
+            f64::NAN
+        };
         let x_center = match (maxima().next_back(), minima().next_back()) {
             (Some(a), Some(b)) => 0.5 * (a.x + b.x),
+            _ if at_rest => self.x_end,
             _ => f64::NAN,
         };
         let message = if stuck_max && have_both {
@@ -146,11 +160,20 @@ impl Tracker {
             }
             why.join("; ")
         } else {
-            format!(
-                "no oscillation after the stop ({} maxima, {} minima of x): x_amplitude, x_center, position_error and the frequencies are NaN",
-                n_max,
-                minima().count()
-            )
+            let what = if at_rest {
+                format!(
+                    "x_center is the rest position x(t_end), x_amplitude the overshoot past it ({}), the frequencies are NaN{}",
+                    if ext.is_empty() { "0: none" } else { "|x_1 - x(t_end)|" },
+                    if ext.is_empty() { "" } else { ", and t_settle (when the piston came into the band after its one overshoot is not an extremum)" }
+                )
+            } else {
+                format!(
+                    "the piston is still moving at t_end (v = {:.3e} m/s), so the record holds no rest position: x_center, position_error{} and the frequencies are NaN",
+                    self.v_end,
+                    if ext.is_empty() { " and t_settle are NaN, x_amplitude 0 (no overshoot)," } else { ", x_amplitude" }
+                )
+            };
+            format!("no oscillation after the stop ({} maxima, {} minima of x): {what}", n_max, minima().count())
         };
 
         // t_settle: band = 5 % of the first post-stop half-swing |x_e1 − x_center|; the first
@@ -165,6 +188,8 @@ impl Tracker {
                     Some(_) => f64::NAN,
                 }
             }
+            // No overshoot: at rest from the stop on (when it is at rest at t_end).
+            None if at_rest => 0.0,
             None => f64::NAN,
         };
 

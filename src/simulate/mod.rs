@@ -173,7 +173,13 @@ fn run_transient<M: Method<N_STATE>>(cyl: &Cylinder, settings: &SolverSettings, 
         }
     };
     let (end, stats) = result;
-    (end.map(|_| tracker), stats)
+    (
+        end.map(|y| {
+            (tracker.x_end, tracker.v_end) = (y[crate::model::X], y[crate::model::V]);
+            tracker
+        }),
+        stats,
+    )
 }
 
 /// [`run_transient`] with the Taylor-series method (extension terms: `Cylinder`'s jet series).
@@ -200,5 +206,11 @@ fn run_transient_taylor(cyl: &Cylinder, settings: &SolverSettings, ws: &mut Work
         }
     };
     let (end, stats) = result;
-    (end.map(|_| tracker), stats)
+    (
+        end.map(|y| {
+            (tracker.x_end, tracker.v_end) = (y[crate::model::X], y[crate::model::V]);
+            tracker
+        }),
+        stats,
+    )
 }

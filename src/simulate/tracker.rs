@@ -155,11 +155,16 @@ pub(crate) struct Tracker {
     pub(super) v_swing: f64,
     /// The extension terms of the case (read once here, not on every step).
     pub(super) terms: Terms,
+    /// x at the end of the record (set when the integration ends): the rest position of a run
+    /// with fewer than two counted extrema (MODEL.md, "Simulated").
+    pub(crate) x_end: f64,
+    /// v at the end of the record (set with `x_end`).
+    pub(crate) v_end: f64,
 }
 
 impl Tracker {
     pub(crate) fn new(t_move: f64, y0: &[f64; N_STATE], terms: Terms) -> Self {
-        let mut tr = Tracker { t_move, x_stop: f64::NAN, v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY), v_swing: 0.0, terms };
+        let mut tr = Tracker { t_move, x_stop: f64::NAN, v_abs_max: 0.0, pl: (f64::INFINITY, f64::NEG_INFINITY), pu: (f64::INFINITY, f64::NEG_INFINITY), v_swing: 0.0, terms, x_end: y0[X], v_end: y0[V] };
         tr.include(y0);
         tr
     }

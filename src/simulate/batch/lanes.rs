@@ -58,7 +58,8 @@ pub(super) fn taylor_lanes<const L: usize>(cyls: &[&Cylinder], settings: &Solver
     let mut series: LaneSeries<L> = [[Lanes::<L>::splat(0.0); N_STATE]; ORDER + 1];
     let blank = StepData { t0: 0.0, t1: 0.0, h: 0.0, y0: [0.0; N_STATE], y1: [0.0; N_STATE], f0: [0.0; N_STATE], f1: [0.0; N_STATE] };
     let mut data = [blank; L];
-    let mut ended: [Option<Result<(), IntegrateError>>; L] = std::array::from_fn(|_| None);
+    // A lane's end: (x, v) at t_end (the tracker's x_end, v_end), or the error.
+    let mut ended: [Option<Result<(f64, f64), IntegrateError>>; L] = std::array::from_fn(|_| None);
     loop {
         // When every lane is idle, the lanes take the next cases together: like mates (the
         // group's order, `mate_key`) that start together step alike, and meet their events in
@@ -181,12 +182,16 @@ pub(super) fn taylor_lanes<const L: usize>(cyls: &[&Cylinder], settings: &Solver
             if on[l] {
                 let slot = slots[l].as_mut().expect("a lane that stepped holds a run");
                 if let Some(end) = slot.run.commit(slot.cyl, &slot.bp[..slot.nbp], &opts, &data[l]) {
-                    ended[l] = Some(end.map(|_| ()));
+                    ended[l] = Some(end.map(|y| (y[crate::model::X], y[crate::model::V])));
                 }
             }
             if let Some(end) = ended[l].take() {
                 let slot = slots[l].take().expect("a lane that ends holds a run");
-                out[slot.case] = Some(conclude(slot.cyl, end.map(|_| slot.tracker), &ext[l], slot.run.stats));
+                let mut tracker = slot.tracker;
+                out[slot.case] = Some(conclude(slot.cyl, end.map(|(x, v)| {
+                    (tracker.x_end, tracker.v_end) = (x, v);
+                    tracker
+                }), &ext[l], slot.run.stats));
             }
         }
     }

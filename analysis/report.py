@@ -202,6 +202,24 @@ def least_margin_designs(study: Study, keys: list[str]) -> pl.DataFrame:
 
 # --- sections ---------------------------------------------------------------------------------
 
+def audit_summary(path: Path) -> str:
+    """The dataset's accuracy audit (docs/MODEL.md, "The accuracy audit"): runs re-run at
+    reference settings, the worst ratio of error to bound, per output; a warning over 1."""
+    files = sorted(path.glob("audit.parquet")) + sorted(path.glob("audit-shard-*-of-*.parquet"))
+    if not files:
+        return '<span class="tag bad">none</span> (off, written before model version 11, or not yet written)'
+    a = pl.concat([pl.read_parquet(f) for f in files])
+    # A reference that did not converge vouches for nothing: an infinite ratio.
+    a = a.with_columns(pl.when(pl.col("reference_converged")).then(pl.col("ratio")).otherwise(float("inf")).alias("r"))
+    worst = a["r"].max()
+    per = a.group_by("output", maintain_order=True).agg(pl.col("r").max())
+    detail = ", ".join(f"{o} {r:.2g}" for o, r in per.iter_rows())
+    n = a["run_id"].n_unique()
+    tag = ('<span class="tag ok">within every bound</span>' if worst <= 1.0
+           else '<span class="tag bad">a run misses its bound: not vouched for</span>')
+    return f"{n} runs re-run at reference settings, worst ratio to bound {worst:.3g} {tag} ({esc(detail)})"
+
+
 def provenance(study: Study) -> tuple[str, dict]:
     meta = study.meta
     spec = meta.get("hydrosweep.spec_toml", "")
@@ -235,6 +253,7 @@ def provenance(study: Study) -> tuple[str, dict]:
     ]
     if manifest.get("plan_sha256"):
         rows.insert(4, ["plan sha256", f"<code>{esc(manifest['plan_sha256'])}</code>"])
+    rows.append(["Accuracy audit", audit_summary(study.path)])
     sa = study.spec.get("sensitivity")
     if sa:
         rows.insert(2, ["design", esc(f"sensitivity: {sa.get('method', '?')}"

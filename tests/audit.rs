@@ -157,3 +157,19 @@ fn the_audit_sample_is_spread_over_the_plan_and_the_same_on_every_shard() {
     let n: usize = (0..2).map(|i| rows_of_file(&out.join(format!("audit-shard-{i}-of-2.parquet"))).len()).sum();
     assert_eq!(n, 8 * audit::OUTPUTS.len());
 }
+
+#[test]
+fn case_audit_prints_the_run_beside_its_reference_and_exits_4_over_a_bound() {
+    let o = run(&["case", "--H", "5", "--direction", "hoist", "--audit"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(t.contains("accuracy audit: reference dop853 at rtol 1e-12") && t.contains("converged"), "{t}");
+    for (name, _) in audit::OUTPUTS {
+        assert!(t.lines().any(|l| l.starts_with(name)), "{name} in {t}");
+    }
+    let o = run(&["case", "--H", "5", "--direction", "hoist", "--audit", "--json", "--method", "dopri5", "--rtol", "1e-3"]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["audit"]["worst_ratio"].as_f64().unwrap() > 1.0, "{v}");
+    assert_eq!(v["audit"]["checks"].as_array().unwrap().len(), audit::OUTPUTS.len());
+}

@@ -208,6 +208,9 @@ def test_report_of_the_worked_example_in_a_real_browser(chromium, worked_example
         text_left = re.sub(r"<[^>]+>", " ", body).strip()
         assert len(text_left) > 20 or "<img" in body, f"empty section {title!r}"
     assert len(images_of(dom)) == len(re.findall(r"<img\b", page)) >= 2
+    # The accuracy audit's line (issue 29): the worked example's dataset audits 8 runs or more.
+    line = re.search(r"Accuracy audit</td><td>(.*?)</td>", dom)
+    assert line and "runs re-run at reference settings" in line.group(1) and "within every bound" in line.group(1), line
 
 
 def test_report_refuses_a_map_key_that_is_not_a_design_key(worked_example, tmp_path):

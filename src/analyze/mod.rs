@@ -199,6 +199,8 @@ pub struct Report {
     pub distribution_note: Option<String>,
     /// The PCE fits, per output.
     pub pce: Vec<(String, pce::PceOutput)>,
+    /// The dataset's accuracy audit: runs audited and the worst ratio to bound (`None`: none).
+    pub audit: Option<(usize, f64)>,
 }
 
 impl Report {
@@ -236,6 +238,7 @@ impl Report {
             "factors": self.factors, "grouped": self.grouped, "options": self.options, "outputs": outputs,
             "failed": self.failed.iter().map(|(o, m)| serde_json::json!({"output": o, "error": m})).collect::<Vec<_>>(),
             "warnings": self.warnings, "files": self.files, "kept_outputs": self.kept,
+            "audit": self.audit.map(|(n, w)| serde_json::json!({"runs": n, "worst_ratio": if w.is_finite() { serde_json::json!(w) } else { serde_json::Value::Null }})),
         });
         let mut doc = doc;
         doc["distribution"] = serde_json::json!({
@@ -279,6 +282,9 @@ impl Report {
             self.runs,
             self.failed_runs
         );
+        if self.model == "cylinder" {
+            let _ = writeln!(s, "{}", crate::runner::audit::audit_line(self.audit).0);
+        }
         if self.method == "sobol" && self.replicates >= 2 {
             let _ = writeln!(
                 s,
@@ -588,7 +594,11 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         distribution_intervals: None,
         distribution_note: None,
         pce: Vec::new(),
+        audit: crate::runner::audit::read_worst(dir)?,
     };
+    if let Some(w) = crate::runner::audit::audit_line(report.audit).1 {
+        report.warnings.push(w);
+    }
     if legacy {
         report.warnings.push(
             "this Sobol' dataset was written before replicates existed: one scrambled sequence (replicates = 1), so its \

@@ -300,6 +300,8 @@ pub struct Envelope {
     pub runs: u64,
     /// Files written.
     pub files: Vec<PathBuf>,
+    /// The dataset's accuracy audit: runs audited and the worst ratio to bound (`None`: none).
+    pub audit: Option<(usize, f64)>,
 }
 
 /// A column of the runs table as read.
@@ -557,6 +559,7 @@ pub fn envelope(dir: &Path, opts: &Options) -> Result<Envelope, EnvelopeError> {
         rows,
         runs: table.run_id.len() as u64,
         files: Vec::new(),
+        audit: crate::runner::audit::read_worst(dir)?,
     };
     if let Some(e) = interrupted() {
         return Err(e);
@@ -710,6 +713,11 @@ impl Envelope {
             self.design_keys.join(" x "),
             if self.operating_keys.is_empty() { String::new() } else { format!(" over {}", self.operating_keys.join(", ")) }
         );
+        let (line, warning) = crate::runner::audit::audit_line(self.audit);
+        let _ = writeln!(s, "{line}");
+        if let Some(w) = warning {
+            let _ = writeln!(s, "warning: {w}");
+        }
         if !self.with_criteria {
             let _ = writeln!(s, "no [criteria] in the spec: the worst of the standard outputs per design (feasible only means that no run failed)");
             let _ = writeln!(s);
@@ -817,6 +825,7 @@ impl Envelope {
         d.insert("dataset".into(), serde_json::json!(self.dataset));
         d.insert("spec_name".into(), self.spec_name.clone().into());
         d.insert("runs".into(), self.runs.into());
+        d.insert("audit".into(), self.audit.map(|(n, w)| serde_json::json!({"runs": n, "worst_ratio": if w.is_finite() { serde_json::json!(w) } else { serde_json::Value::Null }})).unwrap_or(serde_json::Value::Null));
         d.insert("designs".into(), rows.into());
         d.insert("feasible".into(), self.feasible().iter().map(|r| serde_json::Value::Object(self.design_keys.iter().cloned().zip(r.design.iter().map(KeyVal::json)).collect())).collect::<Vec<_>>().into());
         d.insert("files".into(), serde_json::json!(self.files));

@@ -64,6 +64,8 @@ pub struct AuditSummary {
     pub misses: Vec<String>,
     /// The file written.
     pub path: PathBuf,
+    /// Wall time of the audit, s.
+    pub seconds: f64,
 }
 
 impl AuditSummary {
@@ -76,7 +78,15 @@ impl AuditSummary {
 impl std::fmt::Display for AuditSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let per: Vec<String> = self.per_output.iter().map(|(o, w)| format!("{o} {w:.2e}")).collect();
-        write!(f, "accuracy audit: {} runs re-run at reference settings, worst ratio to bound {:.3e} ({}); {}", self.runs, self.worst, per.join(", "), self.path.display())?;
+        write!(
+            f,
+            "accuracy audit: {} runs re-run at reference settings in {:.2} s, worst ratio to bound {:.3e} ({}); {}",
+            self.runs,
+            self.seconds,
+            self.worst,
+            per.join(", "),
+            self.path.display()
+        )?;
         if !self.misses.is_empty() {
             write!(f, "\naccuracy audit: {} miss(es) of a MODEL.md bound:", self.misses.len())?;
             for m in self.misses.iter().take(20) {
@@ -102,6 +112,7 @@ pub(super) fn run(job: &Job<'_>, opts: &RunOptions, chunk: usize, pool: &rayon::
         .filter(|&r| opts.shard.owns((r / chunk as u64) as usize))
         .filter_map(|r| (job.ids)(r, 1).first().copied())
         .collect();
+    let start = std::time::Instant::now();
     // A run that failed is a row with status = failed, which says so itself: not audited.
     let audits: Vec<(u64, Option<Audit>)> = pool.install(|| {
         mine.par_iter()
@@ -134,7 +145,7 @@ pub(super) fn run(job: &Job<'_>, opts: &RunOptions, chunk: usize, pool: &rayon::
         }
     }
     let runs = audits.iter().filter(|(_, a)| a.is_some()).count();
-    Ok(Some(AuditSummary { runs, worst, per_output, misses, path }))
+    Ok(Some(AuditSummary { runs, worst, per_output, misses, path, seconds: start.elapsed().as_secs_f64() }))
 }
 
 /// Remove the audit of `shard` from `out` (and its record): a run that writes into the dataset
@@ -212,6 +223,21 @@ pub fn record_path(path: &Path) -> PathBuf {
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     dir.join(crate::dataset::index::INDEX).join(format!("{name}.json"))
+}
+
+/// The dataset's accuracy audit as a reader reports it: a line for the header, and a warning
+/// when a ratio exceeds 1 (docs/MODEL.md, "The accuracy audit").
+pub fn audit_line(audit: Option<(usize, f64)>) -> (String, Option<String>) {
+    match audit {
+        None => ("accuracy audit: none in the dataset (off, written before model version 11, or not yet written)".to_string(), None),
+        Some((n, w)) if w <= 1.0 => (format!("accuracy audit: {n} runs re-run at reference settings, worst ratio to bound {w:.3e}: within every bound"), None),
+        Some((n, w)) => (
+            format!("accuracy audit: {n} runs re-run at reference settings, worst ratio to bound {w:.3e}: NOT within its bounds"),
+            Some(format!(
+                "the dataset's accuracy audit has a run whose output misses its MODEL.md bound (worst ratio {w:.3e} over {n} audited runs; audit.parquet): its numbers are not vouched for; rerun with a tighter [solver] rtol"
+            )),
+        ),
+    }
 }
 
 /// Check the audit files of dataset `out` against their records and read their worst ratio:

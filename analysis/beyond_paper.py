@@ -14,7 +14,7 @@ One figure, one column per oil, four rows: for hoisting and for lowering,
   first half-swing, measured on the time series (see `decay_time`). When the swing outlives the
   record (the paper model, zeta ~ 1e-4) t_10 is extrapolated from the measured decay,
   ln(10) / (2 pi f_sim zeta_sim), and drawn with open markers. A run whose load comes to rest
-  without swinging back (friction; `x_amplitude` is NaN) is an x at 0 mm, and its t_10 is the
+  without swinging back (friction; `x_amplitude` is 0 since model version 11, NaN before) is an x at 0 mm, and its t_10 is the
   time it stopped; a load already at rest at the stop (no move after it) has no t_10: an x at the
   bottom of the decay row.
 
@@ -283,7 +283,9 @@ def plot(paper: pl.DataFrame, real: pl.DataFrame, notes: dict, out: Path) -> Non
                     if metric == "swing":
                         y = g["x_amplitude"].fill_null(np.nan).to_numpy() * 1e3
                         ax.plot(h, y, style, color=c, marker="o", ms=3, lw=1.4)
-                        none = np.isnan(y)
+                        # No swing: x_amplitude 0 (model version 11: the load stops without an
+                        # overshoot) or NaN (earlier datasets, or a piston still moving at t_end).
+                        none = np.isnan(y) | (y == 0)
                         ax.plot(h[none], np.zeros(none.sum()), "x", color=c, ms=6, mew=1.5, clip_on=False)
                     else:
                         y = g["t_10"].fill_null(np.nan).to_numpy()
@@ -315,7 +317,7 @@ def plot(paper: pl.DataFrame, real: pl.DataFrame, notes: dict, out: Path) -> Non
     handles = [Line2D([], [], color=mc["paper"], ls="--", label="paper model"),
                Line2D([], [], color=mc["realistic"], ls="-", label="realistic"),
                Line2D([], [], color="k", marker="x", ls="", ms=6, mew=1.5,
-                      label="no swing back: the load sticks (x_amplitude NaN)"),
+                      label="no swing back: the load sticks (x_amplitude 0)"),
                Line2D([], [], color="k", marker="o", ls="", ms=4, label="t_10 measured on the time series"),
                Line2D([], [], mec="k", mfc="white", marker="o", ls="", ms=4,
                       label="t_10 beyond the record: ln(10)/(2π f_sim zeta_sim)")]

@@ -1,4 +1,6 @@
-//! The hard regimes of issue 19 against an independent reference: classic RK4 at a fixed step
+//! The hard regimes of issue 19 (and, issue 29, every extension term: air, wall compliance,
+//! leakage, the vented rod chamber, seal friction with MODEL.md's creep filter and stuck rule)
+//! against an independent reference: classic RK4 at a fixed step
 //! (Kahan-compensated state updates, end stops' contact and release located by bisection of
 //! the step) on the right-hand side written here from docs/MODEL.md (Eq. 1-3 and the end
 //! stops), with the metrics of MODEL.md ("Simulated", choices 1, 4, 12) computed here from its
@@ -7,7 +9,7 @@
 //! (`bench::Accuracy::within_bounds`: f_sim 1e-6, x_amplitude and v_max 1e-4, x_center 1e-4 of
 //! x_amplitude, pressure extremes 1e-4 of the chamber's largest |p|, zeta_sim 1e-2).
 
-use hydrosweep::model::{Cylinder, Direction, OilCatalog, Params};
+use hydrosweep::model::{Cylinder, Direction, Hold, OilCatalog, Params};
 use hydrosweep::simulate::{MethodKind, RunOutput};
 use hydrosweep::{simulate, SolverSettings, Status};
 use std::f64::consts::PI;
@@ -20,7 +22,10 @@ fn case(h: f64, dir: Direction, set: &[(&str, &str)]) -> Cylinder {
     p.resolve(&OilCatalog::default()).unwrap()
 }
 
-/// MODEL.md's right-hand side (paper model plus end stops), with the valve command u.
+/// MODEL.md's right-hand side (the paper model and every extension term: air, wall
+/// compliance, leakage, the vented rod chamber, seal friction, end stops), with the valve
+/// command u, written here from docs/MODEL.md ("Model extensions": the formulas as printed
+/// there, libm's tanh, exp and powf, not the engine's forms).
 struct Model {
     m: f64,
     al: f64,
@@ -33,6 +38,25 @@ struct Model {
     mg: f64,
     ks: f64,
     ds: f64,
+    /// Air: α, n, p_a; wall compliance C_w.
+    alpha: f64,
+    n: f64,
+    pa: f64,
+    cw: f64,
+    /// Leakage: C_i, C_eL, C_eU; the vent G (0 unless rod_vented) and p_t.
+    ci: f64,
+    cel: f64,
+    ceu: f64,
+    g_vent: f64,
+    p_tank: f64,
+    /// Seal friction: F_C0, f_p, r_b, v_brk, f_v.
+    fc0: f64,
+    fp: f64,
+    rb: f64,
+    vbrk: f64,
+    fv: f64,
+    /// The creep filter's speed (MODEL.md: 0.2 v_brk) when friction is on, else 0.
+    creep: f64,
 }
 
 impl Model {
@@ -42,7 +66,54 @@ impl Model {
         let au = PI * (p.bore * p.bore - p.rod * p.rod) / 4.0;
         let sign = if p.direction == Direction::Hoist { 1.0 } else { -1.0 };
         let c = PI * p.density * p.viscosity_cst * 1e-6 * p.k_delta * p.k_l * p.bore;
-        Model { m: p.mass, al, au, c, e: p.bulk_modulus, l0: p.dead_length, s: p.stroke, q: sign * p.speed, mg: p.mass * p.g, ks: p.stop_stiffness, ds: p.stop_damping }
+        let friction = p.friction_coulomb > 0.0 || p.friction_pressure > 0.0 || p.friction_viscous > 0.0;
+        Model {
+            m: p.mass,
+            al,
+            au,
+            c,
+            e: p.bulk_modulus,
+            l0: p.dead_length,
+            s: p.stroke,
+            q: sign * p.speed,
+            mg: p.mass * p.g,
+            ks: p.stop_stiffness,
+            ds: p.stop_damping,
+            alpha: p.air_fraction,
+            n: p.polytropic_index,
+            pa: p.p_atm,
+            cw: p.wall_compliance,
+            ci: p.leak_internal,
+            cel: p.leak_external_lower,
+            ceu: p.leak_external_upper,
+            g_vent: if p.hold == Hold::RodVented { p.vent_conductance } else { 0.0 },
+            p_tank: p.p_tank,
+            fc0: p.friction_coulomb,
+            fp: p.friction_pressure,
+            rb: p.friction_breakaway_ratio,
+            vbrk: p.friction_v_breakaway,
+            fv: p.friction_viscous,
+            creep: if friction { 0.2 * p.friction_v_breakaway } else { 0.0 },
+        }
+    }
+    /// E_eff(p): Simscape's entrained-air modulus as MODEL.md prints it, then the wall.
+    fn e_eff(&self, p: f64) -> f64 {
+        let e_air = if self.alpha > 0.0 {
+            let pabs = p + self.pa;
+            let n = self.n;
+            self.e * (1.0 + self.alpha * (self.pa / pabs).powf(1.0 / n))
+                / (1.0 + self.alpha * self.e * self.pa.powf(1.0 / n) / (n * pabs.powf((n + 1.0) / n)))
+        } else {
+            self.e
+        };
+        if self.cw > 0.0 { 1.0 / (1.0 / e_air + self.cw) } else { e_air }
+    }
+    /// F_f(v, p_L, p_U) of MODEL.md's seal friction.
+    fn friction(&self, v: f64, pl: f64, pu: f64) -> f64 {
+        let fc = self.fc0 + self.fp * (pl.max(0.0) + pu.max(0.0));
+        let (v_st, v_coul) = (2f64.sqrt() * self.vbrk, self.vbrk / 10.0);
+        let fbrk = self.rb * fc;
+        (2.0 * std::f64::consts::E).sqrt() * (fbrk - fc) * (-(v / v_st).powi(2)).exp() * (v / v_st) + fc * (v / v_coul).tanh() + self.fv * v
     }
     fn y0(&self, cyl: &Cylinder) -> [f64; 4] {
         let p = &cyl.inputs;
@@ -66,7 +137,6 @@ impl Model {
     /// beyond its switch, so that a step that lands on a switch integrates one smooth field).
     fn f(&self, u: f64, y: &[f64; 4], br: [bool; 2]) -> [f64; 4] {
         let [x, v, pl, pu] = *y;
-        let w = self.q * u - v;
         let stop = if br[0] {
             -self.ks * x - self.ds * v
         } else if br[1] {
@@ -74,11 +144,17 @@ impl Model {
         } else {
             0.0
         };
+        // Flows (MODEL.md, "Leakage and the vented rod chamber"), as volume rates; the vent
+        // is open after the stop (u = 0 here: the reference has no ramp).
+        let qi = self.ci * (pl - pu);
+        let (qel, qeu) = (self.cel * pl, self.ceu * pu);
+        let qv = if u == 0.0 { self.g_vent * (pu - self.p_tank) } else { 0.0 };
+        let q = self.q * u;
         [
             v,
-            (pl * self.al - pu * self.au - self.mg - self.c * v + stop) / self.m,
-            self.e / (x + self.l0) * w,
-            -self.e / (self.s - x + self.l0) * w,
+            (pl * self.al - pu * self.au - self.mg - self.c * v - self.friction(v, pl, pu) + stop) / self.m,
+            self.e_eff(pl) / ((x + self.l0) * self.al) * (q * self.al - v * self.al - qi - qel),
+            self.e_eff(pu) / ((self.s - x + self.l0) * self.au) * (v * self.au - q * self.au + qi - qeu - qv),
         ]
     }
     fn rk4(&self, u: f64, y: &[f64; 4], h: f64, br: [bool; 2]) -> [f64; 4] {
@@ -98,7 +174,9 @@ struct Ext {
     is_max: bool,
 }
 
-/// What the reference records: x extrema after the stop, v_max, the pressure extremes, x_stop.
+/// What the reference records: x extrema after the stop (with friction, MODEL.md's creep
+/// filter applied), v_max, the pressure extremes, (x, v) at t_end and, with friction, whether
+/// the piston stuck after its last kept extremum (|v| never again above the filter's speed).
 #[derive(Debug, Default)]
 struct Record {
     ext: Vec<Ext>,
@@ -106,6 +184,9 @@ struct Record {
     pl: (f64, f64),
     pu: (f64, f64),
     n_events: usize,
+    end: (f64, f64),
+    stuck: bool,
+    creep: f64,
 }
 
 /// Root of the cubic Hermite interpolant of g on [0, h] (values g0, g1, slopes d0, d1), by
@@ -140,7 +221,11 @@ fn reference(cyl: &Cylinder, h: f64) -> Record {
     let md = Model::new(cyl);
     let mut y = md.y0(cyl);
     let mut comp = [0.0; 4];
-    let mut r = Record { v_max: 0.0, pl: (y[2], y[2]), pu: (y[3], y[3]), ..Default::default() };
+    let mut r = Record { v_max: 0.0, pl: (y[2], y[2]), pu: (y[3], y[3]), creep: md.creep, ..Default::default() };
+    // The creep filter's max |v| since the last kept extremum (MODEL.md: with seal friction an
+    // extremum is kept only if |v| rose above 0.2 v_brk since the last kept one and it is not
+    // of the same kind as that one).
+    let mut v_swing = 0.0f64;
     for (ta, tb, u) in [(0.0, p.t_move, 1.0), (p.t_move, p.t_end, 0.0)] {
         let n = ((tb - ta) / h).ceil();
         let hs = (tb - ta) / n;
@@ -199,10 +284,17 @@ fn reference(cyl: &Cylinder, h: f64) -> Record {
                 if is_max || is_min {
                     let tau = if v1 == 0.0 { step } else { hermite_root(v0, v1, f0[1], f1[1], step) };
                     let x = hermite(y[0], yn[0], v0, v1, step, tau);
-                    r.ext.push(Ext { t: t + tau, x, is_max });
+                    let creep = md.creep > 0.0 && r.ext.last().is_some_and(|l: &Ext| l.is_max == is_max || v_swing < md.creep);
+                    if !creep {
+                        r.ext.push(Ext { t: t + tau, x, is_max });
+                        v_swing = 0.0;
+                    }
                     r.pl = (r.pl.0.min(hermite(y[2], yn[2], f0[2], f1[2], step, tau)), r.pl.1.max(hermite(y[2], yn[2], f0[2], f1[2], step, tau)));
                     r.pu = (r.pu.0.min(hermite(y[3], yn[3], f0[3], f1[3], step, tau)), r.pu.1.max(hermite(y[3], yn[3], f0[3], f1[3], step, tau)));
                 }
+            }
+            if t >= p.t_move {
+                v_swing = v_swing.max(yn[1].abs());
             }
             y = yn;
             r.v_max = r.v_max.max(y[1].abs());
@@ -214,6 +306,8 @@ fn reference(cyl: &Cylinder, h: f64) -> Record {
             }
         }
     }
+    r.end = (y[0], y[1]);
+    r.stuck = md.creep > 0.0 && v_swing < md.creep;
     r
 }
 
@@ -243,9 +337,14 @@ fn metrics(r: &Record, t_end: f64) -> Metrics {
             ext.truncate(i);
         }
     }
+    let cut = ext.len() < r.ext.iter().filter(|e| e.t < t_end - gap).count();
     let maxima: Vec<&Ext> = ext.iter().filter(|e| e.is_max).collect();
     let minima: Vec<&Ext> = ext.iter().filter(|e| !e.is_max).collect();
-    let f_sim = if maxima.len() >= 3 { (maxima.len() - 1) as f64 / (maxima[maxima.len() - 1].t - maxima[0].t) } else { f64::NAN };
+    // The stuck rule (MODEL.md): with friction, nothing cut and the piston stuck after its
+    // last kept extremum, f_sim leaves out that extremum when it is a maximum.
+    let stuck_max = r.stuck && !cut && ext.last().is_some_and(|e| e.is_max);
+    let swing = &maxima[..maxima.len() - usize::from(stuck_max)];
+    let f_sim = if swing.len() >= 3 { (swing.len() - 1) as f64 / (swing[swing.len() - 1].t - swing[0].t) } else { f64::NAN };
     let mut a = Vec::new();
     for (k, e) in ext.iter().enumerate() {
         if e.is_max {
@@ -267,9 +366,21 @@ fn metrics(r: &Record, t_end: f64) -> Metrics {
     };
     let big = maxima.iter().map(|e| e.x).fold(f64::NEG_INFINITY, f64::max);
     let small = minima.iter().map(|e| e.x).fold(f64::INFINITY, f64::min);
-    let x_amplitude = if big.is_finite() && small.is_finite() { 0.5 * (big - small) } else { f64::NAN };
+    // Without a maximum and a minimum (MODEL.md choice 3): at rest at t_end (|v| below the
+    // creep filter's speed), the rest position and the overshoot past it.
+    let at_rest = r.end.1.abs() < r.creep;
+    let x_amplitude = if big.is_finite() && small.is_finite() {
+        0.5 * (big - small)
+    } else if ext.is_empty() {
+        0.0
+    } else if at_rest {
+        ext.iter().map(|e| (e.x - r.end.0).abs()).fold(0.0, f64::max)
+    } else {
+        f64::NAN
+    };
     let x_center = match (maxima.last(), minima.last()) {
         (Some(a), Some(b)) => 0.5 * (a.x + b.x),
+        _ if at_rest => r.end.0,
         _ => f64::NAN,
     };
     Metrics { f_sim, zeta_sim, x_amplitude, x_center, v_max: r.v_max, pl: r.pl, pu: r.pu, n_ext: ext.len() }
@@ -551,4 +662,107 @@ fn very_low_damping_at_random_meets_the_bounds() {
     println!("zeta_lin {zmin:.2e} to {zmax:.2e}; the largest error {worst:.3e} of its bound");
     assert!(zmin < 1.5e-10 && zmax > 1e-6, "zeta_lin {zmin:e} to {zmax:e}");
     assert!(failures.is_empty(), "{} of 172 cases:\n{}", failures.len(), failures.join("\n"));
+}
+
+/// A random case of an extension class of issue 29 (fixed seed), as `--set` pairs.
+fn random_extension_case(class: usize, r: &mut Lcg) -> (f64, Direction, Vec<(&'static str, String)>) {
+    let dir = if r.uniform(0.0, 1.0) < 0.5 { Direction::Hoist } else { Direction::Lower };
+    let log = |r: &mut Lcg, a: f64, b: f64| (a.ln() + (b.ln() - a.ln()) * r.uniform(0.0, 1.0)).exp();
+    let lin = |r: &mut Lcg, a: f64, b: f64| a + (b - a) * r.uniform(0.0, 1.0);
+    let oils = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"];
+    let mut s: Vec<(&'static str, String)> = vec![
+        ("oil", oils[(r.uniform(0.0, 1.0) * 3.0) as usize % 3].to_string()),
+        ("bore", format!("{}", lin(r, 0.25, 0.35))),
+        ("k_delta", format!("{}", log(r, 2e3, 4e4))),
+        ("k_l", format!("{}", lin(r, 0.5, 2.0))),
+    ];
+    let h = lin(r, 0.5, 9.5);
+    fn put(s: &mut Vec<(&'static str, String)>, k: &'static str, v: f64) {
+        s.push((k, format!("{v}")));
+    }
+    match class {
+        0 => {
+            put(&mut s, "air_fraction", log(r, 1e-3, 2e-2));
+            put(&mut s, "polytropic_index", lin(r, 1.0, 1.4));
+            put(&mut s, "friction_coulomb", lin(r, 500.0, 1e4));
+            put(&mut s, "friction_breakaway_ratio", lin(r, 1.0, 1.5));
+            put(&mut s, "friction_v_breakaway", log(r, 1e-3, 5e-3));
+            put(&mut s, "friction_viscous", log(r, 1e2, 1e5));
+            put(&mut s, "friction_pressure", log(r, 1e-6, 1e-5));
+            put(&mut s, "leak_internal", log(r, 1e-13, 1e-11));
+            put(&mut s, "leak_external_lower", log(r, 1e-14, 1e-12));
+            put(&mut s, "wall_compliance", log(r, 1e-11, 1e-9));
+        }
+        1 => {
+            put(&mut s, "air_fraction", log(r, 1e-3, 2e-2));
+            put(&mut s, "polytropic_index", lin(r, 1.0, 1.4));
+            put(&mut s, "leak_internal", log(r, 1e-13, 1e-11));
+            put(&mut s, "leak_external_upper", log(r, 1e-14, 1e-12));
+            put(&mut s, "wall_compliance", log(r, 1e-11, 1e-9));
+        }
+        _ => {
+            s.push(("hold", "rod_vented".to_string()));
+            put(&mut s, "vent_conductance", log(r, 1e-12, 1e-8));
+            put(&mut s, "air_fraction", log(r, 1e-3, 1e-2));
+        }
+    }
+    (h, dir, s)
+}
+
+fn case_of(h: f64, dir: Direction, set: &[(&str, String)]) -> Cylinder {
+    let pairs: Vec<(&str, &str)> = set.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    case(h, dir, &pairs)
+}
+
+/// Issue 29: every default output of the extension classes within its MODEL.md bound against
+/// this file's RK4 on the extended right-hand side (converged: h and h/2 within 1 % of every
+/// bound). The three commands of the issue, hoists that bounce on the upper stop every cycle,
+/// and random cases (seed 29) of "air + friction + leakage + wall", "air + leakage + wall" and
+/// "vented hold".
+#[test]
+fn extension_terms_meet_the_bounds_against_the_independent_reference() {
+    let mut cases: Vec<(String, Cylinder)> = vec![
+        ("issue 29 (1): stops, air, leakage; a drift".into(), case(9.830859613333335, Direction::Hoist, &[
+            ("oil", "ISO VG32"), ("bore", "0.2925"), ("k_delta", "4048.38"), ("k_l", "0.8686"), ("stop_stiffness", "593333000.0"),
+            ("stop_damping", "0.0"), ("air_fraction", "0.0091212"), ("polytropic_index", "1.143"), ("leak_internal", "4.90119e-12"),
+        ])),
+        ("issue 29 (3): air, Stribeck and pressure friction, leakage".into(), case(3.5341, Direction::Hoist, &[
+            ("oil", "Skydrol LD-4"), ("bore", "0.3392"), ("k_delta", "5156.02"), ("k_l", "1.003"), ("air_fraction", "0.00559159"),
+            ("polytropic_index", "1.167"), ("friction_coulomb", "9898.4"), ("friction_breakaway_ratio", "1.305"),
+            ("friction_v_breakaway", "0.00186229"), ("friction_pressure", "6.7294e-06"), ("leak_internal", "7.45339e-12"),
+            ("leak_external_upper", "3.27816e-13"), ("leak_external_lower", "3.38179e-13"),
+        ])),
+        ("bouncing on the upper stop".into(), case(9.830980140643222, Direction::Hoist, &[
+            ("oil", "Skydrol LD-4"), ("bore", "0.2673525211308645"), ("k_delta", "13471.96351071022"), ("k_l", "0.5178718707762274"),
+            ("stop_stiffness", "1509347875.4254718"), ("stop_damping", "434198.09776176786"), ("air_fraction", "0.0013145416582518439"),
+            ("leak_internal", "1.8151348565995273e-13"),
+        ])),
+    ];
+    let mut rng = Lcg(29);
+    for class in 0..3 {
+        for k in 0..3 {
+            let (h, dir, set) = random_extension_case(class, &mut rng);
+            cases.push((format!("class {class} case {k}: H {h} {dir:?} {set:?}"), case_of(h, dir, &set)));
+        }
+    }
+    let results: Vec<(String, [f64; 6], String)> = std::thread::scope(|sc| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(name, cyl)| {
+                sc.spawn(move || {
+                    let r = converged_reference(cyl, 1e-5);
+                    let o = simulate(cyl, &SolverSettings::default());
+                    assert_eq!(o.status, Status::Ok, "{name}: {}", o.message);
+                    (name.clone(), errors(&of_output(&o), &r), o.message.clone())
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (name, e, message) in &results {
+        println!("{name}: {} ('{message}')", show(e));
+    }
+    for (name, e, _) in &results {
+        assert!(e.iter().all(|&x| x <= 1.0), "{name}: {}", show(e));
+    }
 }

@@ -89,8 +89,10 @@ def test_figure_from_both_sweeps(datasets, tmp_path):
     # Paper: the swing outlives the 10 s record (zeta ~ 1e-4), extrapolated beyond it; realistic: dies in it.
     assert not p["t_10_measured"].any() and (p["t_10"] > 10).all()
     # Every realistic swing dies within the record, except where the load sticks at the stop
-    # already (no move after it, no swing: x_amplitude NaN).
-    stuck = r["x_amplitude"].is_nan()
+    # already or right after one overshoot (no oscillation: its message says so; since model
+    # version 11 its x_amplitude is the overshoot, 0 without one, where it was NaN).
+    no_osc = runs.filter(pl.col("message").str.contains("no oscillation after the stop"))["run_id"]
+    stuck = r["run_id"].is_in(no_osc.implode()) | r["x_amplitude"].is_nan()
     assert (r["t_10_measured"] | stuck).all(), r.filter(~pl.col("t_10_measured")).select("run_id", "H", "direction")
     assert r["t_10_measured"].sum() >= 0.8 * len(r)
     assert (r["t_10"].drop_nulls() < 10).all(), r["t_10"]

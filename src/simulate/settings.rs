@@ -75,7 +75,14 @@ impl Default for SolverSettings {
 /// The factor on the tolerances of a case with end stops ([`SolverSettings::options_for`]).
 pub const STOP_TOL_SCALE: f64 = 0.02;
 
-/// The tightest rtol [`STOP_TOL_SCALE`] scales down to: DOP853 at rtol 1e-12 underflows its
+/// The factor on the tolerances of a case with seal friction (and no end stops)
+/// ([`SolverSettings::options_for`]): the turning points of x sit where the friction force
+/// turns over within v_Coul = v_brk/10 of v = 0, a stiff stretch whose timing the default
+/// tolerances resolve to about 1e-5 of f_sim over a short swing (issue 29's friction example:
+/// 11× the bound at rtol 2e-8, within it from 2e-9 on; `tests/hard_regimes.rs`).
+pub const FRICTION_TOL_SCALE: f64 = 0.1;
+
+/// The tightest rtol [`STOP_TOL_SCALE`] and [`FRICTION_TOL_SCALE`] scale down to: DOP853 at rtol 1e-12 underflows its
 /// step on an end-stop contact (issue 19), so the scaling stops at 1e-10; a tighter rtol asked
 /// for is kept as it is.
 pub const STOP_RTOL_FLOOR: f64 = 1e-10;
@@ -109,15 +116,24 @@ impl SolverSettings {
     }
 
     /// The Runge–Kutta methods' [`Options`] for case `cyl`: these settings, except that with end
-    /// stops on the tolerances are scaled by [`STOP_TOL_SCALE`] (never below rtol
+    /// stops on the tolerances are scaled by [`STOP_TOL_SCALE`], with seal friction (and no
+    /// stops) by [`FRICTION_TOL_SCALE`] (never below rtol
     /// [`STOP_RTOL_FLOOR`], nor below rtol itself when that is tighter): every contact and release is a switch of the
     /// force law located as a state event, and the error left at each of hundreds of contacts
     /// adds up in the frequency (docs/MODEL.md, Solver: the tolerance rule; f_sim 10-34× its
     /// bound at rtol 2e-8 on cases that bounce on a stop every cycle, within it at 4e-10).
     pub fn options_for(&self, cyl: &crate::model::Cylinder) -> Options<N_STATE> {
         let mut o = self.options();
-        if cyl.coeffs.terms.stops {
-            let rtol = (self.rtol * STOP_TOL_SCALE).max(self.rtol.min(STOP_RTOL_FLOOR));
+        let terms = cyl.coeffs.terms;
+        let scale = if terms.stops {
+            STOP_TOL_SCALE
+        } else if terms.friction {
+            FRICTION_TOL_SCALE
+        } else {
+            1.0
+        };
+        if scale < 1.0 {
+            let rtol = (self.rtol * scale).max(self.rtol.min(STOP_RTOL_FLOOR));
             let k = rtol / self.rtol;
             o.rtol = rtol;
             for a in &mut o.atol {

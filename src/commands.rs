@@ -90,10 +90,9 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
                 .iter()
                 .map(|c| serde_json::json!({"output": c.output, "value": num(c.value), "reference": num(c.reference), "error": num(c.error), "bound": c.bound, "ratio": num(c.ratio)}))
                 .collect();
-            let r = hydrosweep::simulate::audit::reference_settings();
             v.as_object_mut().expect("an object").insert(
                 "audit".into(),
-                serde_json::json!({"reference_method": hydrosweep::simulate::audit::reference_method(&record.cylinder), "reference_rtol": r.rtol, "check_rtol": hydrosweep::simulate::audit::CHECK_RTOL, "reference_converged": a.converged, "worst_ratio": num(a.worst()), "checks": checks}),
+                serde_json::json!({"reference_method": a.reference_method, "reference_rtol": a.reference_rtol, "check_rtol": a.check_rtol, "reference_converged": a.converged, "worst_ratio": num(a.worst()), "checks": checks}),
             );
         }
         format!("{}\n", serde_json::to_string_pretty(&v).expect("JSON"))
@@ -107,13 +106,12 @@ pub fn case(args: &CaseArgs) -> Result<String, Error> {
             let _ = writeln!(t, "{k:<width$}  {text:>16}");
         }
         if let Some(a) = &audit {
-            let r = hydrosweep::simulate::audit::reference_settings();
             let _ = writeln!(
                 t,
                 "\naccuracy audit: reference {} at rtol {:e} (checked at {:e}: {})",
-                hydrosweep::simulate::audit::reference_method(&record.cylinder),
-                r.rtol,
-                hydrosweep::simulate::audit::CHECK_RTOL,
+                a.reference_method,
+                a.reference_rtol,
+                a.check_rtol,
                 if a.converged { "converged" } else { "NOT converged: not vouched for" }
             );
             let _ = writeln!(t, "{:<12}  {:>22}  {:>22}  {:>10}  {:>6}  {:>10}", "output", "value", "reference", "error", "bound", "ratio");

@@ -766,3 +766,50 @@ fn extension_terms_meet_the_bounds_against_the_independent_reference() {
         assert!(e.iter().all(|&x| x <= 1.0), "{name}: {}", show(e));
     }
 }
+
+/// Issue 29's Taylor corner: the paper model nearly undamped (ζ_lin 1e-12 to 1e-10) near a
+/// stroke end, where the series' error bound, not the cap, sets the step. Below ζ 1e-8 the
+/// damping scaling now takes the absolute tolerances with rtol (`model::taylor_atol_scaled`):
+/// the issue's case (zeta_sim 7.77e-11 against 1.0001e-10 before) and random ones (seed 29)
+/// meet every bound against the RK4 reference.
+#[test]
+fn nearly_undamped_holds_near_an_end_meet_the_bounds() {
+    let mut cases: Vec<(String, Cylinder)> = vec![(
+        "issue 29 (2)".into(),
+        case(9.813333333333334, Direction::Hoist, &[("dead_length", "0.002"), ("k_delta", "10.0"), ("k_l", "0.01"), ("viscosity_cst", "26.7747")]),
+    )];
+    let mut rng = Lcg(2929);
+    let oils = ["ISO VG32", "Skydrol LD-4", "Skydrol 500B-4"];
+    for k in 0..5 {
+        let dir = if rng.uniform(0.0, 1.0) < 0.5 { Direction::Hoist } else { Direction::Lower };
+        let oil = oils[(rng.uniform(0.0, 3.0)) as usize % 3];
+        let gap = rng.uniform(5e-3, 0.2);
+        let travel = (2.0 / 60.0) * 5.0;
+        let h = if dir == Direction::Hoist { 10.0 - gap - travel } else { gap + travel };
+        let dead = format!("{}", rng.uniform(2e-3, 2e-2));
+        let visc = format!("{}", (0.5f64.ln() + (30f64.ln() - 0.5f64.ln()) * rng.uniform(0.0, 1.0)).exp());
+        let set = [("oil", oil), ("dead_length", dead.as_str()), ("k_delta", "10"), ("k_l", "0.01"), ("viscosity_cst", visc.as_str())];
+        cases.push((format!("case {k}: H {h} {dir:?} {set:?}"), case(h, dir, &set)));
+    }
+    let results: Vec<(String, f64, [f64; 6])> = std::thread::scope(|sc| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(name, cyl)| {
+                sc.spawn(move || {
+                    let r = converged_reference(cyl, 5e-6);
+                    let o = simulate(cyl, &SolverSettings::default());
+                    assert_eq!(o.status, Status::Ok, "{name}: {}", o.message);
+                    (name.clone(), o.linear.zeta_lin, errors(&of_output(&o), &r))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (name, z, e) in &results {
+        println!("{name} (zeta_lin {z:.3e}): {}", show(e));
+    }
+    for (name, z, e) in &results {
+        assert!(*z < 1e-9, "{name}: zeta_lin {z:e} is not in the corner");
+        assert!(e.iter().all(|&x| x <= 1.0), "{name}: {}", show(e));
+    }
+}

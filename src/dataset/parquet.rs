@@ -57,8 +57,10 @@ use std::sync::Arc;
 /// before it ends them); with end stops the Runge–Kutta step is capped by the contact's time
 /// scale and the tolerances scaled by 0.02; a run with fewer than a maximum and a minimum after
 /// the stop has x_center = x(t_end), x_amplitude = its overshoot past it (0 without one) and,
-/// without any extremum, t_settle = 0, where all three were NaN. Every default dataset (paper
-/// model) and the realistic bench workload are unchanged bit for bit.
+/// without any extremum, t_settle = 0, where all three were NaN; seal friction scales the
+/// Runge–Kutta tolerances by 0.1; below ζ 1e-8 the Taylor method's damping scaling takes the
+/// absolute tolerances too. Every default dataset (paper model, ζ ≥ 4.4e-7) and the paper bench
+/// workload are unchanged bit for bit; runs with friction move within their old error.
 pub const MODEL_VERSION: &str = "11";
 
 fn field(name: &str, ty: DataType, nullable: bool, unit: &str) -> Field {

@@ -105,12 +105,26 @@ pub fn taylor_theta(p: &Inputs, d: &Derived) -> f64 {
 /// bound at ζ_lin 4e-10 in `tests/hard_regimes.rs`, against 0.3× without).
 pub fn taylor_rtol_scale(p: &Inputs, d: &Derived) -> f64 {
     let zeta = hold_zeta(p, d);
-    if (ZETA_FULL_THETA..ZETA_FULL_RTOL).contains(&zeta) {
+    if zeta < ZETA_FULL_RTOL && zeta >= 0.0 {
         zeta / ZETA_FULL_RTOL
     } else {
         1.0
     }
 }
+
+/// Whether a case's Taylor tolerances below [`ZETA_FULL_THETA`] scale the absolute tolerances
+/// with the relative one (issue 29): there ζ/[`ZETA_FULL_RTOL`] scales rtol and atol alike
+/// (rtol kept at least [`TAYLOR_RTOL_FLOOR`]), so the damping a hold of ζ 1e-12 to 1e-8 near a
+/// stroke end (where the series' error bound, not the cap, sets the step) is resolved: issue
+/// 29's `case --H 9.813333333333334 --direction hoist --set dead_length=0.002 --set k_delta=10
+/// --set k_l=0.01 --set viscosity_cst=26.7747` (ζ_lin 1e-10) gave zeta_sim 7.77e-11 at the
+/// default tolerances and converges as rtol and atol tighten together (1.0006e-10 at 1e-10).
+pub fn taylor_atol_scaled(p: &Inputs, d: &Derived) -> bool {
+    hold_zeta(p, d) < ZETA_FULL_THETA
+}
+
+/// The tightest rtol the damping scaling of [`taylor_atol_scaled`] goes to.
+pub const TAYLOR_RTOL_FLOOR: f64 = 1e-13;
 
 /// The four states y = (x, v, p_L, p_U).
 pub const N_STATE: usize = 4;
@@ -163,6 +177,8 @@ pub struct Cylinder {
     /// The factor on the Taylor method's rtol ([`taylor_rtol_scale`]): 1, less for a nearly
     /// undamped hold.
     pub taylor_rtol_scale: f64,
+    /// Whether the damping scaling also scales the absolute tolerances ([`taylor_atol_scaled`]).
+    pub taylor_atol_scaled: bool,
     /// The pressure scale of the Taylor method's tolerances, Pa: [`P_SCALE_FACTOR`] times the
     /// larger static chamber pressure of the initial state, max((m g + p_b A_U)/A_L, |p_b|).
     pub p_scale: f64,
@@ -234,7 +250,8 @@ impl Cylinder {
         let theta = taylor_theta(&inputs, &derived);
         let rtol_scale = taylor_rtol_scale(&inputs, &derived);
         let p_scale = P_SCALE_FACTOR * ((inputs.mass * inputs.g + inputs.p_back * area_upper) / area_lower).abs().max(inputs.p_back.abs());
-        Cylinder { inputs, derived, coeffs, taylor_theta: theta, taylor_rtol_scale: rtol_scale, p_scale }
+        let atol_scaled = taylor_atol_scaled(&inputs, &derived);
+        Cylinder { inputs, derived, coeffs, taylor_theta: theta, taylor_rtol_scale: rtol_scale, taylor_atol_scaled: atol_scaled, p_scale }
     }
 
     /// Lower-chamber volume V_L(x) = A_L (x + L0), m³.
@@ -331,12 +348,17 @@ impl crate::ode::taylor::TaylorSystem<N_STATE> for Cylinder {
     fn tolerance(&self, y: &[f64; N_STATE], opts: &crate::ode::Options<N_STATE>) -> [f64; N_STATE] {
         let ps = self.p_scale;
         // × 1.0 (every hold with ζ ≥ ZETA_FULL_RTOL) leaves rtol as it is, bit for bit.
-        let rtol = opts.rtol * self.taylor_rtol_scale;
+        let mut rtol = opts.rtol * self.taylor_rtol_scale;
+        let mut ka = 1.0;
+        if self.taylor_atol_scaled {
+            rtol = rtol.max(opts.rtol.min(TAYLOR_RTOL_FLOOR));
+            ka = rtol / opts.rtol;
+        }
         [
-            opts.atol[X] + rtol * y[X].abs(),
-            opts.atol[V] + rtol * y[V].abs(),
-            opts.atol[PL] + rtol * y[PL].abs().min(ps),
-            opts.atol[PU] + rtol * y[PU].abs().min(ps),
+            opts.atol[X] * ka + rtol * y[X].abs(),
+            opts.atol[V] * ka + rtol * y[V].abs(),
+            opts.atol[PL] * ka + rtol * y[PL].abs().min(ps),
+            opts.atol[PU] * ka + rtol * y[PU].abs().min(ps),
         ]
     }
 }

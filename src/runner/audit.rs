@@ -134,7 +134,7 @@ pub(super) fn run(job: &Job<'_>, opts: &RunOptions, chunk: usize, pool: &rayon::
         let Some(a) = a else { continue };
         if !a.converged {
             worst = f64::INFINITY;
-            misses.push(format!("run {id}: the reference did not converge (DOP853 at rtol {:e} and {:e} disagree, or failed): not vouched for", check::REFERENCE_RTOL, check::CHECK_RTOL));
+            misses.push(format!("run {id}: the reference did not converge ({} at rtol {:e} and {:e} disagree, or failed): not vouched for", a.reference_method, a.reference_rtol, a.check_rtol));
         }
         for (k, c) in a.checks.iter().enumerate() {
             per_output[k].1 = per_output[k].1.max(c.ratio);
@@ -162,9 +162,9 @@ pub(super) fn remove(out: &Path, shard: Shard) -> Result<(), Error> {
 
 /// `DIR/audit*.parquet`: one row per audited run and output; then its checksum record.
 fn write(path: &Path, audits: &[(u64, Option<Audit>)]) -> Result<(), DatasetError> {
-    let reference = check::reference_settings();
     let (mut id, mut output, mut value, mut refv, mut error, mut bound, mut ratio, mut conv) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut method, mut r_ref, mut r_check) = (Vec::new(), Vec::new(), Vec::new());
     for (run_id, a) in audits {
         let Some(a) = a else { continue };
         for c in &a.checks {
@@ -176,9 +176,11 @@ fn write(path: &Path, audits: &[(u64, Option<Audit>)]) -> Result<(), DatasetErro
             bound.push(c.bound);
             ratio.push(c.ratio);
             conv.push(a.converged);
+            method.push(a.reference_method);
+            r_ref.push(a.reference_rtol);
+            r_check.push(a.check_rtol);
         }
     }
-    let n = id.len();
     let schema = Arc::new(Schema::new(vec![
         Field::new("run_id", DataType::UInt64, false),
         Field::new("output", DataType::Utf8, false),
@@ -201,9 +203,9 @@ fn write(path: &Path, audits: &[(u64, Option<Audit>)]) -> Result<(), DatasetErro
         Arc::new(Float64Array::from(bound)),
         Arc::new(Float64Array::from(ratio)),
         Arc::new(BooleanArray::from(conv)),
-        Arc::new(StringArray::from(vec![reference.method.as_str(); n])),
-        Arc::new(Float64Array::from(vec![reference.rtol; n])),
-        Arc::new(Float64Array::from(vec![check::CHECK_RTOL; n])),
+        Arc::new(StringArray::from(method)),
+        Arc::new(Float64Array::from(r_ref)),
+        Arc::new(Float64Array::from(r_check)),
     ];
     let batch = RecordBatch::try_new(schema.clone(), columns).map_err(|e| DatasetError::format(path, e.to_string()))?;
     crate::dataset::parquet::write_parquet_atomic(path, schema, &[batch], Vec::new())?;

@@ -74,8 +74,14 @@ pub struct Check {
 pub struct Audit {
     /// The run at its own settings.
     pub run: RunOutput,
-    /// The run at [`reference_settings`].
+    /// The run at the reference settings ([`reference_levels`]).
     pub reference: RunOutput,
+    /// The reference's method ([`reference_method`]) and its and its check's rtol.
+    pub reference_method: &'static str,
+    /// The reference's rtol.
+    pub reference_rtol: f64,
+    /// The check's rtol.
+    pub check_rtol: f64,
     /// Each output of [`OUTPUTS`].
     pub checks: Vec<Check>,
     /// The second level ([`CHECK_RTOL`]) agreed with the reference within
@@ -150,6 +156,18 @@ pub fn reference_method(cyl: &Cylinder) -> &'static str {
     if cyl.terms().stops { "taylor-jet" } else { "dop853" }
 }
 
+/// The reference's and its check's rtol for case `cyl`: [`REFERENCE_RTOL`] and [`CHECK_RTOL`],
+/// one decade tighter each for a hold damped below ζ 1e-8 (`Cylinder::taylor_atol_scaled`):
+/// there DOP853's own numerical damping at rtol 1e-12 is a share of ζ (at ζ_lin 2.4e-12 its
+/// zeta_sim is 0.6 % off at 1e-12, 0.07 % at 1e-13, converged at 1e-14).
+pub fn reference_levels(cyl: &Cylinder) -> (f64, f64) {
+    if cyl.taylor_atol_scaled && !cyl.terms().any() {
+        (REFERENCE_RTOL / 10.0, CHECK_RTOL / 10.0)
+    } else {
+        (REFERENCE_RTOL, CHECK_RTOL)
+    }
+}
+
 fn reference_run(cyl: &Cylinder, rtol: f64, ws: &mut Workspace) -> RunOutput {
     if cyl.terms().stops {
         super::simulate_taylor_all_terms(cyl, &at(rtol), ws, None)
@@ -160,10 +178,11 @@ fn reference_run(cyl: &Cylinder, rtol: f64, ws: &mut Workspace) -> RunOutput {
 
 /// [`audit`] of a run already made (`run`, at the dataset's settings).
 pub fn audit_of(cyl: &Cylinder, run: RunOutput, ws: &mut Workspace) -> Audit {
-    let reference = reference_run(cyl, REFERENCE_RTOL, ws);
-    let second = reference_run(cyl, CHECK_RTOL, ws);
+    let (r_ref, r_check) = reference_levels(cyl);
+    let reference = reference_run(cyl, r_ref, ws);
+    let second = reference_run(cyl, r_check, ws);
     let converged = reference.status == super::Status::Ok
         && check(&second, &reference).iter().all(|c| c.ratio <= REFERENCE_AGREEMENT);
     let checks = check(&run, &reference);
-    Audit { run, reference, checks, converged }
+    Audit { run, reference, reference_method: reference_method(cyl), reference_rtol: r_ref, check_rtol: r_check, checks, converged }
 }

@@ -173,3 +173,28 @@ fn case_audit_prints_the_run_beside_its_reference_and_exits_4_over_a_bound() {
     assert!(v["audit"]["worst_ratio"].as_f64().unwrap() > 1.0, "{v}");
     assert_eq!(v["audit"]["checks"].as_array().unwrap().len(), audit::OUTPUTS.len());
 }
+
+#[test]
+fn every_default_spec_audits_within_its_bounds() {
+    // The specs in sweeps/ (not the measurement and cluster ones): each run's audit has every
+    // ratio at most 1, and run and status exit 0.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let mut specs: Vec<std::path::PathBuf> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).collect();
+    specs.extend(std::fs::read_dir(root.join("sensitivity")).unwrap().map(|e| e.unwrap().path()));
+    specs.retain(|p| p.extension().is_some_and(|e| e == "toml"));
+    specs.sort();
+    assert!(specs.len() >= 10, "{specs:?}");
+    let d = tempfile::tempdir().unwrap();
+    for (k, spec) in specs.iter().enumerate() {
+        let out = d.path().join(format!("d{k}"));
+        let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}: {}", spec.display(), text(&o));
+        let is_cylinder = !std::fs::read_to_string(spec).unwrap().contains("model = \"");
+        if is_cylinder {
+            assert!(text(&o).contains("accuracy audit:") && out.join("audit.parquet").is_file(), "{}: {}", spec.display(), text(&o));
+            let st = run(&["status", out.to_str().unwrap()]);
+            assert_eq!(st.status.code(), Some(0), "{}: {}", spec.display(), text(&st));
+            assert!(text(&st).contains("within its MODEL.md bound"), "{}: {}", spec.display(), text(&st));
+        }
+    }
+}

@@ -738,6 +738,13 @@ fn extension_terms_meet_the_bounds_against_the_independent_reference() {
             ("leak_internal", "1.8151348565995273e-13"),
         ])),
     ];
+    // A piston resting on its lower stop (in contact, leakage drifting it), where the audit's
+    // first choice of reference (the Taylor series of the one right-hand side) was wrong.
+    cases.push(("resting on the lower stop".into(), case(0.16680380976777723, Direction::Lower, &[
+        ("oil", "Skydrol LD-4"), ("bore", "0.32691644394675373"), ("k_delta", "35667.400795047884"), ("k_l", "1.080469860728074"),
+        ("stop_stiffness", "1329989293.8844218"), ("stop_damping", "473235.7384621984"), ("air_fraction", "0.006009725555745273"),
+        ("leak_internal", "1.7027302776286215e-13"),
+    ])));
     let mut rng = Lcg(29);
     for class in 0..3 {
         for k in 0..3 {

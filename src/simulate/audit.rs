@@ -3,8 +3,8 @@
 //!
 //! The reference is DOP853 at rtol 1e-12 with the absolute tolerances scaled with it
 //! ([`SolverSettings::at_rtol`]), whatever the run's method (so that a Taylor run is checked
-//! by a different method; with end stops, the Taylor series of the one right-hand side,
-//! [`reference_method`]), and it is itself checked: a second level at rtol 1e-13 must agree
+//! by a different method; [`reference_levels`] for end stops and nearly undamped holds), and it
+//! is itself checked: a second level at rtol 1e-13 must agree
 //! with it within [`REFERENCE_AGREEMENT`] of every bound, else the check says the reference
 //! did not converge (and counts as a miss: nothing is vouched for).
 //!
@@ -149,11 +149,9 @@ pub fn audit(cyl: &Cylinder, settings: &SolverSettings) -> Audit {
     audit_of(cyl, run, &mut ws)
 }
 
-/// The reference method of case `cyl`: DOP853, except with end stops on, where DOP853 underflows
-/// its step on a contact at rtol 1e-12 (issue 19) and the Taylor series of the one right-hand
-/// side (`simulate_taylor_all_terms`), whose steps end at every contact and release, converges.
-pub fn reference_method(cyl: &Cylinder) -> &'static str {
-    if cyl.terms().stops { "taylor-jet" } else { "dop853" }
+/// The reference method: DOP853 for every case (a Taylor run is checked by another method).
+pub fn reference_method(_cyl: &Cylinder) -> &'static str {
+    "dop853"
 }
 
 /// The reference's and its check's rtol for case `cyl`: [`REFERENCE_RTOL`] and [`CHECK_RTOL`],
@@ -161,7 +159,13 @@ pub fn reference_method(cyl: &Cylinder) -> &'static str {
 /// there DOP853's own numerical damping at rtol 1e-12 is a share of ζ (at ζ_lin 2.4e-12 its
 /// zeta_sim is 0.6 % off at 1e-12, 0.07 % at 1e-13, converged at 1e-14).
 pub fn reference_levels(cyl: &Cylinder) -> (f64, f64) {
-    if cyl.taylor_atol_scaled && !cyl.terms().any() {
+    if cyl.terms().stops {
+        // DOP853 underflows its step on a contact at rtol 1e-12 (issue 19): 1e-10 checked at
+        // 1e-11. (The Taylor series of the one right-hand side, tried first, was wrong on a
+        // piston resting on its stop with leakage: f_sim 34.028 against the RK4 reference's
+        // 34.144, which DOP853 at 1e-10 and 1e-11 both give.)
+        (1e-10, 1e-11)
+    } else if cyl.taylor_atol_scaled && !cyl.terms().any() {
         (REFERENCE_RTOL / 10.0, CHECK_RTOL / 10.0)
     } else {
         (REFERENCE_RTOL, CHECK_RTOL)
@@ -169,11 +173,7 @@ pub fn reference_levels(cyl: &Cylinder) -> (f64, f64) {
 }
 
 fn reference_run(cyl: &Cylinder, rtol: f64, ws: &mut Workspace) -> RunOutput {
-    if cyl.terms().stops {
-        super::simulate_taylor_all_terms(cyl, &at(rtol), ws, None)
-    } else {
-        simulate_with(cyl, &at(rtol), ws, None)
-    }
+    simulate_with(cyl, &at(rtol), ws, None)
 }
 
 /// [`audit`] of a run already made (`run`, at the dataset's settings).

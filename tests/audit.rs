@@ -198,3 +198,20 @@ fn every_default_spec_audits_within_its_bounds() {
         }
     }
 }
+
+#[test]
+fn the_realistic_spec_at_rtol_1e_3_is_caught() {
+    // The deliberately loose tolerance on the realistic spec (air, friction, leakage,
+    // end stops: DOP853 with no step cap from friction): the audit sees f_sim 15x its bound.
+    // (The paper model at rtol 1e-3 stays within its bounds: its steps are capped by the
+    // swing's frequency, and the audit says so rather than crying wolf.)
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let body = std::fs::read_to_string(root.join("realistic.toml")).unwrap();
+    assert!(!body.contains("[solver]"));
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(d.path(), "loose.toml", &format!("{body}\n[solver]\nrtol = 1e-3\n"));
+    let out = d.path().join("R");
+    let o = run(&["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+    assert!(text(&o).contains("f_sim") && text(&o).contains("its bound"), "{}", text(&o));
+}

@@ -105,7 +105,7 @@ pub fn taylor_theta(p: &Inputs, d: &Derived) -> f64 {
 /// bound at ζ_lin 4e-10 in `tests/hard_regimes.rs`, against 0.3× without).
 pub fn taylor_rtol_scale(p: &Inputs, d: &Derived) -> f64 {
     let zeta = hold_zeta(p, d);
-    if zeta < ZETA_FULL_RTOL && zeta >= 0.0 {
+    if (0.0..ZETA_FULL_RTOL).contains(&zeta) {
         zeta / ZETA_FULL_RTOL
     } else {
         1.0

@@ -129,9 +129,8 @@ pub fn check(a: &RunOutput, r: &RunOutput) -> Vec<Check> {
                 "p_upper_max" | "p_upper_min" => upper,
                 _ => reference.abs(),
             };
-            let error = if value.is_nan() && reference.is_nan() {
-                0.0
-            } else if value == reference {
+            // Both NaN ("not measurable" in both) or equal: no error.
+            let error = if (value.is_nan() && reference.is_nan()) || value == reference {
                 0.0
             } else {
                 let e = (value - reference).abs() / scale;

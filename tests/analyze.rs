@@ -384,3 +384,29 @@ fn outputs_merge_constants_and_resonance_margin() {
     assert!(text(&o).contains("replaced, not merged"), "{}", text(&o));
     assert_eq!(outputs_of(&idx).0, vec!["k_hyd".to_string()]);
 }
+
+/// Issue 30, item 3: with H fixed, f_n_lin takes values 1 ulp apart over k_l and p_back
+/// (relative sd 2e-16) and k_hyd is constant but for rounding: both are constant by one rule
+/// (sd ≤ 1e-12 of |mean|, `hydrosweep_sensitivity::ROUNDING_SD`), reported as such and never
+/// ranked (before: f_n_lin ranked k_l ST = 0.98 ± 0.11). An output that varies for real is
+/// still ranked.
+#[test]
+fn rounding_level_outputs_are_constant_not_ranked() {
+    let d = tempfile::tempdir().unwrap();
+    let body = "name = \"rounding\"\n[base]\nH = 5.0\ndirection = \"hoist\"\n[sensitivity]\nmethod = \"sobol\"\nn = 256\nseed = 3\n\
+                [factors]\nk_l = { uniform = [0.5, 2.0] }\np_back = { uniform = [5e5, 1.5e6] }\n";
+    let out = run_spec(d.path(), "rounding", body);
+    let (v, _) = analyze_json(&out, &["--outputs", "f_n_lin,k_hyd,zeta_lin"]);
+    let of = |o: &str| v["outputs"].as_array().unwrap().iter().find(|x| x["output"] == o).unwrap().clone();
+    for o in ["f_n_lin", "k_hyd"] {
+        assert_eq!(of(o)["constant"], Value::Bool(true), "{o}: {}", of(o));
+    }
+    assert_eq!(of("zeta_lin")["constant"], Value::Bool(false));
+    // The file lists them as constant (its rows for them are the exact 0 of "no variance", as
+    // for an exactly constant output), and the varying one is not.
+    let (_, constant) = outputs_of(&out.join("sensitivity").join("indices.parquet"));
+    assert!(constant.contains(&"f_n_lin".to_string()) && constant.contains(&"k_hyd".to_string()), "{constant:?}");
+    assert!(!constant.contains(&"zeta_lin".to_string()), "{constant:?}");
+    let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "f_n_lin"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("f_n_lin: constant"), "{}", text(&o));
+}

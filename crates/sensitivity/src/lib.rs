@@ -41,6 +41,18 @@
 #![warn(missing_docs)]
 
 pub mod analyze;
+
+/// The rounding threshold of an output's spread (issue 30, docs/SENSITIVITY.md): an output
+/// whose standard deviation over the used rows is at most this fraction of its |mean| is
+/// constant. Its variations are the last bits of a computation (f_n_lin taking 3 values 1 ulp
+/// apart with H fixed: relative sd 2e-16), not an influence of any factor, so it is reported as
+/// constant and never ranked, by the same rule as an exactly constant output.
+pub const ROUNDING_SD: f64 = 1e-12;
+
+/// Whether an output of standard deviation `sd` about `mean` is constant ([`ROUNDING_SD`]).
+pub fn is_constant(sd: f64, mean: f64) -> bool {
+    !(sd > ROUNDING_SD * mean.abs()) || !sd.is_finite()
+}
 pub mod coverage;
 pub mod dist;
 pub mod distribution;

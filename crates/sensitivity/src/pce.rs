@@ -407,7 +407,8 @@ pub fn fit_pce_cancellable(output: &str, xi: &[f64], germs: &[Germ], y: &[f64], 
         });
         psi
     };
-    let constant = var_y == 0.0;
+    // Constant, or varying only at rounding level (crate::ROUNDING_SD): the constant term alone.
+    let constant = crate::is_constant(var_y.sqrt(), mean);
     let mut tried = Vec::new();
     let mut best: Option<(f64, usize, Vec<Vec<u32>>, usize, f64)> = None; // (loo, degree, active alphas, candidates, q)
     let mut worse = 0;

@@ -31,7 +31,8 @@ pub struct SobolIndices {
     pub n: usize,
     /// Base points used (all rows finite).
     pub n_used: usize,
-    /// The output was constant over the used rows: every index is reported as 0 (SALib would
+    /// The output was constant over the used rows (or varied only at rounding level,
+    /// [`crate::ROUNDING_SD`]): every index is reported as 0 (SALib would
     /// divide by a zero standard deviation and return NaN).
     pub constant: bool,
     /// First-order indices S1, one per factor.
@@ -214,7 +215,8 @@ pub fn sobol_indices(
     } else {
         Vec::new()
     };
-    if !(sd > 0.0) || !sd.is_finite() {
+    // Constant, or varying only at rounding level (crate::ROUNDING_SD): nothing to apportion.
+    if crate::is_constant(sd, mean) {
         let z = Estimate::exact(0.0);
         return Ok(SobolIndices {
             output: output.to_string(),

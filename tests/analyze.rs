@@ -410,3 +410,29 @@ fn rounding_level_outputs_are_constant_not_ranked() {
     let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "f_n_lin"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("f_n_lin: constant"), "{}", text(&o));
 }
+
+/// Issue 30, item 3: intervals that rest on too little say so. Below 32 base points per
+/// replicate (the smallest size whose coverage docs/SENSITIVITY.md measured) and with an
+/// explicit `replicates = 1` (SALib's bootstrap) analyze warns; at 256 over 8 it does not.
+#[test]
+fn too_few_points_per_replicate_and_one_replicate_are_warned() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = |n: u32, r: Option<u32>| {
+        format!(
+            "name = \"i\"\nmodel = \"ishigami\"\n[sensitivity]\nmethod = \"sobol\"\nn = {n}\nseed = 1\n{}[factors]\n\
+             x1 = {{ uniform = [-3.14159, 3.14159] }}\nx2 = {{ uniform = [-3.14159, 3.14159] }}\nx3 = {{ uniform = [-3.14159, 3.14159] }}\n",
+            r.map(|r| format!("replicates = {r}\n")).unwrap_or_default()
+        )
+    };
+    let warnings = |name: &str, body: String| -> Vec<String> {
+        let out = run_spec(d.path(), name, &body);
+        let (v, _) = analyze_json(&out, &[]);
+        v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect()
+    };
+    let w = warnings("small", spec(64, None));
+    assert!(w.iter().any(|w| w.contains("8 per replicate, below 32") && w.contains("7 degree(s) of freedom")), "{w:?}");
+    let w = warnings("fine", spec(256, None));
+    assert!(!w.iter().any(|w| w.contains("per replicate") || w.contains("replicates = 1")), "{w:?}");
+    let w = warnings("one", spec(256, Some(1)));
+    assert!(w.iter().any(|w| w.contains("replicates = 1") && w.contains("overstates")), "{w:?}");
+}

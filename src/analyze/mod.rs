@@ -152,6 +152,10 @@ impl AnalyzeError {
     }
 }
 
+/// Base points per Sobol' replicate below which `analyze` warns that the intervals rest on too
+/// few points (issue 30; the measured coverage of docs/SENSITIVITY.md is at 32 and more).
+pub const MIN_POINTS_PER_REPLICATE: u64 = 32;
+
 /// The result of [`analyze`].
 #[derive(Debug, Clone)]
 pub struct Report {
@@ -606,6 +610,29 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
              (often several times); rerun with the current spec (replicates = 8 by default) for intervals that mean their level"
                 .to_string(),
         );
+    }
+    // Too few base points per replicate, or one replicate asked for (issue 30, item 3;
+    // docs/SENSITIVITY.md): intervals that are valid in form but rest on too little.
+    if let Some(DesignRef::Sobol(d)) = design {
+        let (n, r) = (d.n(), d.replicates());
+        if r >= 2 && n / r < MIN_POINTS_PER_REPLICATE {
+            report.warnings.push(format!(
+                "n = {n} base points over {r} replicates is {} per replicate, below {MIN_POINTS_PER_REPLICATE}: each replicate's estimate rests on \
+                 a handful of points and the Student t has {} degree(s) of freedom, so the intervals are wide and their coverage \
+                 was not measured at this size; use n ≥ {} (n is doubled by `run --resume` with the larger n, nothing recomputed)",
+                n / r,
+                r - 1,
+                MIN_POINTS_PER_REPLICATE * r
+            ));
+        }
+        if r == 1 && !legacy {
+            report.warnings.push(
+                "replicates = 1: the intervals are SALib's bootstrap, which treats the quasi-random points as independent and \
+                 overstates the error (often several times); replicates ≥ 2 (8 by default) give randomized-QMC intervals of \
+                 measured coverage"
+                    .to_string(),
+            );
+        }
     }
     // Outputs with the same dropped share (typically: every output loses the base points of
     // the failed runs) share one warning line.

@@ -436,3 +436,27 @@ fn too_few_points_per_replicate_and_one_replicate_are_warned() {
     let w = warnings("one", spec(256, Some(1)));
     assert!(w.iter().any(|w| w.contains("replicates = 1") && w.contains("overstates")), "{w:?}");
 }
+
+/// Issue 30, item 2: failures that depend on a factor in a non-monotone way (the max-steps
+/// guard at 124 fails 35 %, 0, 0, 0, 21 % of the runs by fifth of H's range) are detected and
+/// the factor named with its failure rate by bin; the mean-coordinate z-test it replaces said
+/// "no dependence ... detectable". Without failures nothing is said.
+#[test]
+fn failures_that_depend_on_a_factor_are_detected_with_their_rate_by_bin() {
+    let d = tempfile::tempdir().unwrap();
+    let body = |solver: &str| {
+        format!(
+            "name = \"f\"\n[base]\ndirection = \"hoist\"\n{solver}[sensitivity]\nmethod = \"sobol\"\nn = 512\nseed = 3\n[factors]\n\
+             H = {{ uniform = [0.5, 9.5] }}\nbore = {{ uniform = [0.26, 0.34] }}\nt_end = {{ uniform = [8.0, 9.5] }}\n"
+        )
+    };
+    let out = run_spec(d.path(), "failing", &body("[solver]\nmax_steps = 124\n"));
+    let (v, _) = analyze_json(&out, &["--outputs", "f_sim"]);
+    let w: Vec<String> = v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect();
+    let dep = w.iter().find(|w| w.contains("depend on the factors")).unwrap_or_else(|| panic!("not flagged: {w:?}"));
+    assert!(dep.contains("H: failure rate by fifth of its range") && dep.contains("chi-square"), "{dep}");
+    let out = run_spec(d.path(), "clean", &body(""));
+    let (v, _) = analyze_json(&out, &["--outputs", "f_sim"]);
+    let w: Vec<String> = v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect();
+    assert!(!w.iter().any(|w| w.contains("dropped") || w.contains("depend on the factors")), "{w:?}");
+}

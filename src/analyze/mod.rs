@@ -693,8 +693,8 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
                     "; the dropped base points depend on the factors ({why}), so these indices describe only the region where \
                      the output exists and are biased against the full ranges"
                 ),
-                None => "; no dependence of the dropped base points on any factor is detectable (|z| < 4), but dropping rows \
-                         biases the indices whenever the failure region depends on the factors"
+                None => "; no dependence of the dropped base points on any factor is detectable (chi-square over fifths of each \
+                         range, Bonferroni at 1e-3), but dropping rows biases the indices whenever the failure region depends on the factors"
                     .to_string(),
             },
             _ => "; dropping rows biases the indices whenever the failure region depends on the factors".to_string(),
@@ -865,29 +865,58 @@ fn same_options(earlier_json: &str, opts: &Options) -> bool {
     a == b
 }
 
-/// Whether the base points an output loses (any row non-finite) depend on the factors: for
-/// each factor, the mean unit coordinate of the dropped base points' A rows against ½, as a
-/// z-score (sd √(1/12 / k) for k dropped points). `Some` names the factors with |z| ≥ 4.
+/// Bins per factor of the failure-dependence test ([`failure_dependence`]).
+pub const FAILURE_BINS: usize = 5;
+
+/// The family-wise false-alarm level of the failure-dependence test, Bonferroni-split over the
+/// factors ([`failure_dependence`]).
+pub const FAILURE_ALPHA: f64 = 1e-3;
+
+/// Whether the base points an output loses (any row non-finite) depend on the factors (issue
+/// 30, item 2): for each factor, the base points' unit coordinate (A row) in [`FAILURE_BINS`]
+/// equal bins, and a chi-square test of homogeneity of the failure rate over the bins (4
+/// degrees of freedom; p = e^(−χ²/2)(1 + χ²/2)), Bonferroni over the factors at a family-wise
+/// [`FAILURE_ALPHA`]. It sees non-monotone shapes (failures at both ends of a range, none in the
+/// middle), which the mean coordinate it replaces did not. `Some` names each dependent factor
+/// with its failure rate per bin.
 fn failure_dependence(design: &crate::sensitivity::SobolDesign, y: &[f64], factors: &[String]) -> Option<String> {
     let step = design.layout().step();
-    let dropped: Vec<u64> = (0..y.len() / step).filter(|&j| y[j * step..(j + 1) * step].iter().any(|v| !v.is_finite())).map(|j| j as u64).collect();
-    let k = dropped.len() as f64;
-    if dropped.is_empty() || dropped.len() * step == y.len() {
+    let n = y.len() / step;
+    let failed: Vec<bool> = (0..n).map(|j| y[j * step..(j + 1) * step].iter().any(|v| !v.is_finite())).collect();
+    let k = failed.iter().filter(|&&f| f).count();
+    if k == 0 || k == n {
         return None;
     }
     let d = factors.len();
-    let mut mean = vec![0.0; d];
-    for &j in &dropped {
-        let (a, _) = design.base_point(j);
+    let mut total = vec![[0usize; FAILURE_BINS]; d];
+    let mut dropped = vec![[0usize; FAILURE_BINS]; d];
+    for (j, &f) in failed.iter().enumerate() {
+        let (a, _) = design.base_point(j as u64);
         for i in 0..d {
-            mean[i] += a[i] / k;
+            let b = ((a[i] * FAILURE_BINS as f64) as usize).min(FAILURE_BINS - 1);
+            total[i][b] += 1;
+            if f {
+                dropped[i][b] += 1;
+            }
         }
     }
-    let sd = (1.0 / 12.0 / k).sqrt();
+    let p = k as f64 / n as f64;
     let hits: Vec<String> = (0..d)
         .filter_map(|i| {
-            let z = (mean[i] - 0.5) / sd;
-            (z.abs() >= 4.0).then(|| format!("{}: mean unit coordinate {:.2} vs 0.5, z = {z:.1}", factors[i], mean[i]))
+            let chi2: f64 = (0..FAILURE_BINS)
+                .filter(|&b| total[i][b] > 0)
+                .map(|b| {
+                    let e = total[i][b] as f64 * p;
+                    let dev = dropped[i][b] as f64 - e;
+                    dev * dev / (e * (1.0 - p))
+                })
+                .sum();
+            let p_value = (-chi2 / 2.0).exp() * (1.0 + chi2 / 2.0);
+            (p_value < FAILURE_ALPHA / d as f64).then(|| {
+                let rates: Vec<String> =
+                    (0..FAILURE_BINS).map(|b| format!("{:.0} %", 100.0 * dropped[i][b] as f64 / total[i][b].max(1) as f64)).collect();
+                format!("{}: failure rate by fifth of its range {} (chi-square {chi2:.1}, p = {p_value:.1e})", factors[i], rates.join(", "))
+            })
         })
         .collect();
     (!hits.is_empty()).then(|| hits.join("; "))

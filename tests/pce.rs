@@ -190,3 +190,31 @@ fn pce_spec_errors() {
         assert!(text(&o).contains(want), "{body}: {}", text(&o));
     }
 }
+
+/// Issue 30, item 3: a PCE whose fit keeps only the constant term on a varying output (n = 8
+/// points: x_amplitude over H and bore, seed 1) explains none of its variance: S1 and ST are
+/// NaN, not 0, and the warning says why.
+#[test]
+fn a_constant_only_fit_of_a_varying_output_has_nan_indices() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = d.path().join("p.toml");
+    std::fs::write(
+        &spec,
+        "name = \"p\"\n[base]\ndirection = \"hoist\"\n[sensitivity]\nmethod = \"pce\"\nn = 8\nseed = 1\n[factors]\n\
+         H = { uniform = [0.5, 9.5] }\nbore = { uniform = [0.26, 0.34] }\n",
+    )
+    .unwrap();
+    let out = d.path().join("P");
+    let bin = env!("CARGO_BIN_EXE_hydrosweep");
+    let o = std::process::Command::new(bin).args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = std::process::Command::new(bin).args(["analyze", out.to_str().unwrap(), "--outputs", "x_amplitude"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (text, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(err.contains("kept only the constant term") && err.contains("NaN"), "{err}");
+    assert!(text.contains("1 of 3 terms"), "{text}");
+    for f in ["H", "bore"] {
+        let line = text.lines().find(|l| l.split_whitespace().next() == Some(f)).unwrap_or_else(|| panic!("no row {f}: {text}"));
+        assert_eq!(line.split_whitespace().skip(1).collect::<Vec<_>>(), ["NaN", "NaN"], "{line}");
+    }
+}

@@ -88,14 +88,31 @@ pub fn fit_all(xi: &[f64], germs: &[Germ], outputs: &[(String, Vec<f64>)], opts:
         .iter()
         .map(|(name, y)| {
             let fit = fit_pce_cancellable(name, xi, germs, y, opts, &cancel)?;
-            let indices = fit.indices();
+            let mut indices = fit.indices();
+            // A varying output (degrees were tried) whose fit kept the constant term alone
+            // explains none of its variance: its indices are unknown, not 0 (issue 30).
+            if constant_only(&fit) {
+                indices.s1.iter_mut().chain(indices.st.iter_mut()).for_each(|x| *x = f64::NAN);
+                indices.s2.iter_mut().for_each(|p| p.2 = f64::NAN);
+            }
             Ok(PceOutput { fit, indices })
         })
         .collect()
 }
 
+/// Whether a fit of a varying output kept only the constant term (its indices are then NaN).
+pub fn constant_only(fit: &PceFit) -> bool {
+    fit.terms.len() == 1 && !fit.tried.is_empty()
+}
+
 /// A warning when the fit should not be trusted.
 pub fn warning(output: &str, p: &PceOutput) -> Option<String> {
+    if constant_only(&p.fit) {
+        return Some(format!(
+            "output `{output}`: the PCE kept only the constant term on {} points: it explains none of the output's variance, so its indices are NaN (not 0: the factors' influence is unknown, not absent); use more points, or the Saltelli estimates",
+            p.fit.n_used
+        ));
+    }
     (p.fit.loo_error > WARN_LOO).then(|| {
         format!(
             "output `{output}`: the PCE's leave-one-out error is {:.2e} (above {WARN_LOO:.0e}): the expansion (degree {}, {} terms) misses a share of the variance and its indices can be biased; non-smooth outputs (kinks, jumps, regime switches) converge slowly, check against the Saltelli estimates",

@@ -455,8 +455,29 @@ fn failures_that_depend_on_a_factor_are_detected_with_their_rate_by_bin() {
     let w: Vec<String> = v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect();
     let dep = w.iter().find(|w| w.contains("depend on the factors")).unwrap_or_else(|| panic!("not flagged: {w:?}"));
     assert!(dep.contains("H: failure rate by fifth of its range") && dep.contains("chi-square"), "{dep}");
+    // Every row of f_sim carries trusted = false, in the JSON and in indices.parquet.
+    let rows = v["outputs"].as_array().unwrap().iter().find(|o| o["output"] == "f_sim").unwrap()["indices"].as_array().unwrap().clone();
+    assert!(!rows.is_empty() && rows.iter().all(|r| r["trusted"] == Value::Bool(false)), "{rows:?}");
+    assert_eq!(trusted_of(&out.join("sensitivity").join("indices.parquet")), vec![false]);
     let out = run_spec(d.path(), "clean", &body(""));
     let (v, _) = analyze_json(&out, &["--outputs", "f_sim"]);
     let w: Vec<String> = v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect();
     assert!(!w.iter().any(|w| w.contains("dropped") || w.contains("depend on the factors")), "{w:?}");
+    assert_eq!(trusted_of(&out.join("sensitivity").join("indices.parquet")), vec![true]);
+}
+
+/// The distinct values of `indices.parquet`'s `trusted` column.
+fn trusted_of(p: &Path) -> Vec<bool> {
+    use arrow::array::AsArray;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let mut seen = Vec::new();
+    for batch in ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(p).unwrap()).unwrap().build().unwrap() {
+        let batch = batch.unwrap();
+        for t in batch.column_by_name("trusted").expect("a trusted column").as_boolean().iter().flatten() {
+            if !seen.contains(&t) {
+                seen.push(t);
+            }
+        }
+    }
+    seen
 }

@@ -171,6 +171,10 @@ pub struct IndexRow {
     pub conf_high: f64,
     /// Base points (Sobol'), trajectories (Morris) or usable factors (local) of the output.
     pub n_used: u64,
+    /// Whether the estimate can be relied on (issue 30): false for every row of an output whose
+    /// dropped base points depend on the factors (Sobol') or whose PCE does not represent it
+    /// (LOO error above 1e-2, or the constant term alone); the text output says why.
+    pub trusted: bool,
 }
 
 /// One row of `convergence.parquet`.
@@ -208,6 +212,7 @@ fn row(output: &str, method: &'static str, index: &'static str, factor: &str, fa
         conf_low: e.lo,
         conf_high: e.hi,
         n_used: n as u64,
+        trusted: true,
     }
 }
 

@@ -205,6 +205,9 @@ pub struct Report {
     pub pce: Vec<(String, pce::PceOutput)>,
     /// The dataset's accuracy audit: runs audited and the worst ratio to bound (`None`: none).
     pub audit: Option<(usize, f64)>,
+    /// Outputs whose Saltelli indices are not to be relied on, with why (issue 30: the dropped
+    /// base points depend on the factors): their `indices.parquet` rows carry `trusted = false`.
+    pub untrusted: Vec<(String, String)>,
 }
 
 impl Report {
@@ -216,9 +219,17 @@ impl Report {
         Ok(())
     }
 
+    /// The rows of one Saltelli/Morris/local output, `trusted` as [`Report::untrusted`] says.
+    fn sobol_rows(&self, o: &str, r: &OutputIndices) -> Vec<IndexRow> {
+        let trusted = !self.untrusted.iter().any(|(u, _)| u == o);
+        let mut rows = estimate::index_rows(o, r, &self.factors);
+        rows.iter_mut().for_each(|x| x.trusted = trusted);
+        rows
+    }
+
     /// The long-format rows of every analysed output.
     pub fn index_rows(&self) -> Vec<IndexRow> {
-        let mut rows: Vec<IndexRow> = self.outputs.iter().flat_map(|(o, r)| estimate::index_rows(o, r, &self.factors)).collect();
+        let mut rows: Vec<IndexRow> = self.outputs.iter().flat_map(|(o, r)| self.sobol_rows(o, r)).collect();
         rows.extend(self.pce.iter().flat_map(|(o, p)| pce::index_rows(o, p, &self.factors)));
         rows
     }
@@ -232,7 +243,7 @@ impl Report {
                 let (used, n, unit) = r.usage();
                 serde_json::json!({
                     "output": o, "n": n, "n_used": used, "counts": unit, "constant": r.constant(),
-                    "indices": estimate::index_rows(o, r, &self.factors),
+                    "indices": self.sobol_rows(o, r),
                 })
             })
             .collect();
@@ -317,6 +328,9 @@ impl Report {
                 continue;
             }
             let _ = writeln!(s, "== {name}: {used} of {n} {unit} used");
+            if let Some((_, why)) = self.untrusted.iter().find(|(u, _)| u == name) {
+                let _ = writeln!(s, "   NOT TRUSTED (trusted = false in indices.parquet): {why}; the indices describe only where the output exists");
+            }
             match r {
                 OutputIndices::Sobol { indices, .. } => {
                     let mut order: Vec<usize> = (0..self.factors.len()).collect();
@@ -384,6 +398,13 @@ impl Report {
                     f.n_used,
                     f.n
                 );
+                if pce::constant_only(f) || f.loo_error > crate::sensitivity::pce::WARN_LOO {
+                    let _ = writeln!(
+                        s,
+                        "   NOT TRUSTED (trusted = false in indices.parquet): {}; use the Saltelli estimates (method = \"sobol\")",
+                        if pce::constant_only(f) { "the fit kept only the constant term".to_string() } else { format!("its LOO error {:.2e} is above {:.0e}", f.loo_error, crate::sensitivity::pce::WARN_LOO) }
+                    );
+                }
                 let mut order: Vec<usize> = (0..self.factors.len()).collect();
                 order.sort_by(|&a, &b| p.indices.st[b].total_cmp(&p.indices.st[a]));
                 let _ = writeln!(s, "{:<w$}  {:>12}  {:>12}", "factor", "S1", "ST");
@@ -599,6 +620,7 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         distribution_note: None,
         pce: Vec::new(),
         audit: crate::runner::audit::read_worst(dir)?,
+        untrusted: Vec::new(),
     };
     if let Some(w) = crate::runner::audit::audit_line(report.audit).1 {
         report.warnings.push(w);
@@ -689,10 +711,16 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         let y = &outputs.iter().find(|(o, _)| *o == outs[0]).expect("an analysed output").1;
         let bias = match design {
             Some(DesignRef::Sobol(d)) => match failure_dependence(d, y, &factors) {
-                Some(why) => format!(
-                    "; the dropped base points depend on the factors ({why}), so these indices describe only the region where \
-                     the output exists and are biased against the full ranges"
-                ),
+                Some(why) => {
+                    // Not ranked with confidence: every row of these outputs is untrusted.
+                    for o in &outs {
+                        report.untrusted.push((o.clone(), format!("the dropped base points depend on the factors ({why})")));
+                    }
+                    format!(
+                        "; the dropped base points depend on the factors ({why}), so these indices describe only the region where \
+                         the output exists and are biased against the full ranges; their rows carry trusted = false"
+                    )
+                }
                 None => "; no dependence of the dropped base points on any factor is detectable (chi-square over fifths of each \
                          range, Bonferroni at 1e-3), but dropping rows biases the indices whenever the failure region depends on the factors"
                     .to_string(),

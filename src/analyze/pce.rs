@@ -136,6 +136,9 @@ pub fn index_rows(output: &str, p: &PceOutput, factors: &[String]) -> Vec<IndexR
         conf_low: f64::NAN,
         conf_high: f64::NAN,
         n_used: p.fit.n_used as u64,
+        // A fit that misses a share of the variance (the warning's LOO error) or keeps only
+        // the constant term does not rank the factors.
+        trusted: !(p.fit.loo_error > WARN_LOO) && !constant_only(&p.fit),
     };
     let mut v = Vec::new();
     for i in 0..factors.len() {

@@ -52,6 +52,7 @@ pub fn indices_schema() -> SchemaRef {
         field("conf_low", DataType::Float64, false, "-"),
         field("conf_high", DataType::Float64, false, "-"),
         field("n_used", DataType::UInt64, false, "-"),
+        field("trusted", DataType::Boolean, false, "-"),
     ]))
 }
 
@@ -93,6 +94,7 @@ pub fn write_indices(path: &Path, rows: &[IndexRow], spec_toml: &str, spec_sha25
         f64s(|r| r.conf_low),
         f64s(|r| r.conf_high),
         Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.n_used))),
+        Arc::new(arrow::array::BooleanArray::from(rows.iter().map(|r| r.trusted).collect::<Vec<bool>>())),
     ];
     let batch = RecordBatch::try_new(schema.clone(), arrays).expect("indices batch matches its schema");
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
@@ -206,6 +208,14 @@ pub fn read_earlier(indices: &Path, convergence: &Path) -> Result<Earlier, Datas
         );
         let (v, c, lo, hi, n) =
             (col_f64(indices, b, "value")?, col_f64(indices, b, "conf")?, col_f64(indices, b, "conf_low")?, col_f64(indices, b, "conf_high")?, col_u64(indices, b, "n_used")?);
+        // `trusted` (issue 30); a file written before it has every row trusted.
+        let trusted: Vec<bool> = match b.column_by_name("trusted") {
+            None => vec![true; b.num_rows()],
+            Some(c) => {
+                use arrow::array::AsArray;
+                c.as_boolean_opt().ok_or_else(|| DatasetError::format(indices, "`trusted` is not boolean"))?.iter().map(|x| x.unwrap_or(true)).collect()
+            }
+        };
         for k in 0..b.num_rows() {
             e.indices.push(IndexRow {
                 output: need(o[k].clone(), "output")?,
@@ -218,6 +228,7 @@ pub fn read_earlier(indices: &Path, convergence: &Path) -> Result<Earlier, Datas
                 conf_low: lo[k],
                 conf_high: hi[k],
                 n_used: n[k],
+                trusted: trusted[k],
             });
         }
     }

@@ -893,11 +893,11 @@ fn same_options(earlier_json: &str, opts: &Options) -> bool {
     a == b
 }
 
-/// Bins per factor of the failure-dependence test ([`failure_dependence`]).
+/// Bins per factor of the failure-dependence test (`failure_dependence`, docs/SENSITIVITY.md).
 pub const FAILURE_BINS: usize = 5;
 
 /// The family-wise false-alarm level of the failure-dependence test, Bonferroni-split over the
-/// factors ([`failure_dependence`]).
+/// factors (`failure_dependence`).
 pub const FAILURE_ALPHA: f64 = 1e-3;
 
 /// Whether the base points an output loses (any row non-finite) depend on the factors (issue

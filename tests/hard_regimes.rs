@@ -664,6 +664,25 @@ fn very_low_damping_at_random_meets_the_bounds() {
     assert!(failures.is_empty(), "{} of 172 cases:\n{}", failures.len(), failures.join("\n"));
 }
 
+/// Every case at the default settings against its converged RK4 reference at step `h`, one
+/// thread each: (name, errors in units of the bounds, the run's output). A run must be `ok`.
+fn default_against_reference(cases: &[(String, Cylinder)], h: f64) -> Vec<(String, [f64; 6], RunOutput)> {
+    std::thread::scope(|sc| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(name, cyl)| {
+                sc.spawn(move || {
+                    let r = converged_reference(cyl, h);
+                    let o = simulate(cyl, &SolverSettings::default());
+                    assert_eq!(o.status, Status::Ok, "{name}: {}", o.message);
+                    (name.clone(), errors(&of_output(&o), &r), o)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
 /// A random case of an extension class of issue 29 (fixed seed), as `--set` pairs.
 fn random_extension_case(class: usize, r: &mut Lcg) -> (f64, Direction, Vec<(&'static str, String)>) {
     let dir = if r.uniform(0.0, 1.0) < 0.5 { Direction::Hoist } else { Direction::Lower };
@@ -752,22 +771,9 @@ fn extension_terms_meet_the_bounds_against_the_independent_reference() {
             cases.push((format!("class {class} case {k}: H {h} {dir:?} {set:?}"), case_of(h, dir, &set)));
         }
     }
-    let results: Vec<(String, [f64; 6], String)> = std::thread::scope(|sc| {
-        let handles: Vec<_> = cases
-            .iter()
-            .map(|(name, cyl)| {
-                sc.spawn(move || {
-                    let r = converged_reference(cyl, 1e-5);
-                    let o = simulate(cyl, &SolverSettings::default());
-                    assert_eq!(o.status, Status::Ok, "{name}: {}", o.message);
-                    (name.clone(), errors(&of_output(&o), &r), o.message.clone())
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
-    });
-    for (name, e, message) in &results {
-        println!("{name}: {} ('{message}')", show(e));
+    let results: Vec<(String, [f64; 6], RunOutput)> = default_against_reference(&cases, 1e-5);
+    for (name, e, o) in &results {
+        println!("{name}: {} ('{}')", show(e), o.message);
     }
     for (name, e, _) in &results {
         assert!(e.iter().all(|&x| x <= 1.0), "{name}: {}", show(e));
@@ -798,20 +804,8 @@ fn nearly_undamped_holds_near_an_end_meet_the_bounds() {
         let set = [("oil", oil), ("dead_length", dead.as_str()), ("k_delta", "10"), ("k_l", "0.01"), ("viscosity_cst", visc.as_str())];
         cases.push((format!("case {k}: H {h} {dir:?} {set:?}"), case(h, dir, &set)));
     }
-    let results: Vec<(String, f64, [f64; 6])> = std::thread::scope(|sc| {
-        let handles: Vec<_> = cases
-            .iter()
-            .map(|(name, cyl)| {
-                sc.spawn(move || {
-                    let r = converged_reference(cyl, 5e-6);
-                    let o = simulate(cyl, &SolverSettings::default());
-                    assert_eq!(o.status, Status::Ok, "{name}: {}", o.message);
-                    (name.clone(), o.linear.zeta_lin, errors(&of_output(&o), &r))
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
-    });
+    let results: Vec<(String, f64, [f64; 6])> =
+        default_against_reference(&cases, 5e-6).into_iter().map(|(name, e, o)| (name, o.linear.zeta_lin, e)).collect();
     for (name, z, e) in &results {
         println!("{name} (zeta_lin {z:.3e}): {}", show(e));
     }

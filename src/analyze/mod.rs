@@ -298,7 +298,7 @@ impl Report {
             self.failed_runs
         );
         if self.model == "cylinder" {
-            let _ = writeln!(s, "{}", crate::runner::audit::audit_line(self.audit).0);
+            let _ = writeln!(s, "{}", crate::dataset::audit::audit_line(self.audit).0);
         }
         if self.method == "sobol" && self.replicates >= 2 {
             let _ = writeln!(
@@ -619,10 +619,10 @@ pub fn analyze(dir: &Path, opts: &Options) -> Result<Report, AnalyzeError> {
         distribution_intervals: None,
         distribution_note: None,
         pce: Vec::new(),
-        audit: crate::runner::audit::read_worst(dir)?,
+        audit: crate::dataset::audit::read_worst(dir)?,
         untrusted: Vec::new(),
     };
-    if let Some(w) = crate::runner::audit::audit_line(report.audit).1 {
+    if let Some(w) = crate::dataset::audit::audit_line(report.audit).1 {
         report.warnings.push(w);
     }
     if legacy {

@@ -10,6 +10,7 @@
 //! - [`reader`]: counts of a part file.
 
 pub mod atomic;
+pub mod audit;
 pub mod columns;
 pub mod error;
 pub mod index;

@@ -559,7 +559,7 @@ pub fn envelope(dir: &Path, opts: &Options) -> Result<Envelope, EnvelopeError> {
         rows,
         runs: table.run_id.len() as u64,
         files: Vec::new(),
-        audit: crate::runner::audit::read_worst(dir)?,
+        audit: crate::dataset::audit::read_worst(dir)?,
     };
     if let Some(e) = interrupted() {
         return Err(e);
@@ -713,7 +713,7 @@ impl Envelope {
             self.design_keys.join(" x "),
             if self.operating_keys.is_empty() { String::new() } else { format!(" over {}", self.operating_keys.join(", ")) }
         );
-        let (line, warning) = crate::runner::audit::audit_line(self.audit);
+        let (line, warning) = crate::dataset::audit::audit_line(self.audit);
         let _ = writeln!(s, "{line}");
         if let Some(w) = warning {
             let _ = writeln!(s, "warning: {w}");

@@ -154,7 +154,7 @@ pub(crate) fn run(job: &Job<'_>, opts: &RunOptions) -> Result<Summary, Error> {
     // A run that will write into the dataset makes this shard's audit stale: it goes now and is
     // written again once the shard is complete.
     if work.todo_runs + work.kept_todo > 0 || !open.moved_aside.is_empty() {
-        audit::remove(&opts.out, opts.shard)?;
+        crate::dataset::audit::remove(&opts.out, opts.shard.index, opts.shard.count)?;
     }
 
     // Rows this invocation writes: the runs it computes and those an extension carries over

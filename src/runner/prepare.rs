@@ -237,7 +237,7 @@ fn join(opts: &RunOptions, m: &Manifest) -> Result<(), Error> {
 
 /// Entries a dataset (or a shard starting beside us) may have; anything else is the user's.
 fn ours(name: &str) -> bool {
-    matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED) || super::audit::is_audit_file(name)
+    matches!(name, MANIFEST | "runs" | "timeseries" | ".tmp" | extend::PREVIOUS | lock::LOCK_DIR | index::INDEX | index::DAMAGED) || crate::dataset::audit::is_audit_file(name)
 }
 
 /// Whether `out` has entries, and whether any of them is not a dataset's.
@@ -271,9 +271,9 @@ fn discard(out: &std::path::Path) -> Result<Vec<String>, Error> {
     // The audit files (and their records) are hydrosweep's: the audit of the old dataset goes.
     for name in std::fs::read_dir(out).map_err(|e| Error::io(out, e))?.flatten().map(|e| e.file_name().to_string_lossy().to_string()) {
         let path = out.join(&name);
-        if super::audit::is_audit_file(&name) && std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_file()) {
+        if crate::dataset::audit::is_audit_file(&name) && std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_file()) {
             std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-            let rec = super::audit::record_path(&path);
+            let rec = crate::dataset::audit::record_path(&path);
             if std::fs::symlink_metadata(&rec).is_ok_and(|m| m.file_type().is_file()) {
                 std::fs::remove_file(&rec).map_err(|e| Error::io(&rec, e))?;
             }

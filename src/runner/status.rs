@@ -95,7 +95,7 @@ pub fn status_report(dir: &Path, verify: bool) -> Result<StatusReport, Error> {
         return Err(Error::flag("DIR", format!("{} is empty: it holds no dataset (give the --out of `hydrosweep run`)", dir.display())));
     }
     let status = status_verified(dir, verify)?;
-    let audit = super::audit::read_worst(dir)?;
+    let audit = crate::dataset::audit::read_worst(dir)?;
     Ok(StatusReport { status, extension_in_progress: super::extend::in_progress(dir), stale_tmp: crate::dataset::layout::stale_tmp_dirs(dir), audit })
 }
 

@@ -40,12 +40,8 @@ pub const OUTPUTS: [(&str, f64); 9] = [
     ("p_upper_min", 1e-4),
 ];
 
-/// The reference settings: DOP853 at rtol [`REFERENCE_RTOL`], atol scaled with it, the
-/// max-steps guard raised to 5e7.
-pub fn reference_settings() -> SolverSettings {
-    at(REFERENCE_RTOL)
-}
-
+/// DOP853 at `rtol`, atol scaled with it, the max-steps guard raised to 5e7 (the reference's
+/// settings at the levels of [`reference_levels`]).
 fn at(rtol: f64) -> SolverSettings {
     SolverSettings { method: MethodKind::Dop853, max_steps: 50_000_000, ..SolverSettings::at_rtol(rtol) }
 }
